@@ -1,0 +1,1 @@
+"""generated/ as package data: what `make derive` writes (C sources, headers, manifests)."""

@@ -1,0 +1,223 @@
+"""Load a generated model: compile its C once into a per-user cache, then open it.
+
+The cache key hashes the generated C, the runtime's integrator C, the CasADi version, the
+compiler's identity and the flags. A library is loaded only if the SHA-256 of its bytes
+matches the record written beside it when it was built; anything else (stale, truncated,
+foreign) is rebuilt. Builds take a file lock and land by atomic rename, so many processes
+starting at once compile once and never load a half-written file.
+"""
+from __future__ import annotations
+
+import ctypes
+import fcntl
+import functools
+import hashlib
+import json
+import os
+import shutil
+import subprocess
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from .errors import CompileError
+
+PACKAGE_DIR = Path(__file__).resolve().parent
+MODELS = ("three_finger", "two_finger")
+CFLAGS = ("-O2", "-fPIC", "-shared", "-fno-fast-math")
+JAC_CFLAGS = ("-O1", "-fPIC", "-shared", "-fno-fast-math")
+
+
+def generated_dir() -> Path:
+    """generated/ of a source checkout, or its copy inside an installed wheel."""
+    for cand in (PACKAGE_DIR.parent / "generated", PACKAGE_DIR / "_generated"):
+        if (cand / "three_finger" / "manifest.json").is_file():
+            return cand
+    raise CompileError("generated/ not found beside the package: reinstall tripfinger or run "
+                       "`make derive`")
+
+
+def cache_dir() -> Path:
+    """Per-user cache folder (mode 0700): $TRIPFINGER_CACHE or $XDG_CACHE_HOME/tripfinger."""
+    base = os.environ.get("TRIPFINGER_CACHE")
+    if base:
+        path = Path(base)
+    else:
+        path = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "tripfinger"
+    path.mkdir(parents=True, exist_ok=True, mode=0o700)
+    os.chmod(path, 0o700)
+    return path
+
+
+def compiler() -> str:
+    return os.environ.get("CC", "gcc")
+
+
+@functools.lru_cache(maxsize=None)
+def compiler_identity() -> str:
+    try:
+        out = subprocess.run([compiler(), "--version"], capture_output=True, text=True,
+                             check=True).stdout
+    except (OSError, subprocess.CalledProcessError) as exc:
+        raise CompileError(f"C compiler {compiler()!r} not usable ({exc}); install gcc or set "
+                           "CC") from exc
+    return out.splitlines()[0] if out else compiler()
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def build_key(sources: list[Path], flags: tuple[str, ...]) -> str:
+    h = hashlib.sha256()
+    for s in sources:
+        h.update(s.name.encode())
+        h.update(s.read_bytes())
+    h.update(ca.__version__.encode())
+    h.update(compiler_identity().encode())
+    h.update(" ".join(flags).encode())
+    return h.hexdigest()
+
+
+def _valid_record(lib: Path, record: Path, key: str) -> bool:
+    try:
+        rec = json.loads(record.read_text())
+        return rec.get("key") == key and rec.get("sha256") == _sha256(lib)
+    except (OSError, ValueError):
+        return False
+
+
+def compile_cached(name: str, sources: list[Path], flags: tuple[str, ...],
+                   include: Path) -> Path:
+    """Return a cached shared library built from `sources`, building it if needed."""
+    key = build_key(sources, flags)
+    cdir = cache_dir()
+    lib = cdir / f"{name}-{key[:24]}.so"
+    record = lib.with_suffix(".json")
+    if lib.exists() and _valid_record(lib, record, key):
+        return lib
+    with open(cdir / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            if lib.exists() and _valid_record(lib, record, key):
+                return lib
+            fd, tmp = tempfile.mkstemp(dir=cdir, prefix=f".{name}-", suffix=".so")
+            os.close(fd)
+            cmd = [compiler(), *flags, f"-I{include}", *map(str, sources), "-o", tmp, "-lm"]
+            proc = subprocess.run(cmd, capture_output=True, text=True)
+            if proc.returncode != 0:
+                os.unlink(tmp)
+                raise CompileError(f"compiling {name} failed: {proc.stderr.strip()[:2000]}")
+            rec_tmp = record.with_suffix(".json.tmp")
+            rec_tmp.write_text(json.dumps({"key": key, "sha256": _sha256(Path(tmp)),
+                                           "command": cmd[:len(flags) + 1]}))
+            os.replace(tmp, lib)
+            os.replace(rec_tmp, record)
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
+    return lib
+
+
+@dataclass(frozen=True)
+class Slot:
+    name: str
+    offset: int
+    size: int
+
+    @property
+    def slice(self) -> slice:
+        return slice(self.offset, self.offset + self.size)
+
+
+class Model:
+    """One compiled model: its manifest, CasADi functions and the C integrator entry."""
+
+    def __init__(self, name: str = "three_finger"):
+        if name not in MODELS:
+            raise CompileError(f"unknown model {name!r}; known: {', '.join(MODELS)}")
+        self.name = name
+        self.dir = generated_dir() / name
+        self.manifest = json.loads((self.dir / "manifest.json").read_text())
+        m = self.manifest
+        self.state = {e["name"]: Slot(e["name"], e["offset"], e["size"])
+                      for e in m["state"]["layout"]}
+        self.nx = m["state"]["size"]
+        self.np = m["parameters"]["size"]
+        self.outputs = {e["name"]: Slot(e["name"], e["offset"], e["size"])
+                        for e in m["outputs"]["layout"]}
+        self.ny = m["outputs"]["size"]
+        self.validity_names = list(m["validity"])
+        self.fingers = [f["name"] for f in m["fingers"]]
+        self.dof = {f["name"]: f["dof"] for f in m["fingers"]}
+        self.triple = m["controller"] == "triple"
+        self.library = compile_cached(
+            name, [self.dir / "model.c", PACKAGE_DIR / "csrc" / "integrator.c"], CFLAGS, self.dir)
+        self._c = ctypes.CDLL(str(self.library))
+        self._declare()
+        self._fns: dict[str, ca.Function] = {}
+
+    @property
+    def hash(self) -> str:
+        return self.manifest["c_sources_sha256"]
+
+    def _declare(self) -> None:
+        c = self._c
+        dp = ctypes.POINTER(ctypes.c_double)
+        lp = ctypes.POINTER(ctypes.c_long)
+        ip = ctypes.POINTER(ctypes.c_int)
+        c.tf_integrate.restype = ctypes.c_int
+        c.tf_integrate.argtypes = [dp, dp, dp, ctypes.c_double, ctypes.c_double, lp,
+                                   ctypes.c_double, ctypes.c_double, dp, ctypes.c_double,
+                                   ctypes.c_long, dp, dp, dp, ctypes.c_int, ip, ip, lp]
+        c.tf_rhs.restype = ctypes.c_int
+        c.tf_rhs.argtypes = [dp, dp, dp]
+        c.tf_rhs_loop.restype = ctypes.c_double
+        c.tf_rhs_loop.argtypes = [dp, dp, dp, ctypes.c_long]
+
+    def function(self, fname: str) -> ca.Function:
+        """A generated CasADi function (rhs, outputs, validity, kinematics, terms, rhs_jac)."""
+        if fname not in self._fns:
+            if fname == "rhs_jac":
+                lib = compile_cached(f"{self.name}_jac", [self.dir / "rhs_jac.c"], JAC_CFLAGS,
+                                     self.dir)
+            else:
+                lib = self.library
+            self._fns[fname] = ca.external(fname, str(lib))
+        return self._fns[fname]
+
+    def c_rhs(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+        x = np.ascontiguousarray(x, dtype=float)
+        p = np.ascontiguousarray(p, dtype=float)
+        out = np.empty(self.nx)
+        self._c.tf_rhs(_ptr(x), _ptr(p), _ptr(out))
+        return out
+
+    def outputs_of(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+        return np.asarray(self.function("outputs")(x, p)).ravel()
+
+    def kinematics(self, x: np.ndarray, p: np.ndarray) -> dict[str, np.ndarray]:
+        f = self.function("kinematics")
+        res = f.call({"x": x, "p": p})
+        return {k: np.asarray(v) for k, v in res.items()}
+
+
+def _ptr(a: np.ndarray):
+    return a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+
+
+@functools.lru_cache(maxsize=None)
+def load(name: str = "three_finger") -> Model:
+    """The compiled model `name`, loaded once per process."""
+    return Model(name)
+
+
+def clear_cache() -> None:
+    """Remove every cached library (for tests and `tripfinger` maintenance)."""
+    shutil.rmtree(cache_dir(), ignore_errors=True)

@@ -1,0 +1,261 @@
+"""Integrate the closed loop — controller (34), adaptive law (33) — inside compiled code.
+
+The compiled Dormand–Prince 5(4) (csrc/integrator.c) advances the state, writes output
+samples on a fixed grid and locates validity events; Python calls it once per chunk of
+samples to check the certificate (45), update progress and honour Ctrl-C.
+"""
+from __future__ import annotations
+
+import ctypes
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from . import certificate as cert
+from .model import Model, load
+from .params import Params, pack, table1
+from .state import InitialState, initial_state
+
+STATUSES = ("success", "contact_lost", "left_face", "penetration_limit", "nonfinite",
+            "integrator_failed", "certificate_failed", "interrupted")
+_C_STATUS = {0: "success", 1: "event", 2: "nonfinite", 3: "integrator_failed",
+             4: "integrator_failed", 5: "integrator_failed"}
+HINTS = {
+    "contact_lost": "a fingertip separated from the object (Δr ≤ 0): the grasp was released; "
+                    "try a larger f_d, a deeper initial penetration or a smaller disturbance",
+    "left_face": "a contact centre reached its face's edge; move the initial contacts inward",
+    "penetration_limit": "a penetration reached the fingertip radius (Δr ≥ r): the soft-"
+                         "contact model no longer holds; reduce f_d or k",
+    "nonfinite": "the state became NaN/inf; check the parameters (very small inertias?)",
+    "integrator_failed": "the step size underflowed or max_steps was reached",
+    "certificate_failed": "the energy balance (45) broke: tighten rtol/atol",
+    "interrupted": "stopped by the user",
+}
+
+
+@dataclass
+class Result:
+    """One closed-loop run. Arrays are per output sample (rows) in the manifest's layouts."""
+
+    model_name: str
+    params: Params
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    status: str
+    message: str
+    certificate: cert.Certificate
+    wall_time: float
+    stats: dict
+    initial: str
+    event: dict | None = None
+    manifest_hash: str = ""
+    _model: Model | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def model(self) -> Model:
+        if self._model is None:
+            self._model = load(self.model_name)
+        return self._model
+
+    @property
+    def times(self) -> np.ndarray:
+        return self.t
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "success"
+
+    def state(self, name: str) -> np.ndarray:
+        """A state block by name, e.g. "object.x", "thumb.q", "index.N_hat" (samples × size)."""
+        s = self.model.state[name]
+        return self.x[:, s.slice]
+
+    def output(self, name: str) -> np.ndarray:
+        """An output block by name (manifest "outputs"), e.g. "E", "f_index", "lambda_Y_index"."""
+        s = self.model.outputs[name]
+        out = self.y[:, s.slice]
+        return out[:, 0] if s.size == 1 else out
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name in self.model.outputs:
+            return self.output(name)
+        return self.state(name)
+
+    def names(self) -> list[str]:
+        return list(self.model.state) + list(self.model.outputs)
+
+    @property
+    def velocity(self) -> np.ndarray:
+        from .state import velocity_indices
+        return self.x[:, velocity_indices(self.model)]
+
+    @property
+    def speed(self) -> np.ndarray:
+        return self.output("speed")
+
+    def rotation(self) -> np.ndarray:
+        from .state import R_from_quat
+        return np.array([R_from_quat(q) for q in self.state("object.quat")])
+
+
+def simulate(params: Params | None = None, t_end: float | None = None, *,
+             rtol: float | None = None, atol: float | None = None,
+             dt_out: float | None = None, x0: np.ndarray | None = None,
+             progress: Callable[[float, float], None] | None = None,
+             check_certificate: bool = True, chunk: float = 0.05) -> Result:
+    """Run the closed loop from `params` (Table I by default) for t_end seconds.
+
+    rtol, atol, dt_out override params.integrator; x0 (a full state vector, velocities
+    already consistent) overrides the initial state built from params. progress(t, t_end)
+    is called after each chunk. The run stops at the first validity event or certificate
+    violation; its status says which (see STATUSES) and the samples so far are kept.
+    """
+    params = params or table1()
+    opts = params.integrator
+    opts = replace(opts, **{k: v for k, v in (("rtol", rtol), ("atol", atol),
+                                               ("dt_out", dt_out)) if v is not None})
+    t_end = params.t_end if t_end is None else t_end
+    params = replace(params, integrator=opts, t_end=float(t_end))
+    model = load(params.model_name)
+    p = pack(params, model.manifest)
+    if x0 is None:
+        ini: InitialState | None = initial_state(model, params)
+        x = ini.x.copy()
+        initial_report = ini.report()
+    else:
+        x = np.array(x0, dtype=float)
+        from .state import check_validity
+        check_validity(model, x, p)
+        initial_report = "initial state given directly"
+
+    nx, ny = model.nx, model.ny
+    n_chunk = max(1, int(round(chunk / opts.dt_out)))
+    k_last = int(np.floor(t_end / opts.dt_out * (1 + 1e-12)))
+    ts, xs, ys = [], [], []
+    t = ctypes.c_double(0.0)
+    k_next = ctypes.c_long(0)
+    h = ctypes.c_double(min(1e-5, opts.dt_out))
+    n_out = ctypes.c_int(0)
+    ev = ctypes.c_int(-1)
+    stats = np.zeros(4, dtype=np.int64)
+    out_t = np.empty(n_chunk + 2)
+    out_x = np.empty((n_chunk + 2, nx))
+    out_y = np.empty((n_chunk + 2, ny))
+    dp = ctypes.POINTER(ctypes.c_double)
+    status, message, event = "success", "", None
+    E0 = dissipated0 = None
+    slot_E = model.outputs["E"].slice
+    slot_Av = slice(model.outputs[f"Av_{model.manifest['constraints'][0]}"].offset,
+                    model.outputs[f"Av_{model.manifest['constraints'][-1]}"].offset + 1)
+    slot_speed = model.outputs["speed"].slice
+    i_diss = model.state["dissipated"].offset
+    v_max = 0.0
+    wall0 = time.perf_counter()
+    xbuf = np.ascontiguousarray(x)
+    try:
+        while True:
+            t_stop = min((k_next.value + n_chunk - 1) * opts.dt_out, k_last * opts.dt_out)
+            if k_next.value > k_last:
+                t_stop = t_end
+            rc = model._c.tf_integrate(
+                p.ctypes.data_as(dp), xbuf.ctypes.data_as(dp), ctypes.byref(t), t_stop,
+                opts.dt_out, ctypes.byref(k_next), opts.rtol, opts.atol, ctypes.byref(h),
+                opts.h_max, opts.max_steps, out_t.ctypes.data_as(dp), out_x.ctypes.data_as(dp),
+                out_y.ctypes.data_as(dp), len(out_t), ctypes.byref(n_out), ctypes.byref(ev),
+                stats.ctypes.data_as(ctypes.POINTER(ctypes.c_long)))
+            n = n_out.value
+            if n:
+                ts.append(out_t[:n].copy())
+                xs.append(out_x[:n].copy())
+                ys.append(out_y[:n].copy())
+            c_status = _C_STATUS[rc]
+            if check_certificate and n:
+                if E0 is None:
+                    E0 = float(ys[0][0, slot_E][0])
+                yy = ys[-1]
+                v_max = max(v_max, float(yy[:, slot_speed].max()))
+                bal_tol, drift_tol = cert.tolerances(opts.rtol, opts.atol, v_max)
+                E_all = np.concatenate([c[:, slot_E][:, 0] for c in ys])
+                d_all = np.concatenate([c[:, i_diss] for c in xs])
+                av_all = np.concatenate([c[:, slot_Av] for c in ys])
+                bad = cert.first_violation(E_all, d_all, av_all, E0, bal_tol, drift_tol)
+                if bad is not None:
+                    i_bad, what = bad
+                    _truncate(ts, xs, ys, i_bad + 1)
+                    status = "certificate_failed"
+                    message = f"certificate failed at t = {ts[-1][-1]:.6g} s: {what}"
+                    break
+            if progress is not None:
+                progress(float(t.value), t_end)
+            if c_status == "event":
+                name = model.validity_names[ev.value]
+                status, event = _event_status(name)
+                event["t"] = float(t.value)
+                message = (f"{event['finger']}: {event['quantity']} at t = {t.value:.6g} s "
+                           f"({HINTS[status]})")
+                _append(ts, xs, ys, model, float(t.value), xbuf, p)
+                break
+            if c_status != "success":
+                status = c_status
+                message = f"{status} at t = {t.value:.6g} s: {HINTS[status]}"
+                if c_status == "nonfinite":
+                    event = {"t": float(t.value)}
+                break
+            if t.value >= t_end:
+                if not ts or ts[-1][-1] < t_end - 1e-12 * max(1.0, t_end):
+                    _append(ts, xs, ys, model, float(t.value), xbuf, p)
+                break
+    except KeyboardInterrupt:
+        status, message = "interrupted", f"interrupted by the user at t = {t.value:.6g} s"
+    wall = time.perf_counter() - wall0
+    T = np.concatenate(ts) if ts else np.empty(0)
+    X = np.concatenate(xs) if xs else np.empty((0, nx))
+    Y = np.concatenate(ys) if ys else np.empty((0, ny))
+    if len(T):
+        v_max = float(Y[:, slot_speed].max())
+        bal_tol, drift_tol = cert.tolerances(opts.rtol, opts.atol, v_max)
+        certificate = cert.certify(Y[:, slot_E][:, 0], Y[:, model.outputs["dE_dt"].offset],
+                                   X[:, i_diss], Y[:, slot_Av], bal_tol, drift_tol)
+    else:
+        certificate = cert.certify(np.array([np.nan]), np.array([np.nan]), np.array([0.0]),
+                                   np.zeros((1, 1)), 0.0, 0.0)
+    if status == "success" and check_certificate and not certificate.passed:
+        status, message = "certificate_failed", "certificate failed at the end of the run"
+    if status == "success":
+        message = f"success: {t_end:g} s simulated"
+    return Result(model_name=model.name, params=params, t=T, x=X, y=Y, status=status,
+                  message=message, certificate=certificate, wall_time=wall,
+                  stats={"steps": int(stats[0]), "rejected": int(stats[1]),
+                         "rhs_evaluations": int(stats[2]), "validity_evaluations": int(stats[3])},
+                  initial=initial_report, event=event, manifest_hash=model.hash, _model=model)
+
+
+def _event_status(name: str) -> tuple[str, dict]:
+    qty, _, _ = name.partition(">") if ">" in name else name.partition("<")
+    finger = qty.split("_")[-1]
+    if name.startswith("delta_r") and ">" in name:
+        return "contact_lost", {"finger": finger, "quantity": "contact lost (delta_r = 0)",
+                                "check": name}
+    if name.startswith("delta_r"):
+        return "penetration_limit", {"finger": finger, "quantity": "delta_r reached r",
+                                     "check": name}
+    coord = qty.split("_")[0]
+    edge = "lower" if ">" in name else "upper"
+    return "left_face", {"finger": finger, "quantity": f"contact coordinate {coord} reached "
+                         f"the face's {edge} edge", "check": name}
+
+
+def _append(ts, xs, ys, model: Model, t: float, x: np.ndarray, p: np.ndarray) -> None:
+    ts.append(np.array([t]))
+    xs.append(x.copy()[None, :])
+    ys.append(model.outputs_of(x, p)[None, :])
+
+
+def _truncate(ts, xs, ys, n_keep: int) -> None:
+    T = np.concatenate(ts)[:n_keep]
+    X = np.concatenate(xs)[:n_keep]
+    Y = np.concatenate(ys)[:n_keep]
+    ts[:], xs[:], ys[:] = [T], [X], [Y]
