@@ -120,6 +120,8 @@ def compile_cached(name: str, sources: list[Path], flags: tuple[str, ...],
                                            "command": cmd[:len(flags) + 1]}))
             os.replace(tmp, lib)
             os.replace(rec_tmp, record)
+            with open(cdir / "build.log", "a") as log:
+                log.write(f"{lib.name} pid={os.getpid()}\n")
         finally:
             fcntl.flock(lock, fcntl.LOCK_UN)
     return lib
