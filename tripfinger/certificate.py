@@ -44,7 +44,7 @@ def tolerances(rtol: float, atol: float, v_max: float) -> tuple[float, float]:
 def series(E: np.ndarray, dissipated: np.ndarray, E0: float) -> tuple[np.ndarray, np.ndarray]:
     """Balance residual and energy increase over the running minimum, both relative to E0."""
     scale = abs(E0) if E0 != 0 else 1.0
-    balance = np.abs(E - E0 + dissipated) / scale
+    balance = np.abs(E - E0 + (dissipated - dissipated[0])) / scale
     increase = (E - np.minimum.accumulate(E)) / scale
     return balance, increase
 
