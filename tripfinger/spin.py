@@ -1,0 +1,507 @@
+"""Two fingers against three: the spin about the opposition axis that a pair cannot hold.
+
+The paper's case for a third finger (Sec. II, and the equilibrium conditions it contrasts
+with the pair-finger work [11]–[13]) is that two opposed fingertips exert no torque about
+the line through their contact centres, so the object's spin about that line is not
+controlled; the third finger adds it. This module measures that claim:
+
+1. settle a grasp (three fingers: 10 s of Table I; two fingers: 10 s of the two-finger model
+   from Table I's middle and thumb posture; DESIGN.md §9: settled means |v| < 1e-3);
+2. give the object a spin ω0 about the opposition axis n = (x_0m − x_0t)/|x_0m − x_0t|,
+   w = Rᵀ n ω0 in the object frame, made consistent with the rolling constraints
+   (DESIGN.md §9, `state.project_velocity`);
+3. run 5 s and measure θ(t) = ∫ (R w)·n(t) dt, n(t) from the kinematics at every sample.
+
+`run_spin_set` runs fingers {2, 3} × twist damping {on, off} × ω0 {0.5, 2} rad/s and writes
+a table and a plot; `run_gravity` runs Table I under gravity (0, 0, −9.81) m/s² and compares
+the object's position with the gravity-free run. `register` adds `tripfinger spin`.
+"""
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.integrate import cumulative_trapezoid
+
+from .errors import ConfigError, TripfingerError
+from .model import Model, load
+from .params import Params, from_dict, pack
+from .simulate import Result, simulate
+from .state import R_from_quat, mass_matrix, project_velocity, velocity_indices
+
+SETTLE_T = 10.0          # s, the settling run before a spin (issue 6)
+SPIN_T = 5.0             # s, the spin run
+SETTLED_SPEED = 1e-3     # |v| threshold of "settled" (DESIGN.md §9)
+OMEGAS = (0.5, 2.0)      # rad/s
+FINGER_COUNTS = (3, 2)
+STOP_FRACTION = 0.05     # "stopped": |θ̇| stays below this fraction of the achieved rate
+GRAVITY = (0.0, 0.0, -9.81)
+GRAVITY_T = 10.0
+
+SPIN_FILES = ("spin.csv", "spin.md", "spin.png")
+GRAVITY_FILES = ("gravity.json", "gravity.md", "spin_gravity.png")
+COLUMNS = ("fingers", "twist_damping", "omega0", "achieved_rate", "peak_angle", "t_peak",
+           "t_stop", "angle_5s", "final_rate", "max_turn_back", "status",
+           "certificate_passed", "balance_residual")
+
+
+class NotSettledError(TripfingerError):
+    """The settling run ended with a status other than success or with |v| above threshold."""
+
+
+# ---------------------------------------------------------------- parameters and states
+
+def base_params(fingers: int) -> Params:
+    """Table I for three fingers; Table I's middle and thumb for two (DESIGN.md §9)."""
+    return from_dict({"fingers": fingers})
+
+
+def twist_damping_off(params: Params) -> Params:
+    """The same run with η_j = 0 for every finger (no torsional damping at the contacts)."""
+    return params.with_values(**{f"{f.name}.eta": 0.0 for f in params.hand})
+
+
+def settled_state(params: Params, t_end: float = SETTLE_T,
+                  threshold: float = SETTLED_SPEED) -> np.ndarray:
+    """The end state of a `t_end` run from `params`' initial state; checks |v| < threshold.
+
+    The `dissipated` integral is reset to 0, so the state can start a new certified run
+    (the certificate's balance assumes ∫dissipation = 0 at t = 0).
+    """
+    res = simulate(params, t_end=t_end)
+    if res.status != "success":
+        raise NotSettledError(f"settling run ({params.model_name}, {t_end:g} s) ended with "
+                              f"{res.status}: {res.message}")
+    speed = float(res.speed[-1])
+    if not speed < threshold:
+        raise NotSettledError(f"settling run ({params.model_name}, {t_end:g} s) did not "
+                              f"settle: |v| = {speed:.3g} >= {threshold:g}")
+    x = res.x[-1].copy()
+    x[res.model.state["dissipated"].slice] = 0.0
+    return x
+
+
+def opposition_axis(kin: dict[str, np.ndarray]) -> np.ndarray:
+    """n = (x_0m − x_0t)/|x_0m − x_0t|: unit vector from the thumb's to the middle tip centre."""
+    d = np.ravel(kin["x0_middle"]) - np.ravel(kin["x0_thumb"])
+    return d / np.linalg.norm(d)
+
+
+def opposition_axes(model: Model, X: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """n(t) for every row of X (samples × nx), in one mapped call of the kinematics."""
+    f = model.function("kinematics").map(X.shape[0], "serial")
+    res = f.call({"x": np.ascontiguousarray(X.T), "p": p})
+    d = np.asarray(res["x0_middle"]) - np.asarray(res["x0_thumb"])
+    return (d / np.linalg.norm(d, axis=0)).T
+
+
+@dataclass(frozen=True)
+class SpinStart:
+    x: np.ndarray            # the state with the consistent spin
+    requested: np.ndarray    # requested w (object frame) [rad/s]
+    achieved_rate: float     # (R w0)·n after the projection [rad/s]
+    achieved_speed: float    # |v0| after the projection
+    residual_requested: float  # |A v_req| before the projection [m/s]
+
+
+def spin_start(model: Model, params: Params, x: np.ndarray, omega0: float) -> SpinStart:
+    """Add a spin ω0 about n to the object of state x; project onto A v = 0 (DESIGN.md §9)."""
+    p = pack(params, model.manifest)
+    kin = model.kinematics(x, p)
+    n = opposition_axis(kin)
+    R = R_from_quat(x[model.state["object.quat"].slice])
+    vi = velocity_indices(model)
+    w_req = R.T @ n * omega0
+    v_req = x[vi].copy()
+    v_req[-3:] += w_req
+    A = kin["A"]
+    v0 = project_velocity(mass_matrix(model, kin, params), A, v_req)
+    out = x.copy()
+    out[vi] = v0
+    return SpinStart(x=out, requested=w_req, achieved_rate=float((R @ v0[-3:]) @ n),
+                     achieved_speed=float(np.linalg.norm(v0)),
+                     residual_requested=float(np.linalg.norm(A @ v_req)))
+
+
+def spin_angle(result: Result, p: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """θ̇(t) = (R w)·n(t) and θ(t) = ∫₀ᵗ θ̇ dt (cumulative trapezoid), unwrapped by construction."""
+    model = result.model
+    p = pack(result.params, model.manifest) if p is None else p
+    n = opposition_axes(model, result.x, p)
+    Rs = np.array([R_from_quat(q) for q in result.state("object.quat")])
+    rate = np.einsum("tij,tj,ti->t", Rs, result.state("object.w"), n)
+    return rate, cumulative_trapezoid(rate, result.t, initial=0.0)
+
+
+# ---------------------------------------------------------------- one spin run
+
+@dataclass
+class SpinRun:
+    fingers: int
+    twist_damping: bool
+    omega0: float
+    achieved_rate: float
+    t: np.ndarray
+    rate: np.ndarray
+    theta: np.ndarray
+    result: Result = field(repr=False)
+
+    @property
+    def status(self) -> str:
+        return self.result.status
+
+    @property
+    def certificate(self):
+        return self.result.certificate
+
+    @property
+    def i_peak(self) -> int:
+        return int(np.argmax(np.abs(self.theta)))
+
+    @property
+    def peak_angle(self) -> float:
+        """θ at the largest |θ| (signed) [rad]."""
+        return float(self.theta[self.i_peak])
+
+    @property
+    def t_peak(self) -> float:
+        return float(self.t[self.i_peak])
+
+    @property
+    def final_angle(self) -> float:
+        return float(self.theta[-1])
+
+    @property
+    def final_rate(self) -> float:
+        return float(self.rate[-1])
+
+    @property
+    def t_stop(self) -> float | None:
+        """First time after which |θ̇| stays ≤ STOP_FRACTION·|achieved rate| (None: never)."""
+        above = np.flatnonzero(np.abs(self.rate) > STOP_FRACTION * abs(self.achieved_rate))
+        if above.size == 0:
+            return float(self.t[0])
+        if above[-1] == len(self.t) - 1:
+            return None
+        return float(self.t[above[-1] + 1])
+
+    @property
+    def max_turn_back(self) -> float:
+        """Largest fall of θ below its running maximum [rad] (0 for a monotone angle)."""
+        return float(np.max(np.maximum.accumulate(self.theta) - self.theta))
+
+    def row(self) -> dict[str, Any]:
+        c = self.certificate
+        return {"fingers": self.fingers, "twist_damping": "on" if self.twist_damping else "off",
+                "omega0": self.omega0, "achieved_rate": self.achieved_rate,
+                "peak_angle": self.peak_angle, "t_peak": self.t_peak, "t_stop": self.t_stop,
+                "angle_5s": self.final_angle, "final_rate": self.final_rate,
+                "max_turn_back": self.max_turn_back, "status": self.status,
+                "certificate_passed": bool(c.passed), "balance_residual": c.balance_residual}
+
+
+def run_spin(params: Params, x_settled: np.ndarray, omega0: float,
+             t_end: float = SPIN_T) -> SpinRun:
+    """One spin experiment from a settled state (twist damping as in `params`)."""
+    if not np.isfinite(omega0):
+        raise ConfigError(f"omega0 = {omega0!r}: must be a finite number (rad/s)")
+    model = load(params.model_name)
+    start = spin_start(model, params, x_settled, omega0)
+    res = simulate(params, t_end=t_end, x0=start.x)
+    rate, theta = spin_angle(res)
+    damped = any(f.eta > 0 for f in params.hand)
+    return SpinRun(fingers=params.fingers, twist_damping=damped, omega0=float(omega0),
+                   achieved_rate=start.achieved_rate, t=res.t, rate=rate, theta=theta,
+                   result=res)
+
+
+def spin_runs(settled: dict[int, np.ndarray] | None = None,
+              omegas: tuple[float, ...] = OMEGAS,
+              progress=None) -> list[SpinRun]:
+    """fingers {3, 2} × twist damping {on, off} × ω0; settled[fingers] reuses a settled state."""
+    settled = dict(settled or {})
+    runs = []
+    for fingers in FINGER_COUNTS:
+        base = base_params(fingers)
+        if fingers not in settled:
+            settled[fingers] = settled_state(base)
+        for damped in (True, False):
+            params = base if damped else twist_damping_off(base)
+            for w0 in omegas:
+                run = run_spin(params, settled[fingers], w0)
+                if progress is not None:
+                    progress(run)
+                runs.append(run)
+    return runs
+
+
+# ---------------------------------------------------------------- files
+
+def _check_out(out_dir: Path, names: tuple[str, ...], overwrite: bool) -> None:
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ConfigError(f"--out {out_dir}: exists and is not a directory")
+    clash = [n for n in names if (out_dir / n).exists()]
+    if clash and not overwrite:
+        raise ConfigError(f"--out {out_dir}: {', '.join(clash)} exist; pass --overwrite to "
+                          "replace them")
+
+
+def _fmt(v: Any) -> str:
+    if v is None:
+        return "—"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def markdown_table(rows: list[dict[str, Any]], columns: tuple[str, ...]) -> str:
+    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    lines += ["| " + " | ".join(_fmt(r[c]) for c in columns) + " |" for r in rows]
+    return "\n".join(lines) + "\n"
+
+
+@dataclass
+class SpinTable:
+    runs: list[SpinRun]
+    paths: dict[str, Path]
+
+    @property
+    def rows(self) -> list[dict[str, Any]]:
+        return [r.row() for r in self.runs]
+
+    def markdown(self) -> str:
+        return markdown_table(self.rows, COLUMNS)
+
+    def find(self, fingers: int, twist_damping: bool, omega0: float) -> SpinRun:
+        for r in self.runs:
+            if (r.fingers, r.twist_damping, r.omega0) == (fingers, twist_damping, omega0):
+                return r
+        raise KeyError((fingers, twist_damping, omega0))
+
+
+def plot_spin(runs: list[SpinRun], path: Path) -> None:
+    """θ(t) of every run, one figure: linear panel for all, and a zoom on three fingers."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(10, 5.0), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax_all, ax_three = fig.subplots(1, 2)
+    colors = {(2, 0.5): "tab:blue", (2, 2.0): "tab:orange", (3, 0.5): "tab:green",
+              (3, 2.0): "tab:red"}
+    for r in runs:
+        style = "-" if r.twist_damping else "--"
+        label = (f"{r.fingers} fingers, ω0 = {r.omega0:g} rad/s, twist damping "
+                 f"{'on' if r.twist_damping else 'off'}")
+        color = colors.get((r.fingers, r.omega0))
+        ax_all.plot(r.t, r.theta, style, color=color, label=label, lw=1.4)
+        if r.fingers == 3:
+            ax_three.plot(r.t, 1e3 * r.theta, style, color=color, label=label, lw=1.4)
+    ax_all.set(xlabel="t [s]", ylabel="θ about the opposition axis [rad]",
+               title="spin ω0 about n: all eight runs")
+    ax_all.set_yscale("symlog", linthresh=1e-2)
+    ax_all.grid(True, alpha=0.3)
+    ax_three.set(xlabel="t [s]", ylabel="θ [mrad]", title="three fingers (zoom, first 1 s)",
+                 xlim=(0, 1.0))
+    ax_three.grid(True, alpha=0.3)
+    fig.legend(*ax_all.get_legend_handles_labels(), loc="outside lower center", ncol=2,
+               fontsize=8)
+    fig.savefig(path, dpi=110)
+
+
+def write_spin(runs: list[SpinRun], out_dir: Path) -> dict[str, Path]:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = {n: out_dir / n for n in SPIN_FILES}
+    rows = [r.row() for r in runs]
+    with open(paths["spin.csv"], "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=COLUMNS)
+        w.writeheader()
+        w.writerows(rows)
+    paths["spin.md"].write_text(
+        "# Spin about the opposition axis (θ in rad, rates in rad/s, times in s)\n\n"
+        + markdown_table(rows, COLUMNS))
+    plot_spin(runs, paths["spin.png"])
+    return paths
+
+
+def run_spin_set(out_dir: str | Path, *, overwrite: bool = False,
+                 settled: dict[int, np.ndarray] | None = None, progress=None) -> SpinTable:
+    """The eight spin runs; writes spin.csv, spin.md and spin.png into out_dir."""
+    out_dir = Path(out_dir)
+    _check_out(out_dir, SPIN_FILES, overwrite)
+    runs = spin_runs(settled, progress=progress)
+    return SpinTable(runs=runs, paths=write_spin(runs, out_dir))
+
+
+# ---------------------------------------------------------------- gravity
+
+@dataclass
+class GravityRun:
+    """Table I with gravity vs without: outcome, sag of the object, certificate."""
+
+    with_g: Result = field(repr=False)
+    without_g: Result = field(repr=False)
+
+    @property
+    def holds(self) -> bool:
+        return self.with_g.status == "success"
+
+    @property
+    def n(self) -> int:
+        return min(len(self.with_g.t), len(self.without_g.t))
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.with_g.t[:self.n]
+
+    @property
+    def displacement(self) -> np.ndarray:
+        """object.x(with g) − object.x(without g) at the same times [m] (samples × 3)."""
+        n = self.n
+        return self.with_g.state("object.x")[:n] - self.without_g.state("object.x")[:n]
+
+    def sag_at(self, t: float) -> np.ndarray:
+        i = int(np.searchsorted(self.t, t - 1e-12))
+        return self.displacement[min(i, self.n - 1)]
+
+    def energy_parts(self) -> np.ndarray:
+        """E − (K + P + V_g + φ + V_N) per sample: zero if E includes gravity's potential."""
+        r = self.with_g
+        return r.output("E") - sum(r.output(k) for k in ("K", "P", "V_g", "phi", "V_N"))
+
+    def summary(self) -> dict[str, Any]:
+        r = self.with_g
+        d = self.displacement
+        c = r.certificate.to_dict()
+        return {
+            "gravity": list(r.params.gravity),
+            "status": r.status,
+            "message": r.message,
+            "holds": self.holds,
+            "t_end": float(r.t[-1]),
+            "event": r.event,
+            "sag_end": d[-1].tolist(),
+            "sag_z_end_mm": float(1e3 * d[-1, 2]),
+            "max_sag_mm": float(1e3 * np.linalg.norm(d, axis=1).max()),
+            "sag_z_mm_at": {f"{tt:g}": float(1e3 * self.sag_at(tt)[2])
+                            for tt in (0.05, 0.1) if tt <= r.t[-1]},
+            "free_fall_mm": float(1e3 * 0.5 * np.linalg.norm(r.params.gravity) * r.t[-1] ** 2),
+            "V_g_start": float(r.output("V_g")[0]),
+            "V_g_end": float(r.output("V_g")[-1]),
+            "E_start": float(r.output("E")[0]),
+            "E_end": float(r.output("E")[-1]),
+            "dissipated_end": float(r.state("dissipated")[-1, 0]),
+            "max_energy_parts_residual": float(np.abs(self.energy_parts()).max()),
+            "certificate": c,
+            "reference_status": self.without_g.status,
+        }
+
+
+def gravity_run(gravity: tuple[float, float, float] = GRAVITY,
+                t_end: float = GRAVITY_T) -> GravityRun:
+    base = base_params(3)
+    with_g = simulate(base.with_values(**{"model.gravity": list(gravity)}), t_end=t_end)
+    t_ref = float(with_g.t[-1]) if len(with_g.t) else t_end
+    without_g = simulate(base, t_end=max(t_ref, base.integrator.dt_out))
+    return GravityRun(with_g=with_g, without_g=without_g)
+
+
+def plot_gravity(g: GravityRun, path: Path) -> None:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(10, 3.8), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax_x, ax_e = fig.subplots(1, 2)
+    d = 1e3 * g.displacement
+    for i, lab in enumerate("xyz"):
+        ax_x.plot(g.t, d[:, i], label=f"Δ{lab}")
+    ax_x.set(xlabel="t [s]", ylabel="object.x(g) − object.x(0) [mm]",
+             title=f"Table I under gravity: {g.with_g.status} at t = {g.t[-1]:.3g} s")
+    ax_x.grid(True, alpha=0.3)
+    ax_x.legend()
+    r = g.with_g
+    for k in ("E", "V_g", "K", "phi"):
+        ax_e.plot(r.t, r.output(k), label=k)
+    ax_e.plot(r.t, r.output("E") + r.state("dissipated")[:, 0], "k:", label="E + ∫dissipation")
+    ax_e.set(xlabel="t [s]", ylabel="J", title="certificate (45) with gravity's potential")
+    ax_e.grid(True, alpha=0.3)
+    ax_e.legend(fontsize=8)
+    fig.savefig(path, dpi=110)
+
+
+def gravity_markdown(s: dict[str, Any]) -> str:
+    c = s["certificate"]
+    ev = s["event"] or {}
+    lines = [
+        f"# Table I under gravity {tuple(s['gravity'])} m/s²\n",
+        f"- outcome: **{'holds' if s['holds'] else 'does not hold'}** — {s['message']}",
+        f"- object sag vs the gravity-free run at t = {s['t_end']:.4g} s: "
+        f"Δx = ({', '.join(f'{1e3 * v:.3g}' for v in s['sag_end'])}) mm "
+        f"(free fall over that time: {s['free_fall_mm']:.3g} mm)",
+    ]
+    lines += [f"- Δz at t = {k} s: {v:.3g} mm" for k, v in s["sag_z_mm_at"].items()]
+    if ev:
+        lines.append(f"- event: {ev.get('finger')}, {ev.get('quantity')}, t = {ev.get('t'):.6g} s")
+    lines += [
+        f"- V_g: {s['V_g_start']:.5g} J → {s['V_g_end']:.5g} J; E: {s['E_start']:.5g} J → "
+        f"{s['E_end']:.5g} J; ∫dissipation = {s['dissipated_end']:.5g} J",
+        f"- max |E − (K + P + V_g + φ + V_N)| = {s['max_energy_parts_residual']:.3g} J",
+        f"- certificate: passed = {c['passed']}, balance residual {c['balance_residual']:.3g} "
+        f"(tolerance {c['balance_tolerance']:.3g}), energy increase "
+        f"{c['max_energy_increase']:.3g}, max |A v| {c['max_constraint_residual']:.3g} m/s "
+        f"(tolerance {c['drift_tolerance']:.3g})",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def run_gravity(out_dir: str | Path, *, overwrite: bool = False) -> dict[str, Any]:
+    """Table I with gravity (0, 0, −9.81) m/s²; writes gravity.json, gravity.md and a plot."""
+    out_dir = Path(out_dir)
+    _check_out(out_dir, GRAVITY_FILES, overwrite)
+    g = gravity_run()
+    s = g.summary()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "gravity.json").write_text(json.dumps(s, indent=2) + "\n")
+    (out_dir / "gravity.md").write_text(gravity_markdown(s))
+    plot_gravity(g, out_dir / "spin_gravity.png")
+    return s
+
+
+# ---------------------------------------------------------------- CLI
+
+def _cmd_spin(args) -> int:
+    out = Path(args.out)
+    _check_out(out, SPIN_FILES + GRAVITY_FILES, args.overwrite)
+
+    def progress(r: SpinRun) -> None:
+        print(f"fingers {r.fingers}, twist damping {'on ' if r.twist_damping else 'off'}, "
+              f"ω0 {r.omega0:g} rad/s: achieved {r.achieved_rate:.4g} rad/s, peak "
+              f"{r.peak_angle:.4g} rad, θ(5 s) {r.final_angle:.4g} rad, {r.status}", flush=True)
+
+    table = run_spin_set(out, overwrite=True, progress=progress)
+    s = run_gravity(out, overwrite=True)
+    print(f"gravity {tuple(s['gravity'])}: {s['message']}; sag Δz = {s['sag_z_end_mm']:.3g} mm "
+          f"at t = {s['t_end']:.4g} s; certificate passed = {s['certificate']['passed']}")
+    bad = [r for r in table.runs if r.status != "success"]
+    print(f"wrote {', '.join(str(out / n) for n in SPIN_FILES + GRAVITY_FILES)}")
+    return 1 if bad else 0
+
+
+def register(subparsers) -> None:
+    """Add `tripfinger spin [--out DIR] [--overwrite]` to an argparse subparsers object."""
+    p = subparsers.add_parser(
+        "spin", help="spin about the opposition axis: two fingers against three; and gravity",
+        description="Runs fingers {2, 3} x twist damping {on, off} x omega0 {0.5, 2} rad/s "
+                    "from settled grasps and Table I under gravity; writes spin.csv, spin.md, "
+                    "spin.png, gravity.json, gravity.md, spin_gravity.png.")
+    p.add_argument("--out", default="results/spin", metavar="DIR",
+                   help="output directory (default: results/spin)")
+    p.add_argument("--overwrite", action="store_true", help="replace existing output files")
+    p.set_defaults(func=_cmd_spin)
