@@ -199,6 +199,39 @@ class IntegratorOptions:
             raise ConfigError(f"integrator.max_steps = {self.max_steps!r}: must be >= 1")
 
 
+# --- initial grasp by inverse kinematics (issue 7, DESIGN.md §9; see tripfinger/ik.py) --------
+@dataclass(frozen=True)
+class GraspFinger:
+    """One finger's requested contact: coords on its face [m] (index: Y, Z; middle and thumb:
+    X, Z), penetration delta_r [m], the reference posture q_ref [rad] the IK stayed closest to,
+    and the fingertip-centre residual [m] of the solved joint angles."""
+
+    name: str
+    coords: Vec
+    delta_r: float
+    q_ref: Vec
+    residual: float
+
+
+@dataclass(frozen=True)
+class GraspParams:
+    """An initial grasp: object pose x [m], R (object→world) and one GraspFinger per finger."""
+
+    x: Vec
+    R: Mat
+    fingers: tuple[GraspFinger, ...]
+
+    def to_dict(self) -> dict:
+        """The [grasp] section that reproduces this grasp."""
+        out: dict[str, Any] = {"x": list(self.x), "R": _plain(self.R)}
+        for f in self.fingers:
+            out[f.name] = list(f.coords)
+        by = {f.name: f.delta_r for f in self.fingers}
+        out["delta_r"] = [by[n] for n in FINGER_NAMES if n in by]
+        return out
+# --- end initial grasp -------------------------------------------------------------------------
+
+
 @dataclass(frozen=True)
 class Params:
     """A whole run: the hand (2 or 3 fingers), object, controller, model and integrator.
@@ -217,6 +250,7 @@ class Params:
     t_end: float = 5.0
     integrator: IntegratorOptions = field(default_factory=IntegratorOptions)
     notes: tuple[str, ...] = ()
+    grasp: GraspParams | None = None  # initial grasp (issue 7): q0 then solved by IK
 
     def __post_init__(self) -> None:
         if self.fingers not in (2, 3):
@@ -249,6 +283,11 @@ class Params:
         out["model"] = {"alpha": self.alpha, "gravity": list(self.gravity)}
         out["integrator"] = {k.name: getattr(self.integrator, k.name)
                              for k in fields(self.integrator)}
+        # --- initial grasp (issue 7): the request, with q0 as the IK's reference posture ---
+        if self.grasp is not None:
+            out["grasp"] = self.grasp.to_dict()
+            for g in self.grasp.fingers:
+                out[g.name]["q0"] = list(g.q_ref)
         return out
 
     def with_values(self, **overrides: Any) -> "Params":
@@ -271,6 +310,10 @@ _INTEGRATOR_KEYS = [f.name for f in fields(IntegratorOptions)]
 SECTIONS = {**{n: _FINGER_KEYS for n in FINGER_NAMES}, "object": _OBJECT_KEYS,
             "control": ["f_d"], "model": ["alpha", "gravity"], "integrator": _INTEGRATOR_KEYS}
 TOP_LEVEL = ["fingers", "t_end"]
+# --- initial grasp (issue 7): [grasp] keys, resolved by ik.resolve_grasp -----------------------
+GRASP_KEYS = ["x", "R", "rotvec", "index", "middle", "thumb", "delta_r"]
+SECTIONS["grasp"] = GRASP_KEYS
+# --- end initial grasp -------------------------------------------------------------------------
 
 
 def all_keys() -> list[str]:
@@ -374,13 +417,19 @@ def from_dict(data: dict | None = None, overrides: dict[str, Any] | None = None)
                 integ[k] = v
             else:
                 integ[k] = _number(key, values[key])
-    return Params(
+    params = Params(
         fingers=fingers, hand=tuple(finger(n) for n in names), object=obj,
         f_d=_number("control.f_d", values["control.f_d"]),
         alpha=_number("model.alpha", values["model.alpha"]),
         gravity=_vector("model.gravity", values["model.gravity"], 3),
         t_end=_number("t_end", values.get("t_end", 5.0)),
         integrator=IntegratorOptions(**integ), notes=tuple(notes))
+    # --- initial grasp (issue 7): joint angles by inverse kinematics when grasp.* is given ---
+    grasp_user = {k: v for k, v in user.items() if k.startswith("grasp.")}
+    if grasp_user:
+        from .ik import resolve_grasp
+        params = resolve_grasp(params, grasp_user)
+    return params
 
 
 def load_toml(path: str | Path) -> dict:
@@ -420,5 +469,6 @@ def pack(params: Params, manifest: dict) -> np.ndarray:
     return p
 
 
-__all__ = ["Params", "FingerParams", "ObjectParams", "IntegratorOptions", "from_dict",
+__all__ = ["Params", "FingerParams", "ObjectParams", "IntegratorOptions", "GraspParams",
+           "GraspFinger", "from_dict",
            "load_toml", "table1", "pack", "replace", "box_inertia"]

@@ -1,0 +1,277 @@
+"""Initial grasps by inverse kinematics (DESIGN.md §9).
+
+A grasp is the object pose (x, R), each finger's contact coordinates on its face and its
+penetration Δr_j. Inverting (6) and (11) gives the fingertip centre each finger must reach,
+
+    x_0j = x + R ℓ_j,   ℓ_j[normal] = s_j (a_j + r_j − Δr_j),   ℓ_j[tangents] = contact coords,
+
+with the face's outward normal axis and sign s_j (index: +r_X, a = D_i; middle: +r_Y, a = W_m;
+thumb: −r_Y, a = W_t) and its tangential axes (index: Y, Z; middle and thumb: X, Z). The
+fingers are redundant (thumb 5 joints, the others 4, for a 3-D target), so the joint angles
+solve
+
+    min |q_j − q_ref,j|²  subject to  x_0j(q_j) = target_j,
+
+q_ref being the configured posture (Table I's by default), by a sequential-quadratic step on
+the linearised constraint: δq = J⁺e + (I − J⁺J)(q_ref − q), with J = J_0j and x_0j from the
+compiled `kinematics` function (no kinematics are typed here). At the solution the nullspace
+part vanishes, which is the first-order optimality condition of the problem.
+
+`grasp.*` configuration keys (see docs/README-sweep.md) are turned into joint angles by
+`resolve_grasp`, which `params.from_dict` calls whenever a grasp key is given.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from .errors import ConfigError, InitialStateError, UnreachableGraspError
+from .model import Model, load
+
+# Convergence: |x_0j − target| ≤ TOL_X [m] and |(I − J⁺J)(q_ref − q)| ≤ TOL_Q [rad].
+TOL_X = 1e-13
+TOL_Q = 1e-11
+MAX_ITER = 200
+MAX_STEP = 0.25  # [rad] largest joint change per iteration (keeps far starts on track)
+
+
+@dataclass(frozen=True)
+class Face:
+    """Where finger j touches the box: the face's outward normal (object axis and sign), the
+    ObjectParams attribute holding its distance from the centre, and its tangential axes."""
+
+    finger: str
+    normal: int
+    sign: float
+    distance: str
+    tangents: tuple[int, int]
+
+    @property
+    def coord_names(self) -> tuple[str, str]:
+        """Output names of the contact coordinates (11), e.g. ("Y_index", "Z_index")."""
+        return tuple(f"{'XYZ'[a]}_{self.finger}" for a in self.tangents)  # type: ignore
+
+
+FACES = {
+    "index": Face("index", 0, 1.0, "D_i", (1, 2)),
+    "middle": Face("middle", 1, 1.0, "W_m", (0, 2)),
+    "thumb": Face("thumb", 1, -1.0, "W_t", (0, 2)),
+}
+
+
+def tip_target(face: Face, x: np.ndarray, R: np.ndarray, distance: float, r: float,
+               coords: np.ndarray, delta_r: float) -> np.ndarray:
+    """The fingertip centre x_0j that realises a contact: (6) and (11) solved for x_0j."""
+    local = np.zeros(3)
+    local[face.normal] = face.sign * (distance + r - delta_r)
+    local[list(face.tangents)] = coords
+    return np.asarray(x, float) + np.asarray(R, float) @ local
+
+
+def _step(J: np.ndarray, e: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, float]:
+    """One step δq = J⁺e + (I − J⁺J) d (d = q_ref − q) and the size of the nullspace part.
+
+    Near a singular J (the finger stretched out) the task part is damped, so that a target
+    out of reach makes the finger point at it instead of diverging."""
+    U, s, Vt = np.linalg.svd(J, full_matrices=False)
+    lam2 = 0.0 if s.min() > 1e-4 else 1e-8
+    dq_task = Vt.T @ (s / (s * s + lam2) * (U.T @ e))
+    null = d - Vt.T @ (Vt @ d)
+    dq = dq_task + null
+    big = np.abs(dq).max()
+    if big > MAX_STEP:
+        dq *= MAX_STEP / big
+    return dq, float(np.linalg.norm(null))
+
+
+@dataclass(frozen=True)
+class IKSolution:
+    q: dict[str, np.ndarray]
+    residual: dict[str, float]   # |x_0j(q) − target| [m]
+    optimality: dict[str, float]  # |(I − J⁺J)(q_ref − q)| [rad]
+    iterations: int
+
+
+def _template(model: Model) -> np.ndarray:
+    x = np.zeros(model.nx)
+    x[model.state["object.quat"].slice] = (1.0, 0.0, 0.0, 0.0)
+    return x
+
+
+def solve(model: Model, p: np.ndarray, targets: dict[str, np.ndarray],
+          q_ref: dict[str, np.ndarray], q_start: dict[str, np.ndarray] | None = None, *,
+          max_iter: int = MAX_ITER) -> IKSolution:
+    """Joint angles with x_0j(q_j) = targets[j], closest to q_ref (from q_start, default q_ref).
+
+    All fingers iterate together (one call of the compiled kinematics per iteration). Raises
+    UnreachableGraspError naming the finger and its residual if a target is not reached."""
+    fingers = list(targets)
+    q = {f: np.array((q_start or q_ref)[f], dtype=float) for f in fingers}
+    x = _template(model)
+    res: dict[str, float] = {}
+    opt: dict[str, float] = {}
+    for it in range(max_iter + 1):
+        for f in fingers:
+            x[model.state[f"{f}.q"].slice] = q[f]
+        kin = model.kinematics(x, p)
+        steps = {}
+        for f in fingers:
+            e = np.asarray(targets[f], float) - kin[f"x0_{f}"].ravel()
+            steps[f], opt[f] = _step(kin[f"J0_{f}"], e, np.asarray(q_ref[f], float) - q[f])
+            res[f] = float(np.linalg.norm(e))
+        if all(res[f] <= TOL_X and opt[f] <= TOL_Q for f in fingers) or it == max_iter:
+            break
+        for f in fingers:
+            q[f] = q[f] + steps[f]
+    missed = [f for f in fingers if res[f] > 10 * TOL_X]
+    if missed:
+        raise UnreachableGraspError("grasp unreachable: " + "; ".join(
+            _unreachable(model, p, kin, f, np.asarray(targets[f], float), res[f])
+            for f in missed))
+    return IKSolution(q=q, residual=res, optimality=opt, iterations=it)
+
+
+def _unreachable(model: Model, p: np.ndarray, kin: dict, f: str, target: np.ndarray,
+                 residual: float) -> str:
+    root = kin[f"points_{f}"][:, 0]
+    reach = float(np.sum(np.asarray(p)[_param_slice(model, f"{f}.l")]))
+    dist = float(np.linalg.norm(target - root))
+    why = (f"the target is {dist * 1e3:.4g} mm from its root, the finger reaches "
+           f"{reach * 1e3:.4g} mm" if dist > reach else "no joint angles found")
+    return (f"{f}: fingertip centre misses its target by {residual * 1e3:.4g} mm "
+            f"(target {np.array2string(target * 1e3, precision=3)} mm; {why})")
+
+
+def _param_slice(model: Model, name: str) -> slice:
+    for b in model.manifest["parameters"]["layout"]:
+        if b["name"] == name:
+            return slice(b["offset"], b["offset"] + b["size"])
+    raise KeyError(name)
+
+
+# ---------------------------------------------------------------------------------------------
+# Grasps in configurations (the `grasp.*` keys)
+
+def current_grasp(params: Any) -> dict[str, Any]:
+    """The grasp realised by the configured joint angles and object pose (velocities zero):
+    {"x", "R", "<finger>": (u, v) contact coordinates, "delta_r": {finger: Δr}}."""
+    from .params import pack
+    from .state import config_state
+    model = load(params.model_name)
+    p = pack(params, model.manifest)
+    y = model.outputs_of(config_state(model, params), p)
+    out: dict[str, Any] = {"x": np.array(params.object.x0), "R": np.array(params.object.R0),
+                           "delta_r": {}}
+    for f in model.fingers:
+        out[f] = np.array([y[model.outputs[n].offset] for n in FACES[f].coord_names])
+        out["delta_r"][f] = float(y[model.outputs[f"delta_r_{f}"].offset])
+    return out
+
+
+def _delta_r(value: Any, fingers: list[str], notes: list[str]) -> dict[str, float]:
+    from .params import _fmt, _number
+    key = "grasp.delta_r"
+    if not isinstance(value, (list, tuple, np.ndarray)):
+        v = _number(key, value)
+        return {f: v for f in fingers}
+    if len(value) == 3:
+        vals = dict(zip(("index", "middle", "thumb"), value))
+        if "index" not in fingers:
+            notes.append("two fingers: ignored grasp.delta_r[0] (index)")
+    elif len(value) == 2 and fingers == ["middle", "thumb"]:
+        vals = dict(zip(fingers, value))
+    else:
+        raise ConfigError(f"{key} = {_fmt(value)}: expected one number (every finger) or "
+                          f"{len(fingers)} numbers ({', '.join(fingers)})"
+                          + ("" if len(fingers) == 3 else " or 3 (index, middle, thumb)"))
+    return {f: _number(f"{key}[{f}]", vals[f]) for f in fingers}
+
+
+def parse_grasp(user: dict[str, Any], params: Any, notes: list[str]) -> dict[str, Any]:
+    """The requested grasp: user `grasp.*` values over the current grasp's (DESIGN.md §9)."""
+    from .params import _matrix, _vector
+    model = load(params.model_name)
+    fingers = list(model.fingers)
+    g = current_grasp(params)
+    if "grasp.R" in user and "grasp.rotvec" in user:
+        raise ConfigError("grasp.R and grasp.rotvec both given: give one orientation")
+    if "grasp.x" in user:
+        g["x"] = np.array(_vector("grasp.x", user["grasp.x"], 3))
+    if "grasp.R" in user:
+        R = np.array(_matrix("grasp.R", user["grasp.R"], 3))
+        if not (np.allclose(R.T @ R, np.eye(3), atol=1e-9) and np.linalg.det(R) > 0):
+            raise ConfigError(f"grasp.R = {user['grasp.R']!r}: must be a rotation matrix "
+                              "(orthonormal, det +1)")
+        g["R"] = R
+    if "grasp.rotvec" in user:
+        g["R"] = Rotation.from_rotvec(_vector("grasp.rotvec", user["grasp.rotvec"], 3)).as_matrix()
+    for f in ("index", "middle", "thumb"):
+        key = f"grasp.{f}"
+        if key in user:
+            coords = np.array(_vector(key, user[key], 2))
+            if f in fingers:
+                g[f] = coords
+            else:
+                notes.append(f"two fingers: ignored {key}")
+    if "grasp.delta_r" in user:
+        g["delta_r"] = _delta_r(user["grasp.delta_r"], fingers, notes)
+    return g
+
+
+def resolve_grasp(params: Any, user: dict[str, Any]) -> Any:
+    """Params whose initial joint angles realise the `grasp.*` request `user` by IK.
+
+    The configured q0 of each finger is the reference posture; the object's x0 and R0 become
+    the grasp's pose. Raises UnreachableGraspError or InitialStateError (a contact off its
+    face, Δr outside (0, r)) naming the finger."""
+    from .params import GraspFinger, GraspParams, pack
+    from .state import check_validity, config_state
+    notes = list(params.notes)
+    g = parse_grasp(user, params, notes)
+    model = load(params.model_name)
+    p = pack(params, model.manifest)
+    targets = {f.name: tip_target(FACES[f.name], g["x"], g["R"],
+                                  getattr(params.object, FACES[f.name].distance), f.r,
+                                  g[f.name], g["delta_r"][f.name]) for f in params.hand}
+    q_ref = {f.name: np.array(f.q0) for f in params.hand}
+    sol = solve(model, p, targets, q_ref)
+    R = tuple(tuple(float(v) for v in row) for row in g["R"])
+    hand = tuple(replace(f, q0=tuple(float(v) for v in sol.q[f.name])) for f in params.hand)
+    obj = replace(params.object, x0=tuple(float(v) for v in g["x"]), R0=R)
+    grasp = GraspParams(
+        x=obj.x0, R=R,
+        fingers=tuple(GraspFinger(name=f.name, coords=tuple(float(v) for v in g[f.name]),
+                                  delta_r=float(g["delta_r"][f.name]),
+                                  q_ref=f.q0, residual=sol.residual[f.name])
+                      for f in params.hand))
+    worst = max(sol.residual.values())
+    notes.append(f"initial joint angles from inverse kinematics of the grasp (closest to the "
+                 f"configured q0; fingertip residual <= {worst:.1e} m, {sol.iterations} "
+                 "iterations)")
+    out = replace(params, hand=hand, object=obj, grasp=grasp, notes=tuple(notes))
+    try:
+        check_validity(model, config_state(model, out), p)
+    except InitialStateError as exc:
+        raise InitialStateError(f"grasp: {exc}") from None
+    return out
+
+
+def grasp_params(params: Any, **grasp: Any) -> Any:
+    """params with an initial grasp, e.g. grasp_params(P, x=[...], index=[Y, Z],
+    delta_r=3e-4) (the keys of the [grasp] section)."""
+    return params.with_values(**{f"grasp.{k}": v for k, v in grasp.items()})
+
+
+def grasp_state(params: Any, **grasp: Any) -> np.ndarray:
+    """The consistent initial state vector of `params` with the grasp `grasp` (see
+    grasp_params); velocities from params, made consistent with the rolling constraints."""
+    from .state import initial_state
+    P = grasp_params(params, **grasp) if grasp else params
+    return initial_state(load(P.model_name), P).x
+
+
+__all__ = ["FACES", "Face", "IKSolution", "current_grasp", "grasp_params", "grasp_state",
+           "resolve_grasp", "solve", "tip_target"]
