@@ -1,0 +1,281 @@
+"""Fig. 5: the hand and the box drawn from a result folder — an animation and a still.
+
+The scene is projected orthographically by a fixed `Camera` and drawn in 2-D with
+matplotlib (Agg, no pyplot), depth-sorted by the painter's algorithm: the box's visible faces
+(its 8 corners from x, R and the face distances D_i, d, W_m, W_t, h), each finger's three
+links as segments between the joint origins of `model.kinematics` (`points_<finger>`), and
+each fingertip as the silhouette of a hemisphere of radius r centred at x_0j, its dome along
+link 3. The animation is a GIF (Pillow), and also an MP4 where ffmpeg is installed; the
+still shows the initial and final poses side by side from the same viewpoint.
+Only the result folder is read: trajectory.h5 holds the parameters of the run.
+"""
+from __future__ import annotations
+
+import math
+import shutil
+import subprocess
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.patches import Polygon
+from scipy.spatial import ConvexHull
+
+from .errors import ConfigError
+from .results import atomic_write
+
+GIF = "fig5_animation.gif"
+MP4 = "fig5_animation.mp4"
+STILL = "fig5_poses.png"
+MAX_FRAMES = 100
+COLORS = {"index": "#1f5fbf", "middle": "#1e9e3a", "thumb": "#c8281e"}
+TIP_COLORS = {"index": "#6fa0f0", "middle": "#70d688", "thumb": "#f07a6e"}
+BOX_COLOR = "#e0b060"
+BOX_EDGE = "#6b4a10"
+SIZE_PX = (480, 560)
+DPI = 80
+
+# Box faces as corner indices (corner i has local X = D_i if i & 1 else −d, Y = W_m if
+# i & 2 else −W_t, Z = h/2 if i & 4 else −h/2), each with its outward normal, object frame.
+FACES = (((1, 3, 7, 5), (1, 0, 0)), ((0, 4, 6, 2), (-1, 0, 0)), ((2, 6, 7, 3), (0, 1, 0)),
+         ((0, 1, 5, 4), (0, -1, 0)), ((4, 5, 7, 6), (0, 0, 1)), ((0, 2, 3, 1), (0, 0, -1)))
+
+
+@dataclass(frozen=True)
+class Camera:
+    """Orthographic view from azimuth/elevation (degrees; azimuth from +X towards +Y)."""
+
+    azimuth: float = -35.0
+    elevation: float = 22.0
+
+    def basis(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(right, up, towards-camera) unit vectors in world coordinates."""
+        az, el = math.radians(self.azimuth), math.radians(self.elevation)
+        d = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
+        u = np.array([-math.sin(az), math.cos(az), 0.0])
+        return u, np.cross(d, u), d
+
+    def project(self, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Screen coordinates (N × 2, metres) and depth (N, larger = nearer the camera)."""
+        u, v, d = self.basis()
+        pts = np.atleast_2d(np.asarray(pts, dtype=float))
+        return np.stack([pts @ u, pts @ v], axis=1), pts @ d
+
+
+def box_corners(x: np.ndarray, R: np.ndarray, obj: Any) -> np.ndarray:
+    """The box's 8 corners in world coordinates (see FACES for their order)."""
+    local = np.array([[obj.D_i if i & 1 else -obj.d, obj.W_m if i & 2 else -obj.W_t,
+                       obj.h / 2 if i & 4 else -obj.h / 2] for i in range(8)])
+    return np.asarray(x, float) + local @ np.asarray(R, float).T
+
+
+def hemisphere_outline(centre: np.ndarray, axis: np.ndarray, r: float, camera: Camera,
+                       n: int = 24) -> np.ndarray:
+    """Screen polygon of a hemisphere (centre, dome towards `axis`): the convex hull of
+    points sampled on its dome and rim (a hemisphere is convex, so is its projection)."""
+    a = np.asarray(axis, float)
+    a = a / np.linalg.norm(a)
+    e1 = np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(a, e1)
+    th = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    pts = []
+    for ph in np.linspace(0, np.pi / 2, 7):
+        ring = np.cos(ph) * (np.outer(np.cos(th), e1) + np.outer(np.sin(th), e2)) + np.sin(ph) * a
+        pts.append(ring)
+    pts = np.asarray(centre, float) + r * np.concatenate(pts)
+    xy, _ = camera.project(pts)
+    return xy[ConvexHull(xy).vertices]
+
+
+@dataclass
+class Pose:
+    """What one frame draws, in world coordinates."""
+
+    t: float
+    corners: np.ndarray                       # 8 × 3
+    links: dict[str, np.ndarray]              # finger → 4 × 3 (root, joint 2, joint 3, x_0j)
+    radius: dict[str, float]
+    normals: dict[str, np.ndarray]            # finger → outward normal of its face (world)
+
+
+def poses(res: Any, indices: list[int]) -> list[Pose]:
+    """The poses at the given sample indices, from the trajectory and the generated
+    kinematics (`points_<finger>`)."""
+    from .params import pack
+    model, params = res.model, res.params
+    p = pack(params, model.manifest)
+    X = res.x
+    Rs = res.rotation()
+    xs = res.state("object.x")
+    faces = {f["name"]: f["face"] for f in model.manifest["fingers"]}
+    local_n = {name: face["sign"] * np.eye(3)["XYZ".index(face["normal"])]
+               for name, face in faces.items()}
+    out = []
+    for k in indices:
+        kin = model.kinematics(X[k], p)
+        links = {f: np.asarray(kin[f"points_{f}"]).T.copy() for f in model.fingers}
+        out.append(Pose(float(res.t[k]), box_corners(xs[k], Rs[k], params.object), links,
+                        {f.name: f.r for f in params.hand},
+                        {f: Rs[k] @ local_n[f] for f in model.fingers}))
+    return out
+
+
+class Scene:
+    """One axes drawing poses from a fixed camera; `draw(pose)` updates its artists."""
+
+    def __init__(self, ax, camera: Camera, fingers: list[str], limits: tuple, label: str = ""):
+        self.ax, self.camera, self.fingers = ax, camera, fingers
+        ax.set_aspect("equal")
+        ax.set_xlim(limits[0], limits[1])
+        ax.set_ylim(limits[2], limits[3])
+        ax.set_axis_off()
+        self.faces = [ax.add_patch(Polygon(np.zeros((4, 2)), closed=True, fc=BOX_COLOR,
+                                           ec=BOX_EDGE, lw=1.2)) for _ in FACES]
+        self.links = {f: ax.plot([], [], "-o", color=COLORS[f], lw=4, ms=4,
+                                 solid_capstyle="round", label=f)[0] for f in fingers}
+        self.tips = {f: ax.add_patch(Polygon(np.zeros((3, 2)), closed=True, fc=TIP_COLORS[f],
+                                             ec=COLORS[f], lw=1.0)) for f in fingers}
+        self.text = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", fontsize=11,
+                            family="monospace")
+        self.label = label
+        ax.legend(handles=list(self.links.values()), loc="lower right", fontsize=8)
+
+    def draw(self, pose: Pose) -> None:
+        """Painter's order: fingers touching a hidden face, then the box's visible faces,
+        then fingers touching a visible face; fingers among themselves by depth."""
+        cam = self.camera
+        _, _, towards = cam.basis()
+        xy, _ = cam.project(pose.corners)
+        centre = pose.corners.mean(axis=0)
+        for patch, (idx, _normal) in zip(self.faces, FACES):
+            face_c = pose.corners[list(idx)].mean(axis=0)
+            patch.set_xy(xy[list(idx)])
+            patch.set_visible(float((face_c - centre) @ towards) > 0)
+            patch.set_zorder(10)
+        for f in self.fingers:
+            pts = pose.links[f]
+            sxy, sd = cam.project(pts)
+            front = float(pose.normals[f] @ towards) > 0
+            z = (20 if front else 0) + 4 / (1 + math.exp(-100 * float(sd[3] - centre @ towards)))
+            self.links[f].set_data(sxy[:, 0], sxy[:, 1])
+            self.links[f].set_zorder(z)
+            self.tips[f].set_xy(hemisphere_outline(pts[3], pts[3] - pts[2], pose.radius[f], cam))
+            self.tips[f].set_zorder(z + 0.5)
+        self.text.set_text(f"{self.label}t = {pose.t:6.3f} s")
+
+    def pixel(self, point: np.ndarray, height: int) -> tuple[int, int]:
+        """(row, column) of a world point in the rendered image of `height` pixels."""
+        xy, _ = self.camera.project(point)
+        disp = self.ax.transData.transform(xy)[0]
+        return int(round(height - disp[1] - 0.5)), int(round(disp[0] - 0.5))
+
+
+def limits(ps: list[Pose], camera: Camera, margin: float = 0.012) -> tuple:
+    """Screen bounds covering every drawn point of every pose, with a margin [m]."""
+    pts = np.concatenate([np.concatenate([p.corners, *p.links.values()]) for p in ps])
+    xy, _ = camera.project(pts)
+    lo, hi = xy.min(axis=0) - margin, xy.max(axis=0) + margin
+    return lo[0], hi[0], lo[1], hi[1]
+
+
+def _figure(ncols: int = 1) -> Figure:
+    w, h = SIZE_PX
+    fig = Figure(figsize=(w * ncols / DPI, h / DPI), dpi=DPI)
+    FigureCanvasAgg(fig)
+    fig.subplots_adjust(left=0.01, right=0.99, bottom=0.01, top=0.99, wspace=0.02)
+    return fig
+
+
+def frame_indices(n: int, every: int | None = None, max_frames: int = MAX_FRAMES) -> list[int]:
+    """Every `every`-th sample (default: spaced so at most `max_frames`), always the last."""
+    if n <= 0:
+        return []
+    k = every if every else max(1, math.ceil((n - 1) / max(1, max_frames - 1)))
+    idx = list(range(0, n, k))
+    if idx[-1] != n - 1:
+        idx.append(n - 1)
+    return idx
+
+
+def render_frames(res: Any, indices: list[int], camera: Camera | None = None
+                  ) -> tuple[list[np.ndarray], "Scene", list[Pose]]:
+    """RGB images (H × W × 3, uint8) of the given samples; also the scene and poses drawn."""
+    camera = camera or Camera()
+    ps = poses(res, indices)
+    fig = _figure()
+    scene = Scene(fig.add_subplot(1, 1, 1), camera, res.model.fingers, limits(ps, camera))
+    frames = []
+    for pose in ps:
+        scene.draw(pose)
+        fig.canvas.draw()
+        frames.append(np.asarray(fig.canvas.buffer_rgba())[:, :, :3].copy())
+    return frames, scene, ps
+
+
+def still(res: Any, path: str | Path, camera: Camera | None = None) -> tuple[Path, list]:
+    """The initial and final poses side by side, one camera and one scale."""
+    camera = camera or Camera()
+    ps = poses(res, [0, len(res.t) - 1])
+    lim = limits(ps, camera)
+    fig = _figure(2)
+    scenes = []
+    for i, (pose, label) in enumerate(zip(ps, ("initial  ", "final  "))):
+        sc = Scene(fig.add_subplot(1, 2, i + 1), camera, res.model.fingers, lim, label)
+        sc.draw(pose)
+        scenes.append(sc)
+    out = atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=DPI))
+    return out, scenes
+
+
+def write_gif(frames: list[np.ndarray], path: str | Path, fps: float) -> Path:
+    from PIL import Image
+    # A 64-colour palette per frame keeps a 100-frame GIF to a few hundred kB.
+    imgs = [Image.fromarray(f).quantize(colors=64, method=Image.Quantize.MEDIANCUT)
+            for f in frames]
+    duration = max(20, int(round(1000 / fps)))
+    return atomic_write(path, lambda tmp: imgs[0].save(
+        tmp, format="GIF", save_all=True, append_images=imgs[1:], duration=duration, loop=0))
+
+
+def write_mp4(frames: list[np.ndarray], path: str | Path, fps: float, ffmpeg: str) -> Path:
+    """H.264 MP4 by piping raw RGB frames to ffmpeg (frame sizes are even)."""
+    h, w, _ = frames[0].shape
+
+    def writer(tmp: Path) -> None:
+        cmd = [ffmpeg, "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24",
+               "-s", f"{w}x{h}", "-r", f"{fps:g}", "-i", "-", "-an", "-pix_fmt", "yuv420p",
+               "-vcodec", "libx264", "-f", "mp4", str(tmp)]
+        proc = subprocess.run(cmd, input=b"".join(f.tobytes() for f in frames),
+                              capture_output=True)
+        if proc.returncode != 0:
+            raise RuntimeError(f"ffmpeg failed: {proc.stderr.decode(errors='replace')[:500]}")
+    return atomic_write(path, writer)
+
+
+def animate(folder: str | Path, fps: float = 20.0, every: int | None = None,
+            camera: Camera | None = None, mp4: bool | None = None) -> dict:
+    """Write Fig. 5 for a result folder: GIF (+ MP4 if ffmpeg), and the still. Returns
+    {"gif", "mp4" (or None), "still", "frames", "indices"}."""
+    from .results import load
+    if not fps > 0 or not math.isfinite(fps):
+        raise ConfigError(f"--fps = {fps!r}: must be a positive number")
+    if every is not None and every < 1:
+        raise ConfigError(f"--every = {every!r}: must be >= 1")
+    folder = Path(folder)
+    res = load(folder)
+    if len(res.t) == 0:
+        raise ConfigError(f"{str(folder)!r}: the trajectory has no samples to draw")
+    camera = camera or Camera()
+    idx = frame_indices(len(res.t), every)
+    frames, _, _ = render_frames(res, idx, camera)
+    out = {"gif": write_gif(frames, folder / GIF, fps), "mp4": None, "frames": len(frames),
+           "indices": idx}
+    ffmpeg = shutil.which("ffmpeg") if mp4 is None or mp4 else None
+    if ffmpeg:
+        out["mp4"] = write_mp4(frames, folder / MP4, fps, ffmpeg)
+    out["still"] = still(res, folder / STILL, camera)[0]
+    return out
