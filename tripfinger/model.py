@@ -28,7 +28,7 @@ from .errors import CompileError
 PACKAGE_DIR = Path(__file__).resolve().parent
 MODELS = ("three_finger", "two_finger")
 CFLAGS = ("-O2", "-fPIC", "-shared", "-fno-fast-math")
-JAC_CFLAGS = ("-O1", "-fPIC", "-shared", "-fno-fast-math")
+JAC_CFLAGS = ("-O0", "-fPIC", "-shared", "-fno-fast-math")
 
 
 def generated_dir() -> Path:
