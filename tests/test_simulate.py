@@ -213,3 +213,35 @@ def test_initial_velocity_made_consistent(model3, table1):
     A = model3.kinematics(x, p)["A"]
     assert np.abs(A @ x[velocity_indices(model3)]).max() < 1e-12
     assert "made consistent" in r.initial
+
+
+def test_contact_loss_is_located_and_named(table1):
+    """The run stops at the violation's time with the finger named; Δr there is zero to the
+    integrator's tolerance (dense output error ~ atol) and the samples before are kept."""
+    r = simulate(_undamped(table1), t_end=0.2)
+    assert r.status == "contact_lost"
+    assert r.event["finger"] == "middle" and "middle" in r.message
+    assert abs(r["delta_r_middle"][-1]) < 1e3 * r.params.integrator.atol
+    assert r.t[-1] == r.event["t"] and (r["delta_r_middle"][:-1] > 0).all()
+    assert len(r.t) == int(r.t[-2] / 1e-3 + 0.5) + 2
+
+
+def test_inconsistent_initial_state_fails_the_certificate(model3, table1):
+    """A state whose velocities break A v = 0 (passed in directly, not projected) is caught
+    by the certificate's constraint-residual check at the first sample."""
+    from tripfinger.state import initial_state
+    x = initial_state(model3, table1).x
+    x[model3.state["object.w"].slice] = (0.0, 0.0, 1.0)
+    r = simulate(table1, t_end=0.1, x0=x)
+    assert r.status == "certificate_failed" and "constraint residual" in r.message
+    assert len(r.t) == 1
+
+
+def test_certificate_violation_detection_units():
+    from tripfinger import certificate as cert
+    E = np.array([1.0, 0.9, 0.8, 0.85])
+    D = np.array([0.0, 0.1, 0.2, 0.2])
+    Av = np.zeros((4, 6))
+    i, what = cert.first_violation(E, D, Av, 1.0, 1e-6, 1e-6)
+    assert i == 3 and "balance" in what
+    assert cert.first_violation(E[:3], D[:3], Av[:3], 1.0, 1e-6, 1e-6) is None
