@@ -69,8 +69,8 @@ def settled_state(params: Params, t_end: float = SETTLE_T,
                   threshold: float = SETTLED_SPEED) -> np.ndarray:
     """The end state of a `t_end` run from `params`' initial state; checks |v| < threshold.
 
-    The `dissipated` integral is reset to 0, so the state can start a new certified run
-    (the certificate's balance assumes ∫dissipation = 0 at t = 0).
+    The `dissipated` integral is reset to 0, so the spin run's ∫dissipation counts from its
+    own start.
     """
     res = simulate(params, t_end=t_end)
     if res.status != "success":
@@ -128,7 +128,7 @@ def spin_start(model: Model, params: Params, x: np.ndarray, omega0: float) -> Sp
 
 
 def spin_angle(result: Result, p: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """θ̇(t) = (R w)·n(t) and θ(t) = ∫₀ᵗ θ̇ dt (cumulative trapezoid), unwrapped by construction."""
+    """θ̇ = (R w)·n(t) and θ(t) = ∫₀ᵗ θ̇ dt (cumulative trapezoid), unwrapped by construction."""
     model = result.model
     p = pack(result.params, model.manifest) if p is None else p
     n = opposition_axes(model, result.x, p)
