@@ -7,7 +7,7 @@ the same accessors (`.t`, `r["f_index"]`, `.state(...)`, `.output(...)`, `.names
 trajectory.h5 holds one dataset per state block and per output block, named as in the
 model's manifest (`index.q`, `object.x`, `E`, `f_index`, `Delta_N_thumb`, ...), each with
 attributes `kind` ("state" | "output"), `offset` and `size` (its columns in x or y), plus `t`.
-File attributes: `params` (JSON of `Params.to_dict()`), `versions` (JSON), `manifest_hash`,
+File attributes: `params` (JSON of `Params.to_dict()`), `notes`, `versions` (JSON), `manifest_hash`,
 `model`, `command`, `status`, `message`, `event`, `certificate`, `stats` (JSON).
 Every file lands by `atomic_write`: a temporary file in the same folder, then `os.replace`,
 so an interrupted write never leaves a truncated file behind.
@@ -164,6 +164,7 @@ def write_trajectory(res: Any, path: str | Path, command: str | None = None) -> 
     attrs = {
         "format": FORMAT,
         "params": json.dumps(_jsonable(res.params.to_dict())),
+        "notes": json.dumps(list(res.params.notes)),
         "versions": json.dumps(versions(model.manifest)),
         "manifest_hash": res.manifest_hash,
         "model": res.model_name,
@@ -254,8 +255,11 @@ class Loaded:
     def params(self):
         """The Params that were run (rebuilt from the stored JSON)."""
         if self._params is None:
+            from dataclasses import replace
+
             from .params import from_dict
-            self._params = from_dict(self.params_dict)
+            notes = tuple(json.loads(self.attrs.get("notes", "[]")))
+            self._params = replace(from_dict(self.params_dict), notes=notes)
         return self._params
 
     @property
