@@ -1,0 +1,168 @@
+"""`tripfinger animate`: Fig. 5 from a result folder — frame count, and the box and the
+fingertips drawn where the trajectory puts them (the geometry is rebuilt here from the
+stored state and outputs, not from the animation's own code)."""
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from tripfinger import animate, cli, results
+
+T_END = 1.0
+EVERY = 50
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    """A 1 s Table I run with the far (−X) face moved out to d = 25 mm: the drawn box must
+    follow the parameters stored in the folder, not Table I's."""
+    out = tmp_path_factory.mktemp("anim") / "run"
+    rc = cli.main(["simulate", "--t-end", str(T_END), "--set", "object.d=0.025", "--out",
+                   str(out), "-q"])
+    assert rc == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def animated(run_dir):
+    rc = cli.main(["animate", str(run_dir), "--every", str(EVERY), "-q"])
+    assert rc == 0
+    return run_dir
+
+
+def _R(q: np.ndarray) -> np.ndarray:
+    w, x, y, z = q / np.linalg.norm(q)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def _expected(res, k: int) -> dict:
+    """Box corners and fingertip centres at sample k from the state and the contact outputs:
+    x_0j = x + R·(offset in the object frame), with (DESIGN.md §3)
+    index (D_i + r − Δr_i, Y_i, Z_i), middle (X_m, W_m + r − Δr_m, Z_m),
+    thumb (X_t, −(W_t + r − Δr_t), Z_t)."""
+    o = res.params.object
+    x = res.state("object.x")[k]
+    R = _R(res.state("object.quat")[k])
+    out = {"corners": {}, "tips": {}}
+    for sx, X in ((-1, -o.d), (1, o.D_i)):
+        for sy, Y in ((-1, -o.W_t), (1, o.W_m)):
+            for sz, Z in ((-1, -o.h / 2), (1, o.h / 2)):
+                out["corners"][(sx, sy, sz)] = x + R @ np.array([X, Y, Z])
+    r = {f.name: f.r for f in res.params.hand}
+    g = lambda n: float(res.output(n)[k])  # noqa: E731
+    local = {
+        "index": [o.D_i + r["index"] - g("delta_r_index"), g("Y_index"), g("Z_index")],
+        "middle": [g("X_middle"), o.W_m + r["middle"] - g("delta_r_middle"), g("Z_middle")],
+        "thumb": [g("X_thumb"), -(o.W_t + r["thumb"] - g("delta_r_thumb")), g("Z_thumb")],
+    }
+    out["tips"] = {f: x + R @ np.array(v) for f, v in local.items()}
+    out["normals"] = {"index": R[:, 0], "middle": R[:, 1], "thumb": -R[:, 1]}
+    return out
+
+
+def test_writes_the_animation_and_the_still(animated):
+    res = results.load(animated)
+    n = len(res.t)
+    assert n == round(T_END / 1e-3) + 1
+    expected_frames = len(range(0, n, EVERY)) + (0 if (n - 1) % EVERY == 0 else 1)
+    with Image.open(animated / animate.GIF) as gif:
+        assert gif.n_frames == expected_frames == 21
+        assert gif.info["duration"] == 50  # 20 fps
+        size = gif.size
+    with Image.open(animated / animate.STILL) as still:
+        assert still.format == "PNG"
+        assert still.size[0] == 2 * size[0] and still.size[1] == size[1]  # two poses, one scale
+    assert not list(animated.glob(".*"))
+
+
+def test_default_frame_count_is_bounded(run_dir, tmp_path):
+    folder = tmp_path / "copy"
+    folder.mkdir()
+    shutil.copy(run_dir / "trajectory.h5", folder)  # animate needs the trajectory only
+    assert cli.main(["animate", str(folder), "-q"]) == 0
+    with Image.open(folder / animate.GIF) as gif:
+        assert 50 <= gif.n_frames <= 100
+
+
+@pytest.mark.parametrize("k", [0, 500, 1000])
+def test_box_and_tips_are_drawn_where_the_trajectory_puts_them(run_dir, k):
+    res = results.load(run_dir)
+    exp = _expected(res, k)
+    frames, scene, ps = animate.render_frames(res, [k])
+    cam = scene.camera
+    pose = ps[0]
+    # the box: every corner, d = 25 mm from the stored parameters (Table I has 17.5 mm)
+    assert res.params.object.d == 0.025
+    for i, c in enumerate(pose.corners):
+        key = (1 if i & 1 else -1, 1 if i & 2 else -1, 1 if i & 4 else -1)
+        np.testing.assert_allclose(c, exp["corners"][key], rtol=0, atol=1e-12)
+    drawn = [p for p in scene.faces if p.get_visible()]
+    assert len(drawn) == 3  # a box seen from a general direction shows three faces
+    corner_xy, _ = cam.project(np.array(list(exp["corners"].values())))
+    for patch in drawn:
+        for v in patch.get_xy()[:4]:
+            assert np.min(np.linalg.norm(corner_xy - v, axis=1)) < 1e-12
+    # the fingertips: each link chain ends at the tip centre; the tip outline is a
+    # hemisphere of radius r around it (its silhouette reaches r from the centre)
+    for f, tip in exp["tips"].items():
+        (txy,), _ = cam.project(tip)
+        line = scene.links[f].get_xydata()
+        np.testing.assert_allclose(line[-1], txy, rtol=0, atol=1e-9)
+        outline = scene.tips[f].get_xy()
+        dist = np.linalg.norm(outline - txy, axis=1)
+        r = res.params.finger(f).r
+        assert dist.max() == pytest.approx(r, rel=1e-3) and dist.max() <= r * (1 + 1e-9)
+        np.testing.assert_allclose(line[0], cam.project(res.params.finger(f).root)[0][0],
+                                   atol=1e-12)
+
+
+def _rgb(hex_colour: str) -> np.ndarray:
+    return np.array([int(hex_colour[i:i + 2], 16) for i in (1, 3, 5)])
+
+
+def test_gif_pixels_show_the_box_and_the_tips(animated):
+    """In the GIF's first and last frames, the projected top-face centre has the box's
+    colour and the projected centre of every fingertip in front of the box has its tip
+    colour (fingers on faces turned away from the camera are hidden by the box)."""
+    res = results.load(animated)
+    n = len(res.t)
+    idx = animate.frame_indices(n, EVERY)
+    _, scene, _ = animate.render_frames(res, idx)  # the GIF's frames, so the GIF's scale
+    _, _, towards = scene.camera.basis()
+    with Image.open(animated / animate.GIF) as gif:
+        for frame_no in (0, len(idx) - 1):
+            gif.seek(frame_no)
+            img = np.asarray(gif.convert("RGB")).astype(int)
+            exp = _expected(res, idx[frame_no])
+            top = np.mean([c for key, c in exp["corners"].items() if key[2] == 1], axis=0)
+            row, col = scene.pixel(top, img.shape[0])
+            assert np.abs(img[row, col] - _rgb(animate.BOX_COLOR)).max() <= 24
+            shown = [f for f in exp["tips"] if exp["normals"][f] @ towards > 0]
+            assert set(shown) == {"index", "thumb"}
+            for f in shown:
+                row, col = scene.pixel(exp["tips"][f], img.shape[0])
+                assert np.abs(img[row, col] - _rgb(animate.TIP_COLORS[f])).max() <= 24, f
+            # and a point well away from everything is background
+            assert (img[2, img.shape[1] - 3] >= 245).all()
+
+
+def test_bad_animate_input(tmp_path, capsys):
+    assert cli.main(["animate", str(tmp_path / "missing")]) == 2
+    assert cli.main(["animate", str(tmp_path)]) == 2  # a folder with no trajectory.h5
+    assert cli.main(["animate", str(tmp_path), "--fps", "0"]) == 2
+    assert cli.main(["animate", str(tmp_path), "--every", "0"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 4 and all(e.startswith("tripfinger: error:") for e in err)
+    assert "no such result folder" in err[0] and "trajectory.h5" in err[1]
+    assert "--fps" in err[2] and "--every" in err[3]
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.skipif(shutil.which("ffmpeg") is None, reason="ffmpeg not installed")
+def test_mp4_where_ffmpeg_exists(animated):
+    assert (animated / animate.MP4).stat().st_size > 1000
