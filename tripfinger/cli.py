@@ -94,8 +94,8 @@ def check_output(out: Path, overwrite: bool) -> None:
         with tempfile.TemporaryFile(dir=base):
             pass
     except OSError as exc:
-        raise ConfigError(f"--out {str(out)!r}: cannot be written ({exc.strerror or exc} "
-                          f"in {str(base)!r})") from None
+        raise ConfigError(f"--out {str(out)!r}: cannot be written (creating a file in "
+                          f"{str(base)!r} failed: {exc.strerror or exc})") from None
 
 
 def _make_dir(out: Path) -> None:
