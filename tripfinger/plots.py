@@ -16,6 +16,7 @@ from matplotlib.figure import Figure
 from .results import atomic_write
 
 DPI = 80
+LINESTYLES = ("-", "--", ":", "-.")
 FILES = {"fig6": "fig6_delta_D.png", "fig7": "fig7_velocity.png", "energy": "energy.png",
          "forces": "contact_forces.png"}
 
@@ -38,11 +39,13 @@ def _columns(a: np.ndarray) -> np.ndarray:
 
 def _panel(ax, t: np.ndarray, series: list[tuple[str, np.ndarray]], title: str, ylabel: str,
            log: bool = False) -> None:
-    for label, a in series:
+    multi = any(_columns(a).shape[1] > 1 for _, a in series)
+    for j, (label, a) in enumerate(series):
         a = _columns(a)
+        ls = LINESTYLES[j % len(LINESTYLES)] if multi else "-"  # one style per block
         for i in range(a.shape[1]):
             lab = label if a.shape[1] == 1 else f"{label}[{i + 1}]"
-            ax.plot(t, _positive(a[:, i]) if log else a[:, i], lw=1, label=lab)
+            ax.plot(t, _positive(a[:, i]) if log else a[:, i], lw=1, ls=ls, label=lab)
     if log:
         ax.set_yscale("log")
     ax.set_title(title, fontsize=9)
