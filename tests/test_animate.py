@@ -166,3 +166,39 @@ def test_bad_animate_input(tmp_path, capsys):
 @pytest.mark.skipif(shutil.which("ffmpeg") is None, reason="ffmpeg not installed")
 def test_mp4_where_ffmpeg_exists(animated):
     assert (animated / animate.MP4).stat().st_size > 1000
+
+
+def _fake_ffmpeg(folder, body: str) -> None:
+    exe = folder / "ffmpeg"
+    exe.write_text("#!/bin/sh\n" + body)
+    exe.chmod(0o755)
+
+
+def test_mp4_frames_are_piped_to_ffmpeg(run_dir, tmp_path, monkeypatch, capsys):
+    """A stand-in ffmpeg that counts the bytes it is sent and writes the count to its last
+    argument: every frame arrives, raw RGB at the GIF's size."""
+    _fake_ffmpeg(tmp_path, 'for a; do out="$a"; done\nwc -c | tr -d " \\n" > "$out"\n')
+    monkeypatch.setenv("PATH", f"{tmp_path}:/usr/bin:/bin")
+    folder = tmp_path / "run"
+    folder.mkdir()
+    shutil.copy(run_dir / "trajectory.h5", folder)
+    assert cli.main(["animate", str(folder), "--every", "250", "-q"]) == 0
+    with Image.open(folder / animate.GIF) as gif:
+        w, h = gif.size
+        n = gif.n_frames
+    assert n == 5  # samples 0, 250, 500, 750, 1000
+    assert (folder / animate.MP4).read_text() == str(n * w * h * 3)
+
+
+def test_broken_ffmpeg_leaves_the_gif(run_dir, tmp_path, monkeypatch, capsys):
+    _fake_ffmpeg(tmp_path, "cat > /dev/null\necho 'Unknown encoder libx264' >&2\nexit 1\n")
+    monkeypatch.setenv("PATH", f"{tmp_path}:/usr/bin:/bin")
+    folder = tmp_path / "run"
+    folder.mkdir()
+    shutil.copy(run_dir / "trajectory.h5", folder)
+    assert cli.main(["animate", str(folder), "--every", "500", "-q"]) == 0
+    err = capsys.readouterr().err
+    assert "no MP4" in err and "libx264" in err
+    assert (folder / animate.GIF).is_file() and not (folder / animate.MP4).exists()
+    assert sorted(p.name for p in folder.iterdir()) == [animate.GIF, animate.STILL,
+                                                        "trajectory.h5"]

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 from scipy.spatial import ConvexHull
@@ -127,7 +128,8 @@ def poses(res: Any, indices: list[int]) -> list[Pose]:
 class Scene:
     """One axes drawing poses from a fixed camera; `draw(pose)` updates its artists."""
 
-    def __init__(self, ax, camera: Camera, fingers: list[str], limits: tuple, label: str = ""):
+    def __init__(self, ax: Axes, camera: Camera, fingers: list[str], limits: tuple,
+                 label: str = "") -> None:
         self.ax, self.camera, self.fingers = ax, camera, fingers
         ax.set_aspect("equal")
         ax.set_xlim(limits[0], limits[1])
@@ -259,7 +261,7 @@ def write_mp4(frames: list[np.ndarray], path: str | Path, fps: float, ffmpeg: st
 def animate(folder: str | Path, fps: float = 20.0, every: int | None = None,
             camera: Camera | None = None, mp4: bool | None = None) -> dict:
     """Write Fig. 5 for a result folder: GIF (+ MP4 if ffmpeg), and the still. Returns
-    {"gif", "mp4" (or None), "still", "frames", "indices"}."""
+    {"gif", "mp4" (or None), "mp4_error" (or None), "still", "frames", "indices"}."""
     from .results import load
     if not fps > 0 or not math.isfinite(fps):
         raise ConfigError(f"--fps = {fps!r}: must be a positive number")
@@ -275,7 +277,11 @@ def animate(folder: str | Path, fps: float = 20.0, every: int | None = None,
     out = {"gif": write_gif(frames, folder / GIF, fps), "mp4": None, "frames": len(frames),
            "indices": idx}
     ffmpeg = shutil.which("ffmpeg") if mp4 is None or mp4 else None
+    out["mp4_error"] = None
     if ffmpeg:
-        out["mp4"] = write_mp4(frames, folder / MP4, fps, ffmpeg)
+        try:
+            out["mp4"] = write_mp4(frames, folder / MP4, fps, ffmpeg)
+        except (OSError, RuntimeError) as exc:  # the GIF stands; say why there is no MP4
+            out["mp4_error"] = " ".join(str(exc).split())
     out["still"] = still(res, folder / STILL, camera)[0]
     return out

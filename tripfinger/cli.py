@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import os
 import sys
 import tempfile
 import tomllib
@@ -60,7 +59,7 @@ def parse_set(items: list[str]) -> dict[str, Any]:
 
 
 def build_params(config: str | None, sets: list[str], t_end: float | None,
-                 fingers: int | None):
+                 fingers: int | None) -> Any:
     """Params from Table I < the config file < --set < --t-end / --fingers."""
     from .params import from_dict, load_toml
     data = load_toml(config) if config else None
@@ -108,7 +107,7 @@ def _make_dir(out: Path) -> None:
 class _Progress:
     """A tqdm bar of simulated time, only when stderr is a terminal."""
 
-    def __init__(self, t_end: float, enabled: bool):
+    def __init__(self, t_end: float, enabled: bool) -> None:
         self.bar = None
         if enabled:
             from tqdm import tqdm
@@ -125,7 +124,7 @@ class _Progress:
             self.bar.close()
 
 
-def human_summary(res, out: Path, files: list[Path]) -> str:
+def human_summary(res: Any, out: Path, files: list[Path]) -> str:
     """A few lines for the terminal: status, certificate, final state, files."""
     c = res.certificate
     lines = [f"{res.model_name}: {res.message}",
@@ -193,6 +192,9 @@ def cmd_animate(args: argparse.Namespace) -> int:
     if not folder.is_dir():
         raise ConfigError(f"{str(folder)!r}: no such result folder")
     out = animate(folder, fps=args.fps, every=args.every)
+    if out["mp4_error"]:
+        print(f"{PROG}: warning: no MP4 ({out['mp4_error']}); the GIF is written",
+              file=sys.stderr)
     if not args.quiet:
         names = [p.name for p in (out["gif"], out["mp4"], out["still"]) if p is not None]
         print(f"{folder}/: {out['frames']} frames; wrote " + " ".join(names))
@@ -259,7 +261,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _register(name: str, sub) -> None:
+def _register(name: str, sub: Any) -> None:
     """Add the subcommands of an optional module that has `register(subparsers)`."""
     try:
         mod = importlib.import_module(name)

@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from .results import atomic_write
@@ -37,7 +38,7 @@ def _columns(a: np.ndarray) -> np.ndarray:
     return a[:, None] if a.ndim == 1 else a
 
 
-def _panel(ax, t: np.ndarray, series: list[tuple[str, np.ndarray]], title: str, ylabel: str,
+def _panel(ax: Axes, t: np.ndarray, series: list[tuple[str, np.ndarray]], title: str, ylabel: str,
            log: bool = False) -> None:
     multi = any(_columns(a).shape[1] > 1 for _, a in series)
     for j, (label, a) in enumerate(series):

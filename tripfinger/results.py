@@ -252,7 +252,7 @@ class Loaded:
         return json.loads(self.attrs["certificate"])
 
     @property
-    def params(self):
+    def params(self) -> Any:
         """The Params that were run (rebuilt from the stored JSON)."""
         if self._params is None:
             from dataclasses import replace
@@ -263,7 +263,7 @@ class Loaded:
         return self._params
 
     @property
-    def model(self):
+    def model(self) -> Any:
         if self._model is None:
             from .model import load as load_model
             self._model = load_model(self.model_name)
