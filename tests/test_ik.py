@@ -191,3 +191,18 @@ def test_grasp_state_is_consistent_and_simulates():
     r = simulate(P, t_end=0.05)
     assert r.status == "success", r.message
     np.testing.assert_allclose(r.state("object.x")[0], [0.0055, 0.025, 0.085], atol=0)
+
+
+def test_nearly_stretched_finger_is_reached():
+    """Object turned 0.4 rad about X: the middle finger nearly straight (98.7 of its 100 mm).
+    A plain nullspace-projected Newton step cycles here without reaching the target."""
+    P = params.table1().with_values(**{"grasp.rotvec": [0.4, 0.0, 0.0]})
+    model = load(P.model_name)
+    want = ik.current_grasp(params.table1())
+    got = _contacts(model, P)
+    for f in model.fingers:
+        assert abs(got[f][0] - want["delta_r"][f]) < 1e-9, f
+        np.testing.assert_allclose(got[f][1], want[f], rtol=0, atol=1e-9, err_msg=f)
+    root = np.array(P.finger("middle").root)
+    kin = model.kinematics(config_state(model, P), params.pack(P, model.manifest))
+    assert np.linalg.norm(kin["x0_middle"].ravel() - root) > 0.098

@@ -33,7 +33,7 @@ from .model import Model, load
 
 # Convergence: |x_0j − target| ≤ TOL_X [m] and |(I − J⁺J)(q_ref − q)| ≤ TOL_Q [rad].
 TOL_X = 1e-13
-TOL_Q = 1e-11
+TOL_Q = 1e-10
 MAX_ITER = 200
 MAX_STEP = 0.25  # [rad] largest joint change per iteration (keeps far starts on track)
 
@@ -71,20 +71,20 @@ def tip_target(face: Face, x: np.ndarray, R: np.ndarray, distance: float, r: flo
     return np.asarray(x, float) + np.asarray(R, float) @ local
 
 
-def _step(J: np.ndarray, e: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, float]:
-    """One step δq = J⁺e + (I − J⁺J) d (d = q_ref − q) and the size of the nullspace part.
-
-    Near a singular J (the finger stretched out) the task part is damped, so that a target
-    out of reach makes the finger point at it instead of diverging."""
+def _pinv_step(J: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """The minimum-norm Gauss–Newton step J⁺e, damped near a singular J (the finger
+    stretched out) so that a target out of reach makes the finger point at it."""
     U, s, Vt = np.linalg.svd(J, full_matrices=False)
     lam2 = 0.0 if s.min() > 1e-4 else 1e-8
-    dq_task = Vt.T @ (s / (s * s + lam2) * (U.T @ e))
-    null = d - Vt.T @ (Vt @ d)
-    dq = dq_task + null
+    dq = Vt.T @ (s / (s * s + lam2) * (U.T @ e))
     big = np.abs(dq).max()
-    if big > MAX_STEP:
-        dq *= MAX_STEP / big
-    return dq, float(np.linalg.norm(null))
+    return dq * (MAX_STEP / big) if big > MAX_STEP else dq
+
+
+def _nullspace(J: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """(I − J⁺J) d: the part of d that does not move the fingertip (to first order)."""
+    _, _, Vt = np.linalg.svd(J, full_matrices=False)
+    return d - Vt.T @ (Vt @ d)
 
 
 @dataclass(frozen=True)
@@ -92,7 +92,7 @@ class IKSolution:
     q: dict[str, np.ndarray]
     residual: dict[str, float]   # |x_0j(q) − target| [m]
     optimality: dict[str, float]  # |(I − J⁺J)(q_ref − q)| [rad]
-    iterations: int
+    iterations: int              # kinematics evaluations, all fingers
 
 
 def _template(model: Model) -> np.ndarray:
@@ -101,42 +101,85 @@ def _template(model: Model) -> np.ndarray:
     return x
 
 
+class _Finger:
+    """The fingertip centre x_0j(q) and J_0j(q) of one finger, by the compiled kinematics."""
+
+    def __init__(self, model: Model, p: np.ndarray, name: str, target: np.ndarray) -> None:
+        self.model, self.p, self.name, self.target = model, p, name, target
+        self.x = _template(model)
+        self.slot = model.state[f"{name}.q"].slice
+        self.calls = 0
+
+    def error(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        self.x[self.slot] = q
+        kin = self.model.kinematics(self.x, self.p)
+        self.calls += 1
+        return self.target - kin[f"x0_{self.name}"].ravel(), kin[f"J0_{self.name}"]
+
+    def restore(self, q: np.ndarray, max_iter: int = 60) -> tuple[np.ndarray, float, np.ndarray]:
+        """Gauss–Newton onto the constraint x_0j(q) = target (quadratic near a solution)."""
+        for _ in range(max_iter):
+            e, J = self.error(q)
+            if np.linalg.norm(e) <= TOL_X:
+                break
+            q = q + _pinv_step(J, e)
+        return q, float(np.linalg.norm(e)), J
+
+
+def _solve_finger(fg: _Finger, q_ref: np.ndarray, q_start: np.ndarray,
+                  max_iter: int) -> tuple[np.ndarray, float, float]:
+    """min |q − q_ref|² on x_0j(q) = target: restore onto the constraint, then alternate a
+    step towards q_ref in the nullspace of J with a restoration, halving the step whenever
+    the restored point is not closer to q_ref (so the distance decreases monotonically)."""
+    q, res, J = fg.restore(q_start)
+    if res > TOL_X:
+        return q, res, float("nan")
+    dist = float(np.sum((q - q_ref) ** 2))
+    beta = 1.0
+    null = _nullspace(J, q_ref - q)
+    for _ in range(max_iter):
+        if np.linalg.norm(null) <= TOL_Q or beta < 1e-8:
+            break
+        q_try, res_try, J_try = fg.restore(q + beta * null)
+        d_try = float(np.sum((q_try - q_ref) ** 2))
+        if res_try <= TOL_X and d_try <= dist * (1 + 4 * np.finfo(float).eps):
+            q, dist, J = q_try, d_try, J_try
+            null = _nullspace(J, q_ref - q)
+            beta = min(1.0, 2 * beta)
+        else:
+            beta /= 2
+    e, _ = fg.error(q)
+    return q, float(np.linalg.norm(e)), float(np.linalg.norm(_nullspace(J, q_ref - q)))
+
+
 def solve(model: Model, p: np.ndarray, targets: dict[str, np.ndarray],
           q_ref: dict[str, np.ndarray], q_start: dict[str, np.ndarray] | None = None, *,
           max_iter: int = MAX_ITER) -> IKSolution:
     """Joint angles with x_0j(q_j) = targets[j], closest to q_ref (from q_start, default q_ref).
 
-    All fingers iterate together (one call of the compiled kinematics per iteration). Raises
-    UnreachableGraspError naming the finger and its residual if a target is not reached."""
-    fingers = list(targets)
-    q = {f: np.array((q_start or q_ref)[f], dtype=float) for f in fingers}
-    x = _template(model)
+    Raises UnreachableGraspError naming each finger that misses its target, and by how much."""
+    q: dict[str, np.ndarray] = {}
     res: dict[str, float] = {}
     opt: dict[str, float] = {}
-    for it in range(max_iter + 1):
-        for f in fingers:
-            x[model.state[f"{f}.q"].slice] = q[f]
-        kin = model.kinematics(x, p)
-        steps = {}
-        for f in fingers:
-            e = np.asarray(targets[f], float) - kin[f"x0_{f}"].ravel()
-            steps[f], opt[f] = _step(kin[f"J0_{f}"], e, np.asarray(q_ref[f], float) - q[f])
-            res[f] = float(np.linalg.norm(e))
-        if all(res[f] <= TOL_X and opt[f] <= TOL_Q for f in fingers) or it == max_iter:
-            break
-        for f in fingers:
-            q[f] = q[f] + steps[f]
-    missed = [f for f in fingers if res[f] > 10 * TOL_X]
+    calls = 0
+    fingers = {}
+    for f, target in targets.items():
+        fingers[f] = fg = _Finger(model, p, f, np.asarray(target, float))
+        start = np.array((q_start or q_ref)[f], dtype=float)
+        q[f], res[f], opt[f] = _solve_finger(fg, np.asarray(q_ref[f], float), start, max_iter)
+        calls += fg.calls
+    missed = [f for f in targets if not res[f] <= TOL_X]
     if missed:
         raise UnreachableGraspError("grasp unreachable: " + "; ".join(
-            _unreachable(model, p, kin, f, np.asarray(targets[f], float), res[f])
-            for f in missed))
-    return IKSolution(q=q, residual=res, optimality=opt, iterations=it)
+            _unreachable(model, p, f, fingers[f], q[f], res[f]) for f in missed))
+    return IKSolution(q=q, residual=res, optimality=opt, iterations=calls)
 
 
-def _unreachable(model: Model, p: np.ndarray, kin: dict, f: str, target: np.ndarray,
+def _unreachable(model: Model, p: np.ndarray, f: str, fg: _Finger, q: np.ndarray,
                  residual: float) -> str:
-    root = kin[f"points_{f}"][:, 0]
+    fg.x[fg.slot] = q
+    root = model.kinematics(fg.x, p)[f"points_{f}"][:, 0]
+    target = fg.target
     reach = float(np.sum(np.asarray(p)[_param_slice(model, f"{f}.l")]))
     dist = float(np.linalg.norm(target - root))
     why = (f"the target is {dist * 1e3:.4g} mm from its root, the finger reaches "
@@ -249,8 +292,8 @@ def resolve_grasp(params: Any, user: dict[str, Any]) -> Any:
                       for f in params.hand))
     worst = max(sol.residual.values())
     notes.append(f"initial joint angles from inverse kinematics of the grasp (closest to the "
-                 f"configured q0; fingertip residual <= {worst:.1e} m, {sol.iterations} "
-                 "iterations)")
+                 f"configured q0; fingertip residual <= {worst:.1e} m, {sol.iterations} kinematics "
+                 "evaluations)")
     out = replace(params, hand=hand, object=obj, grasp=grasp, notes=tuple(notes))
     try:
         check_validity(model, config_state(model, out), p)

@@ -575,6 +575,8 @@ RESULT_COLUMNS = [
     ("fingers", "int64"), ("class", "string"), ("status", "string"), ("message", "string"),
     ("event_finger", "string"), ("event_time", "float64"), ("settling_time", "float64"),
     ("t_final", "float64"), ("speed_initial", "float64"), ("speed_final", "float64"),
+    *[(f"xd_initial_{c}", "float64") for c in "XYZ"],
+    *[(f"w_initial_{c}", "float64") for c in "XYZ"],
     *[(f"x_final_{c}", "float64") for c in "XYZ"],
     *[(f"rotvec_final_{c}", "float64") for c in "XYZ"],
     *[(f"f_{f}_final", "float64") for f in FINGERS],
@@ -626,10 +628,13 @@ def run_one(run: int, point: dict, ov: dict, ctx: dict) -> dict[str, Any]:
         row.update({"t_final": float(res.t[-1]), "speed_initial": float(speed[0]),
                     "speed_final": float(speed[-1])})
         xf = res.state("object.x")[-1]
+        xd0, w0 = res.state("object.xd")[0], res.state("object.w")[0]  # achieved (§9)
         rv = Rotation.from_matrix(R_from_quat(res.state("object.quat")[-1])).as_rotvec()
         for i, c in enumerate("XYZ"):
             row[f"x_final_{c}"] = float(xf[i])
             row[f"rotvec_final_{c}"] = float(rv[i])
+            row[f"xd_initial_{c}"] = float(xd0[i])
+            row[f"w_initial_{c}"] = float(w0[i])
         for f in res.model.fingers:
             row[f"f_{f}_final"] = float(res.output(f"f_{f}")[-1])
             row[f"delta_r_{f}_initial"] = float(res.output(f"delta_r_{f}")[0])
