@@ -163,7 +163,7 @@ def test_unreachable_grasp_is_a_row():
 
 # --------------------------------------------------------------------------- on Dask
 
-def test_dask_equals_serial(small, reference, client, tmp_path):
+def test_dask_equals_serial(small, small_file, reference, client, tmp_path):
     out = tmp_path / "out"
     res = sweep.run(small, out, client=client, progress=False)
     pd.testing.assert_frame_equal(res.table, reference, check_exact=True)
@@ -173,6 +173,12 @@ def test_dask_equals_serial(small, reference, client, tmp_path):
     assert s["by_fingers"]["2"]["classes"] == {"converged": 9}
     assert s["paired"]["two_only"] == 9
     assert (out / "map.png").stat().st_size > 10_000
+    # `--scheduler ADDRESS`: the same sweep on an existing cluster, through the CLI
+    out2 = tmp_path / "out2"
+    rc = cli.main(["sweep", "--config", str(small_file), "--out", str(out2), "-q",
+                   "--scheduler", client.scheduler.address])
+    assert rc == 0
+    pd.testing.assert_frame_equal(_parquet(out2), reference, check_exact=True)
 
 
 def test_killed_worker_loses_no_run(small, reference, client, tmp_path):

@@ -696,8 +696,7 @@ def check_out(out: Path, sw: Sweep, resume: bool, overwrite: bool) -> int:
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out {str(out)!r}: is a file, not a folder")
     if not out.exists() or not any(out.iterdir()):
-        from .cli import check_output
-        check_output(out, overwrite=True)
+        _check_writable(out)
         return 0
     man = out / MANIFEST
     if resume:
@@ -715,6 +714,21 @@ def check_out(out: Path, sw: Sweep, resume: bool, overwrite: bool) -> int:
         return 0
     raise ConfigError(f"--out {str(out)!r}: exists and is not empty; use --resume to continue "
                       "the sweep in it, --overwrite to replace it, or another --out")
+
+
+def _check_writable(out: Path) -> None:
+    import tempfile
+    base = out.absolute()
+    while not base.exists() and base != base.parent:
+        base = base.parent
+    if not base.is_dir():
+        raise ConfigError(f"--out {str(out)!r}: cannot be created ({str(base)!r} is a file)")
+    try:
+        with tempfile.TemporaryFile(dir=base):
+            pass
+    except OSError as exc:
+        raise ConfigError(f"--out {str(out)!r}: cannot be written ({exc.strerror or exc})") \
+            from None
 
 
 def _part_files(out: Path) -> list[Path]:
@@ -770,8 +784,9 @@ def _client(scheduler: str | None, workers: int | None) -> tuple[Any, Any]:
         except (OSError, TimeoutError) as exc:
             raise ConfigError(f"--scheduler {scheduler!r}: cannot connect ({exc})") from None
     n = workers or os.cpu_count() or 1
+    # CRITICAL: a Ctrl-C reaches the workers too, and their nannies log the shutdown as errors
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR)
+                           dashboard_address=None, silence_logs=logging.CRITICAL)
     return Client(cluster), cluster
 
 
@@ -800,7 +815,7 @@ def run(sw: Sweep, out: str | Path, *, client: Any = None, scheduler: str | None
         default=_json_default))
     done = _done_ids(out) if resume else set()
     todo = [i for i in range(sw.n) if i not in done]
-    own = None
+    own = own_client = None
     t0 = time.perf_counter()
     ctx = sw.context()
     axes = [a.name for a in sw.axes]
@@ -810,6 +825,7 @@ def run(sw: Sweep, out: str | Path, *, client: Any = None, scheduler: str | None
         if todo:
             if client is None:
                 client, own = _client(scheduler, workers)
+                own_client = client
             n_workers = max(1, len(client.scheduler_info().get("workers", {})) or 1)
             size = _batch_size(sw, len(todo), n_workers)
             digest = sw.digest()[:12]
@@ -829,8 +845,9 @@ def run(sw: Sweep, out: str | Path, *, client: Any = None, scheduler: str | None
                     on_part(client, path)
     finally:
         bar.close()
+        if own_client is not None:
+            own_client.close()
         if own is not None:
-            client.close()
             own.close()
     wall = time.perf_counter() - t0
     table = assemble(out, sw)
@@ -978,7 +995,7 @@ def write_maps(df: Any, sw: Sweep, out: Path, max_slices: int = 8) -> list[Path]
                     im = ax.pcolormesh(_edges(xs), _edges(ys), np.ma.masked_invalid(Z), **kw)
                 else:
                     ok = ~np.isnan(vals)
-                    ax.scatter(g[mx][~ok], g[my_col][~ok], s=14, c="#bbbbbb", marker="x")
+                    ax.scatter(g[mx][~ok], g[my_col][~ok], s=16, c="#777777", marker="x")
                     im = ax.scatter(g[mx][ok], g[my_col][ok], c=vals[ok], s=22, **kw)
                 ax.set_xlabel(_label(sw, mx))
                 ax.set_ylabel(_label(sw, my) if my else "")
