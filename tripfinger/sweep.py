@@ -894,7 +894,11 @@ def summarise(df: Any, sw: Sweep) -> dict[str, Any]:
     for f, g in df.groupby("fingers"):
         counts = {c: int(n) for c, n in g["class"].value_counts().items()}
         st = g["settling_time"].dropna()
-        by[str(f)] = {"runs": int(len(g)), "classes": counts,
+        conv = g[g["class"] == "converged"]
+        spread = None if conv.empty else {  # where the converged runs came to rest
+            "x_mm": [round(1e3 * float(np.ptp(conv[f"x_final_{c}"])), 4) for c in "XYZ"],
+            "rotvec_rad": [round(float(np.ptp(conv[f"rotvec_final_{c}"])), 5) for c in "XYZ"]}
+        by[str(f)] = {"runs": int(len(g)), "classes": counts, "final_pose_range": spread,
                       "converged_fraction": round(counts.get("converged", 0) / len(g), 4),
                       "settling_time_s": None if st.empty else {
                           "median": float(st.median()), "min": float(st.min()),
@@ -916,6 +920,12 @@ def summary_text(s: dict, out: Path) -> str:
         st = b["settling_time_s"]
         lines.append(f"  {f} fingers: {b['runs']} runs, converged {100 * b['converged_fraction']:.1f}%"
                      f" ({cl})" + (f"; settling median {st['median']:.2f} s" if st else ""))
+        sp = b.get("final_pose_range")
+        if sp:
+            lines.append("    converged runs rest within a range of "
+                         + " x ".join(f"{v:.3g}" for v in sp["x_mm"]) + " mm (centre), "
+                         + " x ".join(f"{v:.3g}" for v in sp["rotvec_rad"]) + " rad (rotation "
+                         "vector)")
     p = s.get("paired")
     if p:
         lines.append(f"  paired points ({p['points']}): three converge and two do not "
