@@ -148,7 +148,8 @@ class Sweep:
         from . import __version__
         body = {"base": self.base_data, "overrides": self.overrides, "points": self.points,
                 "threshold": self.threshold, "version": __version__,
-                "models": sorted({load(m).hash for m in ("three_finger", "two_finger")})}
+                # the compiled libraries' build keys: generated C, integrator C, compiler, flags
+                "models": sorted(load(m).library.name for m in ("three_finger", "two_finger"))}
         return hashlib.sha256(json.dumps(body, sort_keys=True, default=_json_default)
                               .encode()).hexdigest()
 
