@@ -303,7 +303,9 @@ def load_sweep(path: str | Path) -> Sweep:
     from .params import load_toml
     path = Path(path)
     data = load_toml(path)
-    return parse_sweep(data, name=path.stem, base_dir=path.parent)
+    sw = parse_sweep(data, name=path.stem, base_dir=path.parent)
+    sw.source = str(path)
+    return sw
 
 
 def parse_sweep(data: dict, name: str = "sweep", base_dir: Path | None = None) -> Sweep:
@@ -809,7 +811,8 @@ def run(sw: Sweep, out: str | Path, *, client: Any = None, scheduler: str | None
     (out / PARTS).mkdir(parents=True, exist_ok=True)
     from .model import load
     atomic_write_text(out / MANIFEST, json.dumps({
-        "name": sw.name, "digest": sw.digest(), "runs": sw.n, "design": sw.design,
+        "name": sw.name, "source": sw.source, "digest": sw.digest(), "runs": sw.n,
+        "design": sw.design,
         "axes": [a.name for a in sw.axes], "base": sw.base_data, "threshold": sw.threshold,
         "t_end": sw.t_end, "points": sw.points, "overrides": sw.overrides, "notes": sw.notes,
         "versions": versions(load("three_finger").manifest)}, indent=1,
