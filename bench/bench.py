@@ -26,7 +26,6 @@ import argparse  # noqa: E402
 import ctypes  # noqa: E402
 import multiprocessing as mp  # noqa: E402
 import platform  # noqa: E402
-import shutil  # noqa: E402
 import statistics  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
@@ -168,9 +167,9 @@ class Table:
               f" {row.verdict}", flush=True)
 
     def markdown(self) -> str:
-        head = ["", "measurement", "tripfinger", "baseline", "baseline ÷ tripfinger", "details",
-                "target", ""]
-        lines = ["| " + " | ".join(head[1:]) + " |", "|" + "---|" * (len(head) - 1)]
+        head = ["measurement", "tripfinger", "baseline", "baseline ÷ tripfinger", "details",
+                "target", "verdict"]
+        lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
         for r in self.rows:
             cells = [r.what, r.tripfinger, r.baseline, r.ratio, r.details, r.target, r.verdict]
             lines.append("| " + " | ".join(c.replace("|", "/") for c in cells) + " |")
@@ -407,6 +406,15 @@ def table1_rows(tab: Table, model, P, p, base, entries: dict[str, str], default:
                 f"{'agree' if ok else 'DISAGREE'}", target, verd))
             summary[(rtol, label)] = {"wall": wall, "ratio": ratio, "stats": st,
                                       "baseline_5s": bl_5s}
+    fast = min((k for k in summary if k[0] == 1e-8), key=lambda k: summary[k]["wall"])
+    with entry(model, entries[fast[1]]):
+        bare = median_time(lambda: simulate(P, T_END, rtol=1e-8, atol=1e-10,
+                                            check_certificate=False), reps)
+    full = summary[fast]["wall"]
+    tab.add(Row(f"Table I 5 s, rtol 1e-08, {fast[1]}, check_certificate=False", f"{bare:.3f} s",
+                details=f"median of {reps}: the per-chunk certificate check costs "
+                f"{1e3 * (full - bare):.0f} ms of the {full:.3f} s above (it rescans every "
+                "sample so far at each 50 ms chunk)"))
     return summary
 
 
@@ -440,41 +448,61 @@ def _worker_init(entry_name: str) -> None:
     m._c = _Entry(m._c, entry_name)
 
 
-def _batch_run(args: tuple[dict, float]) -> tuple[str, float, int]:
+def _batch_run(args: tuple[dict, float]) -> tuple[str, float, float]:
+    """One variant in a worker: (status, wall s, CPU s of this process)."""
     overrides, t_end = args
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     r = simulate(table1().with_values(**overrides), t_end)
-    return r.status, time.perf_counter() - t0, r.stats["rhs_evaluations"]
+    return r.status, time.perf_counter() - t0, time.process_time() - c0
 
 
-def batch_rate(entry_name: str, variants: list[dict], workers: int, t_end: float):
+@dataclass
+class Batch:
+    rate: float          # runs per wall second
+    wall: float
+    cpu_per_run: float   # mean CPU seconds per run (insensitive to other load on the machine)
+    statuses: list[str]
+    load: float          # 1-min load average just before
+
+
+def batch_rate(entry_name: str, variants: list[dict], workers: int, t_end: float) -> Batch:
     ctx = mp.get_context("spawn")
     with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init,
                              initargs=(entry_name,)) as ex:
         list(ex.map(_batch_run, [(variants[0], 0.05)] * workers))  # start and warm every worker
+        load = os.getloadavg()[0]
         t0 = time.perf_counter()
         res = list(ex.map(_batch_run, [(v, t_end) for v in variants], chunksize=1))
         wall = time.perf_counter() - t0
-    statuses = [r[0] for r in res]
-    return len(variants) / wall, wall, statuses
+    return Batch(len(variants) / wall, wall, statistics.fmean(r[2] for r in res),
+                 [r[0] for r in res], load)
 
 
 def batch_rows(tab: Table, entries: dict[str, str], default: str, n: int, t_end: float) -> None:
     variants = batch_variants(n)
+    scale = T_END / t_end
     for label, name in entries.items():
-        r1, w1, s1 = batch_rate(name, variants, 1, t_end)
-        r2, w2, s2 = batch_rate(name, variants, 2, t_end)
-        bad = sum(s != "success" for s in s1 + s2)
-        per_hour = r1 * 3600 * (T_END / t_end)
+        b1 = batch_rate(name, variants, 1, t_end)
+        b2 = batch_rate(name, variants, 2, t_end)
+        bad = sum(s != "success" for s in b1.statuses + b2.statuses)
+        per_hour = b1.rate * 3600 / scale
+        per_cpu_hour = 3600 / b1.cpu_per_run / scale
         tag = " (what simulate() calls)" if label in default else " (opt-in entry)"
         tab.add(Row(f"Batch: {n} Table I variants × {t_end:g} s, runs/s, 1 worker, {label}{tag}",
-                    f"{r1:.2f} /s", details=f"{w1:.1f} s wall; = {per_hour:,.0f} five-second "
-                    f"runs per core-hour; object w0 ~ N(0, 0.3 rad/s), xd0 ~ N(0, 2 mm/s), "
-                    f"seed 5; {bad} of {2 * n} runs not 'success'",
-                    target="≥ 5,000 per core-hour", verdict=verdict(per_hour, 5000, False)))
-        tab.add(Row(f"Batch: same, 2 worker processes, {label}", f"{r2:.2f} /s",
-                    ratio=f"{r2 / r1:.2f}× one worker", details=f"{w2:.1f} s wall",
-                    target="≥ 1.8× one worker", verdict=verdict(r2 / r1, 1.8, False)))
+                    f"{b1.rate:.2f} /s", details=f"{b1.wall:.1f} s wall, load {b1.load:.1f} "
+                    f"before; = {per_hour:,.0f} five-second runs per hour of wall, "
+                    f"{per_cpu_hour:,.0f} per hour of CPU ({b1.cpu_per_run:.3f} CPU s per run); "
+                    f"object w0 ~ N(0, 0.3 rad/s), xd0 ~ N(0, 2 mm/s), seed 5; {bad} of "
+                    f"{2 * n} runs not 'success'",
+                    target="≥ 5,000 per core-hour",
+                    verdict=verdict(per_hour, 5000, False)))
+        contention = b2.cpu_per_run / b1.cpu_per_run
+        tab.add(Row(f"Batch: same, 2 worker processes, {label}", f"{b2.rate:.2f} /s",
+                    ratio=f"{b2.rate / b1.rate:.2f}× one worker",
+                    details=f"{b2.wall:.1f} s wall, load {b2.load:.1f} before; CPU s per run "
+                    f"{b2.cpu_per_run:.3f} ({contention:.2f}× one worker's: with two free "
+                    f"cores this would give {2 / contention:.2f}×)",
+                    target="≥ 1.8× one worker", verdict=verdict(b2.rate / b1.rate, 1.8, False)))
         if bad:
             tab.failures.append(f"batch {label}: {bad} runs did not succeed")
 
