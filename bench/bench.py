@@ -79,12 +79,14 @@ def per_call_us(fn, n: int, repeats: int) -> float:
     return median_time(loop, repeats) / n * 1e6
 
 
-class _Entry:
-    """Stands in for Model._c so that simulate() calls one chosen integrator entry."""
+class _Entry(dict):
+    """Stands in for Model.integrators so that simulate() calls one chosen integrator entry
+    whatever integrator.method says (name None: the shipped choice, recorded in `seen`)."""
 
-    def __init__(self, lib, name: str | None):
-        self._lib = lib
+    def __init__(self, lib, name: str | None, shipped: dict):
+        super().__init__(shipped)
         self._fn = None
+        self._shipped = shipped
         self.seen: set[str] = set()
         if name is not None:
             fn = getattr(lib, name)
@@ -92,24 +94,22 @@ class _Entry:
             fn.argtypes = lib.tf_integrate.argtypes
             self._fn = fn
 
-    def __getattr__(self, attr):
-        if attr.startswith("tf_integrate"):
-            self.seen.add(attr)
-            if self._fn is not None:
-                return self._fn
-        return getattr(self._lib, attr)
+    def __getitem__(self, method):
+        fn = self._shipped[method]
+        self.seen.add(fn.__name__)
+        return self._fn if self._fn is not None else fn
 
 
 @contextmanager
 def entry(model, name: str | None):
     """simulate() with the integrator entry `name` (None: as shipped, recording its choice)."""
-    lib = model._c
-    proxy = _Entry(lib, name)
-    model._c = proxy
+    saved = model.integrators
+    proxy = _Entry(model._c, name, saved)
+    model.integrators = proxy
     try:
         yield proxy
     finally:
-        model._c = lib
+        model.integrators = saved
 
 
 def available_entries(model) -> dict[str, str]:
@@ -140,7 +140,7 @@ def machine() -> dict:
     return {"cpu": cpu, "cores": os.cpu_count(), "usable": affinity,
             "load": os.getloadavg(), "python": platform.python_version(),
             "numpy": np.__version__, "scipy": scipy.__version__, "casadi": ca.__version__,
-            "cc": tmodel.compiler_identity(), "cflags": " ".join(tmodel.CFLAGS),
+            "cc": tmodel.compiler_identity(), "cflags": " ".join(tmodel.cflags()),
             "platform": platform.platform()}
 
 
@@ -200,7 +200,8 @@ def cloop_library(tmp: Path) -> ctypes.CDLL:
     return lib
 
 
-SUGGESTED_FLAGS = ("-O2", "-march=x86-64-v3", "-fPIC", "-shared", "-fno-fast-math")
+# The other build of the same sources: portable -O2 where tripfinger.model ships x86-64-v3.
+SUGGESTED_FLAGS = tmodel.BASE_CFLAGS
 X86_64_V3 = {"avx", "avx2", "bmi1", "bmi2", "f16c", "fma", "movbe", "xsave"}
 
 
@@ -234,20 +235,22 @@ def flagged_library(tmp: Path, model, flags: tuple[str, ...]) -> ctypes.CDLL:
 @contextmanager
 def library(model, lib):
     """simulate() with the integrator of another build of the same sources."""
-    saved = model._c
+    saved = model._c, model.integrators
     model._c = lib
+    model.integrators = {"dopri5": lib.tf_integrate, "dop853": lib.tf_integrate_dop853}
     try:
         yield
     finally:
-        model._c = saved
+        model._c, model.integrators = saved
 
 
 def flags_rows(tab: Table, model, P, x, p, entries: dict[str, str], reps: int,
                quick: bool, baseline_5s: float | None) -> None:
-    """What the suggested compiler flags would buy (tripfinger.model's CFLAGS are not ours)."""
-    if not cpu_has_x86_64_v3():
-        tab.add(Row("Suggested flags -march=x86-64-v3", details="not measured: this CPU "
-                    "lacks AVX2/FMA"))
+    """The portable build (no -march) beside the shipped one, which uses x86-64-v3 where the
+    CPU has it (tripfinger.model.cflags())."""
+    if "-march=x86-64-v3" not in tmodel.cflags():
+        tab.add(Row("Portable vs x86-64-v3 build", details="not measured: this CPU lacks "
+                    "AVX2/FMA, so tripfinger ships the portable build"))
         return
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
@@ -260,9 +263,9 @@ def flags_rows(tab: Table, model, P, x, p, entries: dict[str, str], reps: int,
             lib.tf_rhs_loop(x.ctypes.data_as(DP), p.ctypes.data_as(DP), out.ctypes.data_as(DP),
                             n)
         us = median_time(c_loop, rreps) / n * 1e6
-        tab.add(Row("RHS, C loop, library built with " + " ".join(SUGGESTED_FLAGS[:2])
-                    + " (suggested, not what tripfinger.model uses)", f"{us:.2f} µs",
-                    details=f"gcc build {build:.0f} s; FMA contraction changes last bits",
+        tab.add(Row("RHS, C loop, portable build (" + " ".join(SUGGESTED_FLAGS[:1])
+                    + ", no -march; TRIPFINGER_PORTABLE=1)", f"{us:.2f} µs",
+                    details=f"gcc build {build:.0f} s",
                     target="≤ 4 µs", verdict=verdict(us, 4.0)))
         for label, name in entries.items():
             walls = []
@@ -274,8 +277,8 @@ def flags_rows(tab: Table, model, P, x, p, entries: dict[str, str], reps: int,
             wall = statistics.median(walls)
             ratio = baseline_5s / wall if baseline_5s else float("nan")
             v1, v2 = verdict(wall, 0.5), verdict(ratio, 100.0, smaller_is_better=False)
-            tab.add(Row(f"Table I 5 s, rtol 1e-08, {label}, library built with "
-                        + " ".join(SUGGESTED_FLAGS[:2]), f"{wall:.3f} s",
+            tab.add(Row(f"Table I 5 s, rtol 1e-08, {label}, portable build (no -march)",
+                        f"{wall:.3f} s",
                         f"{baseline_5s:.1f} s" if baseline_5s else "—", f"{ratio:.0f}×",
                         f"median of {reps}; {r.status}; {fmt_n(r.stats['rhs_evaluations'])} "
                         "rhs evals", "≤ 0.5 s and ≥ 100×",
@@ -445,7 +448,7 @@ def _worker_init(entry_name: str) -> None:
     global _WORKER_ENTRY
     _WORKER_ENTRY = entry_name
     m = tmodel.load("three_finger")
-    m._c = _Entry(m._c, entry_name)
+    m.integrators = _Entry(m._c, entry_name, m.integrators)
 
 
 def _batch_run(args: tuple[dict, float]) -> tuple[str, float, float]:

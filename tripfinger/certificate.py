@@ -76,3 +76,41 @@ def certify(E: np.ndarray, dE_dt: np.ndarray, dissipated: np.ndarray, Av: np.nda
                        max_energy_increase=float(increase.max()), max_constraint_residual=av,
                        balance_tolerance=balance_tol, drift_tolerance=drift_tol, passed=ok,
                        E0=E0)
+
+
+class Monitor:
+    """The certificate checked chunk by chunk as a run goes (each sample looked at once)."""
+
+    def __init__(self, rtol: float, atol: float):
+        self.rtol, self.atol = rtol, atol
+        self.E0: float | None = None
+        self.D0 = 0.0
+        self.E_min = np.inf
+        self.v_max = 0.0
+        self.seen = 0
+
+    def update(self, E: np.ndarray, dissipated: np.ndarray, Av: np.ndarray,
+               speed: np.ndarray) -> tuple[int, str] | None:
+        """Index (within this chunk) and description of the first violating sample, if any."""
+        if not len(E):
+            return None
+        if self.E0 is None:
+            self.E0, self.D0 = float(E[0]), float(dissipated[0])
+        self.v_max = max(self.v_max, float(np.max(speed)))
+        bal_tol, drift_tol = tolerances(self.rtol, self.atol, self.v_max)
+        scale = abs(self.E0) if self.E0 != 0 else 1.0
+        balance = np.abs(E - self.E0 + (dissipated - self.D0)) / scale
+        running = np.minimum.accumulate(np.concatenate([[self.E_min], E]))[:-1]
+        increase = np.maximum(E - running, 0.0) / scale
+        increase[~np.isfinite(running)] = 0.0
+        av = np.abs(Av).max(axis=1)
+        self.E_min = float(min(self.E_min, np.min(E)))
+        self.seen += len(E)
+        first = None
+        for vals, tol, what in ((balance, bal_tol, "energy balance residual"),
+                                (increase, bal_tol, "energy increase"),
+                                (av, drift_tol, "constraint residual |A v|")):
+            hits = np.flatnonzero((vals > tol) | ~np.isfinite(vals))
+            if hits.size and (first is None or hits[0] < first[0]):
+                first = (int(hits[0]), f"{what} {vals[hits[0]]:.3g} > {tol:.3g}")
+        return first

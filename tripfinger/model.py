@@ -14,6 +14,7 @@ import functools
 import hashlib
 import json
 import os
+import platform
 import shutil
 import subprocess
 import tempfile
@@ -27,7 +28,10 @@ from .errors import CompileError
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 MODELS = ("three_finger", "two_finger")
-CFLAGS = ("-O2", "-fPIC", "-shared", "-fno-fast-math")
+BASE_CFLAGS = ("-O2", "-fPIC", "-shared", "-fno-fast-math")
+# x86-64-v3 (AVX2, FMA) where this CPU has it: the right-hand side 3.2 → 2.3 µs (`make bench`).
+# The flags are part of the cache key, so a library built for one CPU is never loaded on another.
+X86_64_V3 = {"avx", "avx2", "bmi1", "bmi2", "f16c", "fma", "movbe", "xsave", "abm"}
 JAC_CFLAGS = ("-O0", "-fPIC", "-shared", "-fno-fast-math")
 
 
@@ -50,6 +54,26 @@ def cache_dir() -> Path:
     path.mkdir(parents=True, exist_ok=True, mode=0o700)
     os.chmod(path, 0o700)
     return path
+
+
+def _cpu_flags() -> set[str]:
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return set()
+    for line in text.splitlines():
+        if line.startswith("flags"):
+            return set(line.split(":", 1)[1].split())
+    return set()
+
+
+@functools.lru_cache(maxsize=None)
+def cflags() -> tuple[str, ...]:
+    """Compiler flags of the model library ($TRIPFINGER_PORTABLE=1: no CPU-specific ones)."""
+    if (platform.machine() == "x86_64" and not os.environ.get("TRIPFINGER_PORTABLE")
+            and X86_64_V3 <= _cpu_flags()):
+        return BASE_CFLAGS + ("-march=x86-64-v3",)
+    return BASE_CFLAGS
 
 
 def compiler() -> str:
@@ -160,7 +184,7 @@ class Model:
         self.dof = {f["name"]: f["dof"] for f in m["fingers"]}
         self.triple = m["controller"] == "triple"
         self.library = compile_cached(
-            name, [self.dir / "model.c", PACKAGE_DIR / "csrc" / "integrator.c"], CFLAGS, self.dir)
+            name, [self.dir / "model.c", PACKAGE_DIR / "csrc" / "integrator.c"], cflags(), self.dir)
         self._c = ctypes.CDLL(str(self.library))
         self._declare()
         self._fns: dict[str, ca.Function] = {}
@@ -174,10 +198,12 @@ class Model:
         dp = ctypes.POINTER(ctypes.c_double)
         lp = ctypes.POINTER(ctypes.c_long)
         ip = ctypes.POINTER(ctypes.c_int)
-        c.tf_integrate.restype = ctypes.c_int
-        c.tf_integrate.argtypes = [dp, dp, dp, ctypes.c_double, ctypes.c_double, lp,
-                                   ctypes.c_double, ctypes.c_double, dp, ctypes.c_double,
-                                   ctypes.c_long, dp, dp, dp, ctypes.c_int, ip, ip, lp]
+        for fn in (c.tf_integrate, c.tf_integrate_dop853):
+            fn.restype = ctypes.c_int
+            fn.argtypes = [dp, dp, dp, ctypes.c_double, ctypes.c_double, lp, ctypes.c_double,
+                           ctypes.c_double, dp, ctypes.c_double, ctypes.c_long, dp, dp, dp,
+                           ctypes.c_int, ip, ip, lp]
+        self.integrators = {"dopri5": c.tf_integrate, "dop853": c.tf_integrate_dop853}
         c.tf_rhs.restype = ctypes.c_int
         c.tf_rhs.argtypes = [dp, dp, dp]
         c.tf_rhs_loop.restype = ctypes.c_double

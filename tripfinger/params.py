@@ -178,15 +178,21 @@ class ObjectParams:
                               "(orthonormal, det +1)")
 
 
+METHODS = ("dop853", "dopri5")
+
+
 @dataclass(frozen=True)
 class IntegratorOptions:
-    """rtol, atol (in (0, 1)), dt_out [s] between output samples, max_steps, h_max [s]."""
+    """rtol, atol (in (0, 1)), dt_out [s] between output samples, max_steps, h_max [s], and
+    method: "dop853" (Dormand–Prince 8(5,3), the default: fewest evaluations, measured in
+    `make bench`) or "dopri5" (Dormand–Prince 5(4))."""
 
     rtol: float = 1e-8
     atol: float = 1e-10
     dt_out: float = 1e-3
     max_steps: int = 50_000_000
     h_max: float = 1e-2
+    method: str = "dop853"
 
     def __post_init__(self) -> None:
         for k in ("rtol", "atol"):
@@ -197,6 +203,9 @@ class IntegratorOptions:
         _positive("integrator.h_max", self.h_max)
         if self.max_steps < 1:
             raise ConfigError(f"integrator.max_steps = {self.max_steps!r}: must be >= 1")
+        if self.method not in METHODS:
+            raise ConfigError(f"integrator.method = {self.method!r}: must be one of "
+                              f"{', '.join(METHODS)}")
 
 
 # --- initial grasp by inverse kinematics (issue 7, DESIGN.md §9; see tripfinger/ik.py) --------
@@ -415,6 +424,8 @@ def from_dict(data: dict | None = None, overrides: dict[str, Any] | None = None)
                 if isinstance(v, bool) or not isinstance(v, int):
                     raise ConfigError(f"{key} = {_fmt(v)}: expected an integer")
                 integ[k] = v
+            elif k == "method":
+                integ[k] = values[key]
             else:
                 integ[k] = _number(key, values[key])
     params = Params(

@@ -146,13 +146,13 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
     out_y = np.empty((n_chunk + 2, ny))
     dp = ctypes.POINTER(ctypes.c_double)
     status, message, event = "success", "", None
-    E0 = dissipated0 = None
+    monitor = cert.Monitor(opts.rtol, opts.atol)
+    integrate = model.integrators[opts.method]
     slot_E = model.outputs["E"].slice
     slot_Av = slice(model.outputs[f"Av_{model.manifest['constraints'][0]}"].offset,
                     model.outputs[f"Av_{model.manifest['constraints'][-1]}"].offset + 1)
     slot_speed = model.outputs["speed"].slice
     i_diss = model.state["dissipated"].offset
-    v_max = 0.0
     wall0 = time.perf_counter()
     xbuf = np.ascontiguousarray(x)
     try:
@@ -160,7 +160,7 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
             t_stop = min((k_next.value + n_chunk - 1) * opts.dt_out, k_last * opts.dt_out)
             if k_next.value > k_last:
                 t_stop = t_end
-            rc = model._c.tf_integrate(
+            rc = integrate(
                 p.ctypes.data_as(dp), xbuf.ctypes.data_as(dp), ctypes.byref(t), t_stop,
                 opts.dt_out, ctypes.byref(k_next), opts.rtol, opts.atol, ctypes.byref(h),
                 opts.h_max, opts.max_steps, out_t.ctypes.data_as(dp), out_x.ctypes.data_as(dp),
@@ -173,18 +173,12 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
                 ys.append(out_y[:n].copy())
             c_status = _C_STATUS[rc]
             if check_certificate and n:
-                if E0 is None:
-                    E0 = float(ys[0][0, slot_E][0])
                 yy = ys[-1]
-                v_max = max(v_max, float(yy[:, slot_speed].max()))
-                bal_tol, drift_tol = cert.tolerances(opts.rtol, opts.atol, v_max)
-                E_all = np.concatenate([c[:, slot_E][:, 0] for c in ys])
-                d_all = np.concatenate([c[:, i_diss] for c in xs])
-                av_all = np.concatenate([c[:, slot_Av] for c in ys])
-                bad = cert.first_violation(E_all, d_all, av_all, E0, bal_tol, drift_tol)
+                bad = monitor.update(yy[:, slot_E][:, 0], xs[-1][:, i_diss], yy[:, slot_Av],
+                                     yy[:, slot_speed][:, 0])
                 if bad is not None:
                     i_bad, what = bad
-                    _truncate(ts, xs, ys, i_bad + 1)
+                    _truncate(ts, xs, ys, sum(len(c) for c in ts) - n + i_bad + 1)
                     status = "certificate_failed"
                     message = f"certificate failed at t = {ts[-1][-1]:.6g} s: {what}"
                     break
