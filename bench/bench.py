@@ -416,8 +416,8 @@ def table1_rows(tab: Table, model, P, p, base, entries: dict[str, str], default:
     full = summary[fast]["wall"]
     tab.add(Row(f"Table I 5 s, rtol 1e-08, {fast[1]}, check_certificate=False", f"{bare:.3f} s",
                 details=f"median of {reps}: the per-chunk certificate check costs "
-                f"{1e3 * (full - bare):.0f} ms of the {full:.3f} s above (it rescans every "
-                "sample so far at each 50 ms chunk)"))
+                f"{1e3 * (full - bare):.0f} ms of the {full:.3f} s above (each sample is "
+                "checked once, chunk by chunk)"))
     return summary
 
 
