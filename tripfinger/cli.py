@@ -3,6 +3,8 @@
 Commands:
   simulate   run the closed loop (Table I by default) and write a result folder
   animate    draw Fig. 5 (animation and still) from a result folder
+  spin       two fingers against three: spin about the opposition axis; and gravity
+  sweep      stable-region maps: many closed loops on Dask, classified
 
 Bad input is reported as one line `tripfinger: error: ...` with exit code 2 and nothing
 written; a run that fails (contact lost, certificate violated, ...) writes what it has and

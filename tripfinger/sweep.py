@@ -1035,16 +1035,6 @@ def write_maps(df: Any, sw: Sweep, out: Path, max_slices: int = 8) -> list[Path]
 # ---------------------------------------------------------------------------------------------
 # Command line
 
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"{text!r}: must be >= 1")
-    return v
-
-
 def cmd_sweep(args: argparse.Namespace) -> int:
     sw = load_sweep(args.config)
     out = Path(args.out) if args.out else Path("results") / f"sweep-{sw.name}"
@@ -1075,6 +1065,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="an existing Dask scheduler, e.g. tcp://host:8786 (default: a "
                    "LocalCluster over the local cores)")
+    from .cli import _positive_int
     p.add_argument("--workers", type=_positive_int, metavar="N",
                    help="LocalCluster worker processes (default: the number of cores)")
     p.add_argument("--resume", action="store_true",
