@@ -179,6 +179,9 @@ class ObjectParams:
 
 
 METHODS = ("dop853", "dopri5")
+# Default step budget: Table I needs ~1,600 DOP853 steps per simulated second; a run that
+# needs 100× that is stopped as integrator_failed rather than left running for hours.
+STEPS_PER_SECOND = 200_000
 
 
 @dataclass(frozen=True)
@@ -190,7 +193,7 @@ class IntegratorOptions:
     rtol: float = 1e-8
     atol: float = 1e-10
     dt_out: float = 1e-3
-    max_steps: int = 50_000_000
+    max_steps: int | None = None   # None: STEPS_PER_SECOND per simulated second
     h_max: float = 1e-2
     method: str = "dop853"
 
@@ -201,7 +204,7 @@ class IntegratorOptions:
                 raise ConfigError(f"integrator.{k} = {x!r}: must lie in (0, 1)")
         _positive("integrator.dt_out", self.dt_out)
         _positive("integrator.h_max", self.h_max)
-        if self.max_steps < 1:
+        if self.max_steps is not None and self.max_steps < 1:
             raise ConfigError(f"integrator.max_steps = {self.max_steps!r}: must be >= 1")
         if self.method not in METHODS:
             raise ConfigError(f"integrator.method = {self.method!r}: must be one of "
@@ -291,7 +294,8 @@ class Params:
         out["control"] = {"f_d": self.f_d}
         out["model"] = {"alpha": self.alpha, "gravity": list(self.gravity)}
         out["integrator"] = {k.name: getattr(self.integrator, k.name)
-                             for k in fields(self.integrator)}
+                             for k in fields(self.integrator)
+                             if getattr(self.integrator, k.name) is not None}
         # --- initial grasp (issue 7): the request, with q0 as the IK's reference posture ---
         if self.grasp is not None:
             out["grasp"] = self.grasp.to_dict()

@@ -15,7 +15,7 @@ import numpy as np
 
 from . import certificate as cert
 from .model import Model, load
-from .params import Params, pack, table1
+from .params import STEPS_PER_SECOND, Params, pack, table1
 from .state import InitialState, initial_state
 
 STATUSES = ("success", "contact_lost", "left_face", "penetration_limit", "nonfinite",
@@ -29,7 +29,8 @@ HINTS = {
     "penetration_limit": "a penetration reached the fingertip radius (Δr ≥ r): the soft-"
                          "contact model no longer holds; reduce f_d or k",
     "nonfinite": "the state became NaN/inf; check the parameters (very small inertias?)",
-    "integrator_failed": "the step size underflowed or max_steps was reached",
+    "integrator_failed": "the step size underflowed or integrator.max_steps was reached "
+                         "(the dynamics became very stiff)",
     "certificate_failed": "the energy balance (45) broke: tighten rtol/atol",
     "interrupted": "stopped by the user",
 }
@@ -147,6 +148,7 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
     dp = ctypes.POINTER(ctypes.c_double)
     status, message, event = "success", "", None
     monitor = cert.Monitor(opts.rtol, opts.atol)
+    max_steps = opts.max_steps or max(100_000, int(STEPS_PER_SECOND * t_end))
     integrate = model.integrators[opts.method]
     slot_E = model.outputs["E"].slice
     slot_Av = slice(model.outputs[f"Av_{model.manifest['constraints'][0]}"].offset,
@@ -163,7 +165,8 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
             rc = integrate(
                 p.ctypes.data_as(dp), xbuf.ctypes.data_as(dp), ctypes.byref(t), t_stop,
                 opts.dt_out, ctypes.byref(k_next), opts.rtol, opts.atol, ctypes.byref(h),
-                opts.h_max, opts.max_steps, out_t.ctypes.data_as(dp), out_x.ctypes.data_as(dp),
+                opts.h_max, max(1, max_steps - int(stats[0])), out_t.ctypes.data_as(dp),
+                out_x.ctypes.data_as(dp),
                 out_y.ctypes.data_as(dp), len(out_t), ctypes.byref(n_out), ctypes.byref(ev),
                 stats.ctypes.data_as(ctypes.POINTER(ctypes.c_long)))
             n = n_out.value
