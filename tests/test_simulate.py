@@ -245,3 +245,11 @@ def test_certificate_violation_detection_units():
     i, what = cert.first_violation(E, D, Av, 1.0, 1e-6, 1e-6)
     assert i == 3 and "balance" in what
     assert cert.first_violation(E[:3], D[:3], Av[:3], 1.0, 1e-6, 1e-6) is None
+
+
+def test_step_budget_is_for_the_whole_run(table1):
+    """integrator.max_steps bounds the run's steps (not each chunk's): the run stops as
+    integrator_failed with the samples so far kept."""
+    r = simulate(table1.with_values(**{"integrator.max_steps": 500}), t_end=1.0)
+    assert r.status == "integrator_failed" and r.stats["steps"] == 500
+    assert 0.05 < r.t[-1] < 1.0 and "max_steps" in r.message
