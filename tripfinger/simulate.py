@@ -1,8 +1,8 @@
 """Integrate the closed loop — controller (34), adaptive law (33) — inside compiled code.
 
-The compiled Dormand–Prince 5(4) (csrc/integrator.c) advances the state, writes output
-samples on a fixed grid and locates validity events; Python calls it once per chunk of
-samples to check the certificate (45), update progress and honour Ctrl-C.
+The compiled integrator (csrc/integrator.c: DOP853 by default, or Dormand–Prince 5(4)) advances the state,
+writes output samples on a fixed grid and locates validity events; Python calls it once per
+chunk of samples to check the certificate (45), update progress and honour Ctrl-C.
 """
 from __future__ import annotations
 
