@@ -1,8 +1,9 @@
 """Integrate the closed loop — controller (34), adaptive law (33) — inside compiled code.
 
-The compiled integrator (csrc/integrator.c: DOP853 by default, or Dormand–Prince 5(4)) advances the state,
-writes output samples on a fixed grid and locates validity events; Python calls it once per
-chunk of samples to check the certificate (45), update progress and honour Ctrl-C.
+The compiled integrator (csrc/integrator.c: DOP853 by default, or Dormand–Prince 5(4))
+advances the state, writes output samples on a fixed grid and locates validity events;
+Python calls it once per chunk of samples to check the certificate (45), update progress
+and honour Ctrl-C.
 """
 from __future__ import annotations
 
@@ -16,7 +17,7 @@ import numpy as np
 from . import certificate as cert
 from .model import Model, load
 from .params import STEPS_PER_SECOND, Params, pack, table1
-from .state import InitialState, initial_state
+from .state import InitialState, initial_state, parse_check
 
 STATUSES = ("success", "contact_lost", "left_face", "penetration_limit", "nonfinite",
             "integrator_failed", "certificate_failed", "interrupted")
@@ -231,18 +232,12 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
 
 
 def _event_status(name: str) -> tuple[str, dict]:
-    qty, _, _ = name.partition(">") if ">" in name else name.partition("<")
-    finger = qty.split("_")[-1]
-    if name.startswith("delta_r") and ">" in name:
-        return "contact_lost", {"finger": finger, "quantity": "contact lost (delta_r = 0)",
-                                "check": name}
-    if name.startswith("delta_r"):
-        return "penetration_limit", {"finger": finger, "quantity": "delta_r reached r",
-                                     "check": name}
-    coord = qty.split("_")[0]
-    edge = "lower" if ">" in name else "upper"
-    return "left_face", {"finger": finger, "quantity": f"contact coordinate {coord} reached "
-                         f"the face's {edge} edge", "check": name}
+    status, finger, qty, lower = parse_check(name)
+    quantity = {"contact_lost": "contact lost (delta_r = 0)",
+                "penetration_limit": "delta_r reached r"}.get(
+        status, f"contact coordinate {qty} reached the face's {'lower' if lower else 'upper'} "
+                "edge")
+    return status, {"finger": finger, "quantity": quantity, "check": name}
 
 
 def _append(ts, xs, ys, model: Model, t: float, x: np.ndarray, p: np.ndarray) -> None:

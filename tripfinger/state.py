@@ -104,13 +104,23 @@ def check_validity(model: Model, x: np.ndarray, p: np.ndarray) -> None:
         raise InitialStateError("initial state outside the model: " + "; ".join(msgs))
 
 
+def parse_check(name: str) -> tuple[str, str, str, bool]:
+    """A validity check's name (manifest "validity", e.g. "delta_r_index>0", "Y_index<max")
+    as (status it stands for, finger, quantity, whether it is a lower bound)."""
+    qty, op, _ = name.partition(">") if ">" in name else name.partition("<")
+    finger = qty.split("_")[-1]
+    lower = op == ">"
+    if qty.startswith("delta_r"):
+        return ("contact_lost" if lower else "penetration_limit"), finger, "delta_r", lower
+    return "left_face", finger, qty.split("_")[0], lower
+
+
 def _explain(name: str, val: float) -> str:
-    qty, cond = (name.split(">") + [""])[:2] if ">" in name else (name.split("<")[0], "")
-    finger = name.split("_")[-1].split(">")[0].split("<")[0]
-    if name.startswith("delta_r"):
-        what = "contact lost (delta_r <= 0)" if ">" in name else "penetration delta_r >= r"
-        return f"{finger}: {what}, by {abs(val) * 1e3:.4g} mm"
-    return f"{finger}: contact centre off its face ({name}), by {abs(val) * 1e3:.4g} mm"
+    status, finger, _, _ = parse_check(name)
+    what = {"contact_lost": "contact lost (delta_r <= 0)",
+            "penetration_limit": "penetration delta_r >= r"}.get(
+        status, f"contact centre off its face ({name})")
+    return f"{finger}: {what}, by {abs(val) * 1e3:.4g} mm"
 
 
 def initial_state(model: Model, params: Params) -> InitialState:
