@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
-import tempfile
 import tomllib
 import traceback
 from pathlib import Path
@@ -73,13 +72,6 @@ def build_params(config: str | None, sets: list[str], t_end: float | None,
     return from_dict(data, overrides)
 
 
-def _nearest_existing(path: Path) -> Path:
-    p = path.absolute()
-    while not p.exists() and p != p.parent:
-        p = p.parent
-    return p
-
-
 def check_output(out: Path, overwrite: bool) -> None:
     """Refuse an output path that is a file, an existing non-empty folder (unless
     `overwrite`), or a place that cannot be written — before anything is created."""
@@ -88,15 +80,8 @@ def check_output(out: Path, overwrite: bool) -> None:
     if out.is_dir() and any(out.iterdir()) and not overwrite:
         raise ConfigError(f"--out {str(out)!r}: the result folder exists; use --overwrite to "
                           "replace it or --out to choose another")
-    base = _nearest_existing(out)
-    if not base.is_dir():
-        raise ConfigError(f"--out {str(out)!r}: cannot be created ({str(base)!r} is a file)")
-    try:
-        with tempfile.TemporaryFile(dir=base):
-            pass
-    except OSError as exc:
-        raise ConfigError(f"--out {str(out)!r}: cannot be written (creating a file in "
-                          f"{str(base)!r} failed: {exc.strerror or exc})") from None
+    from .results import check_writable
+    check_writable(out)
 
 
 def _make_dir(out: Path) -> None:

@@ -37,6 +37,22 @@ FORMAT = "tripfinger-result/1"
 _COMPRESSION = {"compression": "gzip", "compression_opts": 1, "shuffle": True}
 
 
+def check_writable(out: Path) -> None:
+    """Refuse an output path that cannot be created or written, before anything is written:
+    its nearest existing ancestor must be a folder in which a file can be made."""
+    base = out.absolute()
+    while not base.exists() and base != base.parent:
+        base = base.parent
+    if not base.is_dir():
+        raise ConfigError(f"--out {str(out)!r}: cannot be created ({str(base)!r} is a file)")
+    try:
+        with tempfile.TemporaryFile(dir=base):
+            pass
+    except OSError as exc:
+        raise ConfigError(f"--out {str(out)!r}: cannot be written (creating a file in "
+                          f"{str(base)!r} failed: {exc.strerror or exc})") from None
+
+
 def atomic_write(path: str | Path, writer: Callable[[Path], Any]) -> Path:
     """Write `path` by calling `writer(tmp)` on a temporary path in the same folder, then
     renaming it over `path`. If `writer` raises (KeyboardInterrupt included) the temporary

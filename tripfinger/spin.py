@@ -248,6 +248,8 @@ def _check_out(out_dir: Path, names: tuple[str, ...], overwrite: bool) -> None:
     if clash and not overwrite:
         raise ConfigError(f"--out {out_dir}: {', '.join(clash)} exist; pass --overwrite to "
                           "replace them")
+    from .results import check_writable
+    check_writable(out_dir)
 
 
 def _fmt(v: Any) -> str:

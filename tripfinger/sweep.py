@@ -699,7 +699,8 @@ def check_out(out: Path, sw: Sweep, resume: bool, overwrite: bool) -> int:
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out {str(out)!r}: is a file, not a folder")
     if not out.exists() or not any(out.iterdir()):
-        _check_writable(out)
+        from .results import check_writable
+        check_writable(out)
         return 0
     man = out / MANIFEST
     if resume:
@@ -719,19 +720,6 @@ def check_out(out: Path, sw: Sweep, resume: bool, overwrite: bool) -> int:
                       "the sweep in it, --overwrite to replace it, or another --out")
 
 
-def _check_writable(out: Path) -> None:
-    import tempfile
-    base = out.absolute()
-    while not base.exists() and base != base.parent:
-        base = base.parent
-    if not base.is_dir():
-        raise ConfigError(f"--out {str(out)!r}: cannot be created ({str(base)!r} is a file)")
-    try:
-        with tempfile.TemporaryFile(dir=base):
-            pass
-    except OSError as exc:
-        raise ConfigError(f"--out {str(out)!r}: cannot be written ({exc.strerror or exc})") \
-            from None
 
 
 def _part_files(out: Path) -> list[Path]:
