@@ -49,20 +49,25 @@ def series(E: np.ndarray, dissipated: np.ndarray, E0: float) -> tuple[np.ndarray
     return balance, increase
 
 
+def _first_hit(balance: np.ndarray, increase: np.ndarray, av: np.ndarray, balance_tol: float,
+               drift_tol: float) -> tuple[int, str] | None:
+    """Index and description of the first sample over a tolerance (or non-finite)."""
+    first = None
+    for vals, tol, what in ((balance, balance_tol, "energy balance residual"),
+                            (increase, balance_tol, "energy increase"),
+                            (av, drift_tol, "constraint residual |A v|")):
+        hits = np.flatnonzero((vals > tol) | ~np.isfinite(vals))
+        if hits.size and (first is None or hits[0] < first[0]):
+            first = (int(hits[0]), f"{what} {vals[hits[0]]:.3g} > {tol:.3g}")
+    return first
+
+
 def first_violation(E: np.ndarray, dissipated: np.ndarray, Av: np.ndarray, E0: float,
                     balance_tol: float, drift_tol: float) -> tuple[int, str] | None:
     """Index and description of the first sample that breaks the certificate, if any."""
     balance, increase = series(E, dissipated, E0)
     av = np.abs(Av).max(axis=1) if Av.ndim == 2 else np.abs(Av)
-    checks = [(balance > balance_tol, "energy balance residual", balance, balance_tol),
-              (increase > balance_tol, "energy increase", increase, balance_tol),
-              (av > drift_tol, "constraint residual |A v|", av, drift_tol)]
-    first = None
-    for mask, what, vals, tol in checks:
-        hits = np.flatnonzero(mask | ~np.isfinite(vals))
-        if hits.size and (first is None or hits[0] < first[0]):
-            first = (int(hits[0]), f"{what} {vals[hits[0]]:.3g} > {tol:.3g}")
-    return first
+    return _first_hit(balance, increase, av, balance_tol, drift_tol)
 
 
 def certify(E: np.ndarray, dE_dt: np.ndarray, dissipated: np.ndarray, Av: np.ndarray,
@@ -87,7 +92,6 @@ class Monitor:
         self.D0 = 0.0
         self.E_min = np.inf
         self.v_max = 0.0
-        self.seen = 0
 
     def update(self, E: np.ndarray, dissipated: np.ndarray, Av: np.ndarray,
                speed: np.ndarray) -> tuple[int, str] | None:
@@ -105,12 +109,4 @@ class Monitor:
         increase[~np.isfinite(running)] = 0.0
         av = np.abs(Av).max(axis=1)
         self.E_min = float(min(self.E_min, np.min(E)))
-        self.seen += len(E)
-        first = None
-        for vals, tol, what in ((balance, bal_tol, "energy balance residual"),
-                                (increase, bal_tol, "energy increase"),
-                                (av, drift_tol, "constraint residual |A v|")):
-            hits = np.flatnonzero((vals > tol) | ~np.isfinite(vals))
-            if hits.size and (first is None or hits[0] < first[0]):
-                first = (int(hits[0]), f"{what} {vals[hits[0]]:.3g} > {tol:.3g}")
-        return first
+        return _first_hit(balance, increase, av, bal_tol, drift_tol)
