@@ -2,7 +2,7 @@
 
 The same SymPy expressions as the generated model (derive.equations.build of the three-finger
 hand), lambdified once with ``cse=True`` into ONE function that returns every term of the
-KKT system of DESIGN.md §5 as a flat list; the 25 × 25 system
+KKT system of docs/model.md §5 as a flat list; the 25 × 25 system
 
     [[M, Aᵀ], [A, 0]] [v̇; λ] = [F; −Ȧv − α A v]
 
@@ -154,7 +154,7 @@ class Baseline:
                 + xl[self.i_N])
 
     def rhs(self, t: float, x: np.ndarray) -> np.ndarray:
-        """ẋ of the closed loop: the KKT solve of DESIGN.md §5 plus (33) and ∫dissipation."""
+        """ẋ of the closed loop: the KKT solve of docs/model.md §5 plus (33) and ∫dissipation."""
         vals = np.array(self._terms(self._args(x), self._p))
         K, b, nv = self._K, self._b, self.nv
         K.flat[self._k_MA] = vals[:self._n_MA]          # M's blocks and A, in one scatter

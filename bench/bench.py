@@ -435,7 +435,7 @@ def time_split(st: dict, n_samples: int, cost: dict, wall: float) -> str:
 # --- the batch -----------------------------------------------------------------------------
 def batch_variants(n: int, seed: int = 5) -> list[dict]:
     """n Table I variants with small random initial object velocities (made consistent by
-    simulate(): DESIGN.md §9's projection)."""
+    simulate(): docs/model.md §9's projection)."""
     rng = np.random.default_rng(seed)
     return [{"object.w0": rng.normal(0.0, 0.3, 3).round(6).tolist(),
              "object.xd0": rng.normal(0.0, 2e-3, 3).round(8).tolist()} for _ in range(n)]

@@ -3,7 +3,7 @@
 The SymPy expressions of equations.py are walked into CasADi SX (a memoised walker that
 raises on any node it does not know). There the orientation R is fed from a unit
 quaternion of the state, Ȧ·v is CasADi's directional derivative of A·v along the flow,
-and the KKT system of DESIGN.md §5 is solved by Schur complement on the constraint rows,
+and the KKT system of docs/model.md §5 is solved by Schur complement on the constraint rows,
 with symbolic Cholesky factors of the blocks of M (block-diagonal per finger and object).
 """
 from __future__ import annotations
@@ -191,7 +191,7 @@ class Generated:
         if self.triple:
             for f in hand.fingers:
                 L.add(f"{f.name}.N_hat", 3, "adaptive estimate N̂_j (33)", "")
-        L.add("dissipated", 1, "∫ dissipation dt (DESIGN.md §7)", "J")
+        L.add("dissipated", 1, "∫ dissipation dt (docs/model.md §7)", "J")
         self.state_layout = L
         self.nx = L.size
         self.xs = ca.SX.sym("x", self.nx)
@@ -289,7 +289,7 @@ class Generated:
             vals.append(expr)
 
         en = m.energy
-        add("E", self.E, "E of DESIGN.md §7 (incl. gravity's potential)", "J")
+        add("E", self.E, "E of docs/model.md §7 (incl. gravity's potential)", "J")
         add("K", cv(en.K), "kinetic energy (23)", "J")
         add("P", cv(en.P), "fingertip potential (24)", "J")
         add("V_g", cv(en.V_g), "gravity potential", "J")
@@ -321,11 +321,11 @@ class Generated:
         add("object_torque", wrench[3:6], "net contact torque on the object, object frame", "N m")
         if self.triple:
             for name, expr in self.delta_D():
-                add(name, expr, "ΔD∞ component (42), DESIGN.md §8", "")
+                add(name, expr, "ΔD∞ component (42), docs/model.md §8", "")
         return L, ca.vertcat(*vals)
 
     def delta_D(self) -> list[tuple[str, ca.SX]]:
-        """ΔD∞ (42), (51) as DESIGN.md §8 reads them."""
+        """ΔD∞ (42), (51) as docs/model.md §8 reads them."""
         m, cv = self.model, self.cv
         P, s = m.P, m.s
         x_0 = {k.finger.name: k.x_0 for k in m.kins}
@@ -436,7 +436,7 @@ def _toml_value(v) -> str:
 def table1_toml(model: Model) -> str:
     """Table I as the runtime's default configuration (parameters and initial state)."""
     hand = model.hand
-    lines = [f"# Table I of Tahara, Arimoto & Yoshida (DESIGN.md §1–§6), {hand.name} model.",
+    lines = [f"# Table I of Tahara, Arimoto & Yoshida (docs/model.md §1–§6), {hand.name} model.",
              f"# {STAMP}.", ""]
     sections: dict[str, list[str]] = {}
     for b in model.P.blocks:

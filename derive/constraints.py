@@ -1,4 +1,4 @@
-"""Rolling constraints (8)–(14) as Pfaffian rows A(config)·v = 0 (DESIGN.md §4).
+"""Rolling constraints (8)–(14) as Pfaffian rows A(config)·v = 0 (docs/model.md §4).
 
 Each row is obtained by differentiating a contact coordinate (11) along the velocities
 and subtracting the rolling velocity of the fingertip's contact centre (8)–(10):

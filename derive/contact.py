@@ -1,4 +1,4 @@
-"""Soft-fingertip contact quantities (DESIGN.md §3; paper (6), (11), (21), (22)).
+"""Soft-fingertip contact quantities (docs/model.md §3; paper (6), (11), (21), (22)).
 
 For a finger on the face with outward normal s·r_n at distance D from the centre:
     Δr_j = (r_j + D) + s r_nᵀ (x − x_0j)                  (6)
@@ -70,7 +70,7 @@ def finger_contact(kin: FingerKinematics, s: State, P: Parameters) -> Contact:
 
 
 def face_bounds(contact: Contact, P: Parameters) -> list[tuple[sp.Expr, sp.Expr]]:
-    """(lower, upper) of each contact coordinate on the finger's face (DESIGN.md §1)."""
+    """(lower, upper) of each contact coordinate on the finger's face (docs/model.md §1)."""
     half_h = P["object.h"].scalar / 2
     extent = {
         "X": (-P["object.d"].scalar, P["object.D_i"].scalar),

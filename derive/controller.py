@@ -1,4 +1,4 @@
-"""Blind-grasping control (paper (1), (32)–(34); DESIGN.md §6, §9).
+"""Blind-grasping control (paper (1), (32)–(34); docs/model.md §6, §9).
 
 Triple: u_j = −(f_d/Σr) J_0jᵀ (x_0j − x_M) − C_j q̇_j − (r_j f_d / 3Σr) J_Ωjᵀ N̂_j      (1),(32),(34)
         dN̂_j/dt = (r_j f_d / 3Σr) Γ_Nj⁻¹ J_Ωj q̇_j                                    (33)

@@ -1,10 +1,10 @@
-"""Energies and dissipation (paper (23), (24), (22); DESIGN.md §5, §7).
+"""Energies and dissipation (paper (23), (24), (22); docs/model.md §5, §7).
 
     K  = Σ_j ½ q̇_jᵀ H_j q̇_j + ½ m |ẋ|² + ½ wᵀ I w                     (23)
     P  = Σ_j k Δr_j³ / 3                                                (24)
     V_g = −Σ_links m g·c − m_obj g·x         (gravity; zero by default)
     φ  = (f_d / 2Σr) Σ_j |x_0j − x_M|²       (controller's virtual spring, triple)
-       = (f_d / 2(r_m + r_t)) |x_0m − x_0t|²  (pair, DESIGN.md §9)
+       = (f_d / 2(r_m + r_t)) |x_0m − x_0t|²  (pair, docs/model.md §9)
     V_N = Σ_j ½ N̂_jᵀ Γ_Nj N̂_j
     E  = K + P + V_g + φ + V_N,   dE/dt = −Σ_j (q̇_jᵀ C_j q̇_j + ξ_j Δṙ_j² + 2 T_j)   (45)
 """
@@ -52,7 +52,7 @@ def grasp_gain(hand: Hand, contacts: list[Contact], P: Parameters) -> sp.Expr:
 
 def spring_potential(hand: Hand, kins: list[FingerKinematics], contacts: list[Contact],
                      P: Parameters) -> sp.Expr:
-    """φ, whose q_j-gradient is the position part of the controller (1) (DESIGN.md §7, §9)."""
+    """φ, whose q_j-gradient is the position part of the controller (1) (docs/model.md §7, §9)."""
     gain = grasp_gain(hand, contacts, P)
     if hand.controller == "triple":
         x_M = centroid(kins)

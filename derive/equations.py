@@ -1,4 +1,4 @@
-"""Lagrange's equations (26)–(30) in the KKT form of DESIGN.md §5.
+"""Lagrange's equations (26)–(30) in the KKT form of docs/model.md §5.
 
     M(config) v̇ + Aᵀ λ = F(config, v, N̂),    A v̇ = −Ȧ v − α A v
 

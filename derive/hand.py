@@ -1,4 +1,4 @@
-"""The hand as data: which fingers, their joint axes, links and faces (DESIGN.md §1–§2).
+"""The hand as data: which fingers, their joint axes, links and faces (docs/model.md §1–§2).
 
 Nothing here is symbolic. The derivation (kinematics, contact, equations) reads these
 descriptions, so the two-finger model is the same code run with another `Hand`.
@@ -84,7 +84,7 @@ class Hand:
     """A set of fingers and the controller family that drives them.
 
     `controller` is "triple" (the paper's (1), (32)–(34) with the adaptive N̂_j) or
-    "pair" (the two-finger blind grasping of DESIGN.md §9, no adaptive term).
+    "pair" (the two-finger blind grasping of docs/model.md §9, no adaptive term).
     """
 
     name: str
@@ -96,7 +96,7 @@ THREE_FINGERS = Hand("three_finger", (INDEX, MIDDLE, THUMB), controller="triple"
 TWO_FINGERS = Hand("two_finger", (MIDDLE, THUMB), controller="pair")
 HANDS = {h.name: h for h in (THREE_FINGERS, TWO_FINGERS)}
 
-# Table I (and DESIGN.md §1, §6), the defaults written into each manifest.
+# Table I (and docs/model.md §1, §6), the defaults written into each manifest.
 LINK_LENGTHS = (0.05, 0.03, 0.02)
 LINK_MASS_CENTRES = (0.025, 0.015, 0.010)
 LINK_MASSES = (0.05, 0.03, 0.02)
@@ -118,7 +118,7 @@ ALPHA = 100.0
 
 
 def link_inertia_default(finger: Finger, k: int) -> list[list[float]]:
-    """Table I's centroidal inertia of link k, in the link's frame (DESIGN.md §1)."""
+    """Table I's centroidal inertia of link k, in the link's frame (docs/model.md §1)."""
     a, c = LINK_INERTIA_AC[k]
     diag = [a, a, a]
     diag[AXES.index(finger.link_axis)] = c

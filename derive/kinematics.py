@@ -1,8 +1,8 @@
-"""Finger kinematics (DESIGN.md §1–§2): link frames, fingertip centres x_0j, J_0j, J_Ωj, H_j.
+"""Finger kinematics (docs/model.md §1–§2): link frames, fingertip centres x_0j, J_0j, J_Ωj, H_j.
 
 Angular-velocity Jacobians are built column by column from the partial products of the
 elementary rotations (world frame: prefix products; link frame: suffix products), which
-keeps the expressions small (DESIGN.md §10); nothing is simplified.
+keeps the expressions small (docs/model.md §10); nothing is simplified.
 """
 from __future__ import annotations
 

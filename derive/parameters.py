@@ -117,6 +117,6 @@ def hand_parameters(hand: hd.Hand) -> Parameters:
     P.add("object.I", (3, 3), "kg m^2", "object inertia in the object frame",
           [[o["I"][i] if i == j else 0.0 for j in range(3)] for i in range(3)])
     P.add("control.f_d", (), "N", "nominal desired grasping force f_d", hd.F_D)
-    P.add("model.alpha", (), "1/s", "constraint drift damping alpha (DESIGN.md §5)", hd.ALPHA)
+    P.add("model.alpha", (), "1/s", "constraint drift damping alpha (docs/model.md §5)", hd.ALPHA)
     P.add("model.gravity", (3,), "m/s^2", "gravity acceleration vector (paper: zero)", [0.0, 0.0, 0.0])
     return P

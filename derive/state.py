@@ -1,9 +1,9 @@
 """Notation: the state and generalized velocity as SymPy symbols.
 
-Generalized velocity (DESIGN.md §4): v = (q̇_i, q̇_m, q̇_t, ẋ, w), w the object's angular
+Generalized velocity (docs/model.md §4): v = (q̇_i, q̇_m, q̇_t, ẋ, w), w the object's angular
 velocity in the OBJECT frame (a quasi-velocity, Ṙ = R[w×]).
 
-The orientation is held here as nine independent symbols R_ab (DESIGN.md §5): generalized
+The orientation is held here as nine independent symbols R_ab (docs/model.md §5): generalized
 forces on the rotation are directional derivatives along R[δθ×]. The generated code feeds
 R from a unit quaternion in the state (see codegen.py); the state layout is
 

@@ -60,7 +60,7 @@ def random_params(rng: np.random.Generator, fingers: int = 3, spread: float = 0.
 def random_state(model, params, rng: np.random.Generator, consistent: bool = True,
                  q_spread: float = 0.05):
     """A random state near the grasp of `params`: perturbed joints, object pose, N̂ and
-    random velocities, projected onto A v = 0 (DESIGN.md §9) when `consistent`."""
+    random velocities, projected onto A v = 0 (docs/model.md §9) when `consistent`."""
     p = tf_params.pack(params, model.manifest)
     x = tf_state.config_state(model, params)
     for f in params.hand:

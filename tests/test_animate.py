@@ -42,7 +42,7 @@ def _R(q: np.ndarray) -> np.ndarray:
 
 def _expected(res, k: int) -> dict:
     """Box corners and fingertip centres at sample k from the state and the contact outputs:
-    x_0j = x + R·(offset in the object frame), with (DESIGN.md §3)
+    x_0j = x + R·(offset in the object frame), with (docs/model.md §3)
     index (D_i + r − Δr_i, Y_i, Z_i), middle (X_m, W_m + r − Δr_m, Z_m),
     thumb (X_t, −(W_t + r − Δr_t), Z_t)."""
     o = res.params.object

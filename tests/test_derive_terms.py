@@ -1,6 +1,6 @@
-"""Generated terms against hand-written ones (DESIGN.md §3–§7), at random configurations.
+"""Generated terms against hand-written ones (docs/model.md §3–§7), at random configurations.
 
-Everything on the "hand" side is written from DESIGN.md in NumPy from the kinematic
+Everything on the "hand" side is written from docs/model.md in NumPy from the kinematic
 primitives (x_0j, J_0j, J_Ωj, R); the "generated" side is the compiled library.
 Agreement is to rounding: 1e-12 relative to the size of the terms compared.
 """
@@ -42,7 +42,7 @@ def _out(model, y, name):
 
 
 def hand_rows(model, prm, x, kin, y):
-    """DESIGN.md §4's six rows, typed in from the note (the generated ones are derived)."""
+    """docs/model.md §4's six rows, typed in from the document (the generated ones are derived)."""
     R = R_from_quat(x[model.state["object.quat"].slice])
     rX, rY, rZ = R[:, 0], R[:, 1], R[:, 2]
     o = prm.object
@@ -107,7 +107,7 @@ def test_rows_mean_no_slip(model3, samples):
 
 def test_object_force_directions_and_moment_arms(model3):
     """(29) and (30): with twist damping off, the object's generalized contact force is
-    Σ f_j (outward normal) in world axes and Σ f_j × (DESIGN.md §5's arms) in object axes."""
+    Σ f_j (outward normal) in world axes and Σ f_j × (docs/model.md §5's arms) in object axes."""
     rng = np.random.default_rng(11)
     for _ in range(N_CONFIGS):
         prm = random_params(rng)
@@ -166,7 +166,7 @@ def test_coriolis_skew_symmetry(model3, samples):
 
 
 def test_table1_initial_contacts(model3, table1):
-    """DESIGN.md §2: 0 < Δr_j < r with (0.205, 0.219, 0.188) mm and contact coordinates
+    """docs/model.md §2: 0 < Δr_j < r with (0.205, 0.219, 0.188) mm and contact coordinates
     (−6.20, 2.32, −5.00, 5.95, −5.00, −0.26) mm (printed to 3 digits: compared to ±0.5 in
     the last printed digit)."""
     from tripfinger import params as tp

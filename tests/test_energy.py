@@ -1,4 +1,4 @@
-"""The energy identity of DESIGN.md §7 and the constraint acceleration of §5, at random states."""
+"""The energy identity of docs/model.md §7 and the constraint acceleration of §5, at random states."""
 from __future__ import annotations
 
 import numpy as np

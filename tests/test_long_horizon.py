@@ -10,7 +10,7 @@ pytestmark = pytest.mark.slow
 
 
 def test_table1_30s_creep_and_certificate():
-    """After settling, |v| keeps a creep of order 1e-5 (DESIGN.md §9) that neither grows nor
+    """After settling, |v| keeps a creep of order 1e-5 (docs/model.md §9) that neither grows nor
     breaks the certificate; the grasp stays valid throughout."""
     r = simulate(table1(), t_end=30.0)
     assert r.status == "success", r.message

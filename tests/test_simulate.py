@@ -104,7 +104,7 @@ def test_plant_energy_conserved_controller_off(table1):
 
 def test_energy_conserved_from_settled_grasp_with_a_kick(table1_run, model3, table1):
     """0.5 s from the end of the damped Table I run, damping off, object given 0.05 m/s and
-    1 rad/s, made constraint-consistent (DESIGN.md §9)."""
+    1 rad/s, made constraint-consistent (docs/model.md §9)."""
     P0 = _undamped(table1)
     x = table1_run.x[-1].copy()
     p = tp.pack(P0, model3.manifest)
@@ -122,7 +122,7 @@ def test_energy_conserved_from_settled_grasp_with_a_kick(table1_run, model3, tab
 
 
 def test_equilibrium_at_end_of_table1(table1_run, model3, table1):
-    """Force and torque balance on the object, and the static finger equations of DESIGN.md §8
+    """Force and torque balance on the object, and the static finger equations of docs/model.md §8
     (−J_0ᵀ n Δf + (rows_q)ᵀ Δλ + r Q ΔN = 0) close at the end of Table I."""
     r = table1_run
     for k in ("object_force", "object_torque"):

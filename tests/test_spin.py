@@ -55,7 +55,7 @@ def angle_noise(run) -> float:
 
 @pytest.mark.parametrize("fingers", spin.FINGER_COUNTS)
 def test_settled_and_spin_start_consistent(settled, fingers):
-    """The settled grasp has |v| < 1e-3 (DESIGN.md §9); the projected spin satisfies A v = 0
+    """The settled grasp has |v| < 1e-3 (docs/model.md §9); the projected spin satisfies A v = 0
     and keeps most of the requested spin about n (the fingers must follow the rolling)."""
     params = spin.base_params(fingers)
     model = load(params.model_name)

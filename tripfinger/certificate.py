@@ -1,4 +1,4 @@
-"""The energy certificate, the paper's inequality (45) (DESIGN.md §7).
+"""The energy certificate, the paper's inequality (45) (docs/model.md §7).
 
 E = K + P + V_g + φ + V_N must satisfy dE/dt = −dissipation ≤ 0 along every solution. With
 ∫dissipation integrated as a state, E(t) − E(0) + ∫₀ᵗ dissipation = 0 up to the integration

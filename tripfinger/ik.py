@@ -1,4 +1,4 @@
-"""Initial grasps by inverse kinematics (DESIGN.md §9).
+"""Initial grasps by inverse kinematics (docs/model.md §9).
 
 A grasp is the object pose (x, R), each finger's contact coordinates on its face and its
 penetration Δr_j. Inverting (6) and (11) gives the fingertip centre each finger must reach,
@@ -234,7 +234,7 @@ def _delta_r(value: Any, fingers: list[str], notes: list[str]) -> dict[str, floa
 
 
 def parse_grasp(user: dict[str, Any], params: Any, notes: list[str]) -> dict[str, Any]:
-    """The requested grasp: user `grasp.*` values over the current grasp's (DESIGN.md §9)."""
+    """The requested grasp: user `grasp.*` values over the current grasp's (docs/model.md §9)."""
     from .params import _matrix, _vector
     model = load(params.model_name)
     fingers = list(model.fingers)

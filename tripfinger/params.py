@@ -211,7 +211,7 @@ class IntegratorOptions:
                               f"{', '.join(METHODS)}")
 
 
-# --- initial grasp by inverse kinematics (issue 7, DESIGN.md §9; see tripfinger/ik.py) --------
+# --- initial grasp by inverse kinematics (issue 7, docs/model.md §9; see tripfinger/ik.py) --------
 @dataclass(frozen=True)
 class GraspFinger:
     """One finger's requested contact: coords on its face [m] (index: Y, Z; middle and thumb:

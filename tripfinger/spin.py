@@ -6,10 +6,10 @@ the line through their contact centres, so the object's spin about that line is 
 controlled; the third finger adds it. This module measures that claim:
 
 1. settle a grasp (three fingers: 10 s of Table I; two fingers: 10 s of the two-finger model
-   from Table I's middle and thumb posture; DESIGN.md §9: settled means |v| < 1e-3);
+   from Table I's middle and thumb posture; docs/model.md §9: settled means |v| < 1e-3);
 2. give the object a spin ω0 about the opposition axis n = (x_0m − x_0t)/|x_0m − x_0t|,
    w = Rᵀ n ω0 in the object frame, made consistent with the rolling constraints
-   (DESIGN.md §9, `state.project_velocity`);
+   (docs/model.md §9, `state.project_velocity`);
 3. run 5 s and measure θ(t) = ∫ (R w)·n(t) dt, n(t) from the kinematics at every sample.
 
 `run_spin_set` runs fingers {2, 3} × twist damping {on, off} × ω0 {0.5, 2} rad/s and writes
@@ -35,7 +35,7 @@ from .state import R_from_quat, mass_matrix, project_velocity, velocity_indices
 
 SETTLE_T = 10.0          # s, the settling run before a spin (issue 6)
 SPIN_T = 5.0             # s, the spin run
-SETTLED_SPEED = 1e-3     # |v| threshold of "settled" (DESIGN.md §9)
+SETTLED_SPEED = 1e-3     # |v| threshold of "settled" (docs/model.md §9)
 OMEGAS = (0.5, 2.0)      # rad/s
 FINGER_COUNTS = (3, 2)
 STOP_FRACTION = 0.05     # "stopped": |θ̇| stays below this fraction of the achieved rate
@@ -56,7 +56,7 @@ class NotSettledError(TripfingerError):
 # ---------------------------------------------------------------- parameters and states
 
 def base_params(fingers: int) -> Params:
-    """Table I for three fingers; Table I's middle and thumb for two (DESIGN.md §9)."""
+    """Table I for three fingers; Table I's middle and thumb for two (docs/model.md §9)."""
     return from_dict({"fingers": fingers})
 
 
@@ -109,7 +109,7 @@ class SpinStart:
 
 
 def spin_start(model: Model, params: Params, x: np.ndarray, omega0: float) -> SpinStart:
-    """Add a spin ω0 about n to the object of state x; project onto A v = 0 (DESIGN.md §9)."""
+    """Add a spin ω0 about n to the object of state x; project onto A v = 0 (docs/model.md §9)."""
     p = pack(params, model.manifest)
     kin = model.kinematics(x, p)
     n = opposition_axis(kin)

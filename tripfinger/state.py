@@ -1,4 +1,4 @@
-"""The state vector (layout from the manifest) and consistent initial states (DESIGN.md §9)."""
+"""The state vector (layout from the manifest) and consistent initial states (docs/model.md §9)."""
 from __future__ import annotations
 
 from dataclasses import dataclass

@@ -1,7 +1,7 @@
 """`tripfinger sweep`: maps of the stable region of blind grasping, run on Dask (issue 7).
 
 A sweep file (TOML) names a base configuration (Table I by default) and the axes to vary;
-every combination is one closed-loop run, classified by how it ends (DESIGN.md §9):
+every combination is one closed-loop run, classified by how it ends (docs/model.md §9):
 
     converged     |v| fell below `threshold` (1e-3) and stayed below until t_end (10 s);
                   its settling time is the first sample after which it stays below
@@ -45,7 +45,7 @@ from .errors import ConfigError, InitialStateError, TripfingerError, Unreachable
 # Defaults and names
 
 T_END = 10.0           # s: Table I itself settles below 1e-3 only after ~5.6 s
-THRESHOLD = 1e-3       # |v| threshold of "settled" (DESIGN.md §9)
+THRESHOLD = 1e-3       # |v| threshold of "settled" (docs/model.md §9)
 MAX_RUNS = 1000
 STEPS_PER_SECOND = 40_000  # integrator.max_steps per simulated second (Table I needs ~4000)
 RETRIES = 2
