@@ -5,7 +5,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-$(shell sha256sum pyproject.toml | cut -c1-12)
 
-.PHONY: simulate test test-slow derive check-generated bench venv clean
+.PHONY: simulate test test-slow derive equations check-generated bench venv clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -28,6 +28,9 @@ test-slow: $(STAMP)
 
 derive: $(STAMP)
 	$(BIN)/python -m derive
+
+equations: $(STAMP)
+	$(BIN)/python -m derive.printing
 
 bench: $(STAMP)
 	$(BIN)/python bench/bench.py

@@ -106,7 +106,8 @@ def test_no_reference_to_anything_missing():
     sections = model_sections((ROOT / MODEL_MD).read_text(encoding="utf-8"))
     outputs = written_names()
     found = []
-    for name in sorted(files):
+    this = str(Path(__file__).resolve().relative_to(ROOT))
+    for name in sorted(files - {this}):     # this file plants broken references on purpose
         try:
             text = (ROOT / name).read_text(encoding="utf-8")
         except UnicodeDecodeError:
