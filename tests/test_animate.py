@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from tripfinger import animate, cli, results
+from tripfinger import animate, cli, figures, results
 
 T_END = 1.0
 EVERY = 50
@@ -76,7 +76,9 @@ def test_writes_the_animation_and_the_still(animated):
         size = gif.size
     with Image.open(animated / animate.STILL) as still:
         assert still.format == "PNG"
-        assert still.size[0] == 2 * size[0] and still.size[1] == size[1]  # two poses, one scale
+        # two poses, one scale: twice the frame's width at the still's resolution
+        scale = figures.DEFAULT_DPI / animate.DPI
+        assert still.size == (round(2 * size[0] * scale), round(size[1] * scale))
     assert not list(animated.glob(".*"))
 
 

@@ -5,8 +5,12 @@ matplotlib (Agg, no pyplot), depth-sorted by the painter's algorithm: the box's 
 (its 8 corners from x, R and the face distances D_i, d, W_m, W_t, h), each finger's three
 links as segments between the joint origins of `model.kinematics` (`points_<finger>`), and
 each fingertip as the silhouette of a hemisphere of radius r centred at x_0j, its dome along
-link 3. The animation is a GIF (Pillow), and also an MP4 where ffmpeg is installed; the
-still shows the initial and final poses side by side from the same viewpoint.
+link 3 (the dome axis; docs/model.md §12), and each contact patch — the disc of radius
+√(2rΔr − Δr²) on the face around the contact centre — as an outline (dashed where the face
+is turned away). The animation is a GIF (Pillow), and also an MP4 where ffmpeg is installed;
+the still shows the initial and final poses side by side from the same viewpoint, with
+view-plane axes in mm, a 10 mm scale bar, the world axes at O and each contact's angle
+from its dome axis, in the format and resolution of a `figures.FigureOutput`.
 Only the result folder is read: trajectory.h5 holds the parameters of the run.
 """
 from __future__ import annotations
@@ -26,13 +30,15 @@ from matplotlib.patches import Polygon
 from scipy.spatial import ConvexHull
 
 from .errors import ConfigError
+from .figures import FINGER_COLORS, FigureOutput
 from .results import atomic_write
 
 GIF = "fig5_animation.gif"
 MP4 = "fig5_animation.mp4"
-STILL = "fig5_poses.png"
+STILL_STEM = "fig5_poses"
+STILL = STILL_STEM + ".png"
 MAX_FRAMES = 100
-COLORS = {"index": "#1f5fbf", "middle": "#1e9e3a", "thumb": "#c8281e"}
+COLORS = FINGER_COLORS
 TIP_COLORS = {"index": "#6fa0f0", "middle": "#70d688", "thumb": "#f07a6e"}
 BOX_COLOR = "#e0b060"
 BOX_EDGE = "#6b4a10"
@@ -92,6 +98,20 @@ def hemisphere_outline(centre: np.ndarray, axis: np.ndarray, r: float, camera: C
     return xy[ConvexHull(xy).vertices]
 
 
+def disc_outline(centre: np.ndarray, normal: np.ndarray, radius: float, camera: Camera,
+                 n: int = 32) -> np.ndarray:
+    """Screen polygon of a disc (a contact patch) of `radius` around `centre` in the plane
+    with `normal`."""
+    a = np.asarray(normal, float) / np.linalg.norm(normal)
+    e1 = np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(a, e1)
+    th = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    pts = np.asarray(centre, float) + radius * (np.outer(np.cos(th), e1)
+                                                + np.outer(np.sin(th), e2))
+    return camera.project(pts)[0]
+
+
 @dataclass
 class Pose:
     """What one frame draws, in world coordinates."""
@@ -101,6 +121,23 @@ class Pose:
     links: dict[str, np.ndarray]              # finger → 4 × 3 (root, joint 2, joint 3, x_0j)
     radius: dict[str, float]
     normals: dict[str, np.ndarray]            # finger → outward normal of its face (world)
+    delta_r: dict[str, float]                 # finger → penetration Δr_j
+
+    def contact(self, f: str) -> np.ndarray:
+        """The contact centre x_0j − (r − Δr_j) n_j on the face (world)."""
+        return self.links[f][3] - (self.radius[f] - self.delta_r[f]) * self.normals[f]
+
+    def patch_radius(self, f: str) -> float:
+        """Radius √(2rΔr − Δr²) of the contact patch (docs/model.md §3)."""
+        r, dr = self.radius[f], self.delta_r[f]
+        return math.sqrt(max(2 * r * dr - dr * dr, 0.0))
+
+    def rim_angle(self, f: str) -> float:
+        """Degrees between the dome axis (link 3's direction) and the direction from the tip
+        centre to the contact; past 90° the contact is beyond the hemisphere's rim."""
+        axis = self.links[f][3] - self.links[f][2]
+        c = float(axis @ -self.normals[f]) / float(np.linalg.norm(axis))
+        return math.degrees(math.acos(max(-1.0, min(1.0, c))))
 
 
 def poses(res: Any, indices: list[int]) -> list[Pose]:
@@ -121,7 +158,9 @@ def poses(res: Any, indices: list[int]) -> list[Pose]:
         links = {f: np.asarray(kin[f"points_{f}"]).T.copy() for f in model.fingers}
         out.append(Pose(float(res.t[k]), box_corners(xs[k], Rs[k], params.object), links,
                         {f.name: f.r for f in params.hand},
-                        {f: Rs[k] @ local_n[f] for f in model.fingers}))
+                        {f: Rs[k] @ local_n[f] for f in model.fingers},
+                        {f: float(np.ravel(res.output(f"delta_r_{f}")[k])[0])
+                         for f in model.fingers}))
     return out
 
 
@@ -141,6 +180,9 @@ class Scene:
                                  solid_capstyle="round", label=f)[0] for f in fingers}
         self.tips = {f: ax.add_patch(Polygon(np.zeros((3, 2)), closed=True, fc=TIP_COLORS[f],
                                              ec=COLORS[f], lw=1.0)) for f in fingers}
+        self.patches = {f: ax.add_patch(Polygon(np.zeros((3, 2)), closed=True, fill=False,
+                                                ec="black", lw=1.3, zorder=40))
+                        for f in fingers}
         self.text = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", fontsize=11,
                             family="monospace")
         self.label = label
@@ -167,6 +209,9 @@ class Scene:
             self.links[f].set_zorder(z)
             self.tips[f].set_xy(hemisphere_outline(pts[3], pts[3] - pts[2], pose.radius[f], cam))
             self.tips[f].set_zorder(z + 0.5)
+            self.patches[f].set_xy(disc_outline(pose.contact(f), pose.normals[f],
+                                                pose.patch_radius(f), cam))
+            self.patches[f].set_linestyle("-" if front else "--")
         self.text.set_text(f"{self.label}t = {pose.t:6.3f} s")
 
     def pixel(self, point: np.ndarray, height: int) -> tuple[int, int]:
@@ -218,19 +263,55 @@ def render_frames(res: Any, indices: list[int], camera: Camera | None = None
     return frames, scene, ps
 
 
-def still(res: Any, path: str | Path, camera: Camera | None = None) -> tuple[Path, list]:
+SCALE_BAR = 0.010   # m
+
+
+def annotate(scene: Scene, pose: Pose) -> None:
+    """Make a still readable on paper: view-plane axes in mm, a 10 mm scale bar, the world
+    axes drawn at O, and each contact's angle from its dome axis."""
+    from matplotlib.ticker import FuncFormatter
+    ax, cam = scene.ax, scene.camera
+    ax.set_axis_on()
+    mm = FuncFormatter(lambda v, _: f"{1e3 * v:.0f}")
+    ax.xaxis.set_major_formatter(mm)
+    ax.yaxis.set_major_formatter(mm)
+    ax.set_xlabel("view plane, horizontal [mm]", fontsize=8)
+    ax.set_ylabel("view plane, vertical [mm]", fontsize=8)
+    ax.tick_params(labelsize=7)
+    x0, x1 = ax.get_xlim()
+    y0, y1 = ax.get_ylim()
+    bx, by = x0 + 0.06 * (x1 - x0), y0 + 0.05 * (y1 - y0)
+    ax.plot([bx, bx + SCALE_BAR], [by, by], color="black", lw=3, solid_capstyle="butt",
+            zorder=50)
+    ax.text(bx + SCALE_BAR / 2, by + 0.012 * (y1 - y0), "10 mm", ha="center", va="bottom",
+            fontsize=8, zorder=50)
+    (o,), _ = cam.project(np.zeros(3))
+    for k, name in enumerate("XYZ"):
+        (tip,), _ = cam.project(0.012 * np.eye(3)[k])
+        ax.annotate("", xy=tip, xytext=o, zorder=45,
+                    arrowprops={"arrowstyle": "->", "color": "0.3", "lw": 1})
+        ax.text(*tip, name, fontsize=7, color="0.3", zorder=45)
+    lines = [f"{f}: contact {pose.rim_angle(f):.0f}° from dome axis"
+             + (" (past the rim)" if pose.rim_angle(f) > 90 else "") for f in scene.fingers]
+    ax.set_title("\n".join(lines), fontsize=7, loc="left")
+
+
+def still(res: Any, path: str | Path, camera: Camera | None = None,
+          figures: FigureOutput | None = None) -> tuple[Path, list]:
     """The initial and final poses side by side, one camera and one scale."""
     camera = camera or Camera()
+    figures = figures or FigureOutput()
     ps = poses(res, [0, len(res.t) - 1])
     lim = limits(ps, camera)
     fig = _figure(2)
+    fig.subplots_adjust(left=0.07, right=0.99, bottom=0.07, top=0.92, wspace=0.12)
     scenes = []
     for i, (pose, label) in enumerate(zip(ps, ("initial  ", "final  "))):
         sc = Scene(fig.add_subplot(1, 2, i + 1), camera, res.model.fingers, lim, label)
         sc.draw(pose)
+        annotate(sc, pose)
         scenes.append(sc)
-    out = atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=DPI))
-    return out, scenes
+    return figures.save(fig, path), scenes
 
 
 def write_gif(frames: list[np.ndarray], path: str | Path, fps: float) -> Path:
@@ -259,9 +340,12 @@ def write_mp4(frames: list[np.ndarray], path: str | Path, fps: float, ffmpeg: st
 
 
 def animate(folder: str | Path, fps: float = 20.0, every: int | None = None,
-            camera: Camera | None = None, mp4: bool | None = None) -> dict:
-    """Write Fig. 5 for a result folder: GIF (+ MP4 if ffmpeg), and the still. Returns
+            camera: Camera | None = None, mp4: bool | None = None,
+            figures: FigureOutput | None = None) -> dict:
+    """Write Fig. 5 for a result folder: GIF (+ MP4 if ffmpeg), and the still (in the format
+    and resolution of `figures`; the animation's frames are SIZE_PX pixels). Returns
     {"gif", "mp4" (or None), "mp4_error" (or None), "still", "frames", "indices"}."""
+    figures = figures or FigureOutput()
     from .results import load
     if not fps > 0 or not math.isfinite(fps):
         raise ConfigError(f"--fps = {fps!r}: must be a positive number")
@@ -283,5 +367,5 @@ def animate(folder: str | Path, fps: float = 20.0, every: int | None = None,
             out["mp4"] = write_mp4(frames, folder / MP4, fps, ffmpeg)
         except (OSError, RuntimeError) as exc:  # the GIF stands; say why there is no MP4
             out["mp4_error"] = " ".join(str(exc).split())
-    out["still"] = still(res, folder / STILL, camera)[0]
+    out["still"] = still(res, folder / figures.name(STILL_STEM), camera, figures)[0]
     return out

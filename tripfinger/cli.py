@@ -21,6 +21,9 @@ from pathlib import Path
 from typing import Any
 
 from .errors import ConfigError, TripfingerError
+from .figures import add_arguments as add_figure_arguments
+from .figures import all_names
+from .figures import from_args as figures_from_args
 
 PROG = "tripfinger"
 EXIT_FAILED_RUN = 1
@@ -134,7 +137,7 @@ def human_summary(res: Any, out: Path, files: list[Path]) -> str:
     return "\n".join(lines)
 
 
-STALE = ("fig5_animation.gif", "fig5_animation.mp4", "fig5_poses.png")
+STALE = ("fig5_animation.gif", "fig5_animation.mp4", *all_names("fig5_poses"))
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
@@ -143,6 +146,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from .simulate import simulate
     from .state import initial_state
 
+    figures_from_args(args)  # a bad --dpi is refused before the run
     params = build_params(args.config, args.set or [], args.t_end, args.fingers)
     initial_state(load_model(params.model_name), params)  # InitialStateError before any file
     out = Path(args.out) if args.out else DEFAULT_OUT[params.fingers]
@@ -153,7 +157,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         res = simulate(params, progress=bar)
     finally:
         bar.close()
-    files = results.write(res, out, command=results.command_line([PROG, *args.argv]))
+    files = results.write(res, out, command=results.command_line([PROG, *args.argv]),
+                          figures=figures_from_args(args))
     for name in STALE:  # an older animation no longer matches this trajectory
         (out / name).unlink(missing_ok=True)
     if not args.quiet:
@@ -178,7 +183,7 @@ def cmd_animate(args: argparse.Namespace) -> int:
     folder = Path(args.dir)
     if not folder.is_dir():
         raise ConfigError(f"{str(folder)!r}: no such result folder")
-    out = animate(folder, fps=args.fps, every=args.every)
+    out = animate(folder, fps=args.fps, every=args.every, figures=figures_from_args(args))
     if out["mp4_error"]:
         print(f"{PROG}: warning: no MP4 ({out['mp4_error']}); the GIF is written",
               file=sys.stderr)
@@ -218,7 +223,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Run the closed loop — controller (34), adaptive law (33) — from Table I, "
         "updated by a TOML file and --set KEY=VALUE (dotted keys as in the TOML: object.m, "
         "index.C, control.f_d, integrator.rtol, t_end, fingers). Writes trajectory.h5, "
-        "summary.json and the PNG plots (Figs. 6, 7, energy, contact forces) into --out.")
+        "summary.json and the plots (Figs. 6, 7, energy, contact forces) into --out.")
     s.add_argument("--config", metavar="FILE", help="a TOML file overriding any subset of "
                    "Table I")
     s.add_argument("--set", metavar="KEY=VALUE", action="append",
@@ -230,6 +235,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", metavar="DIR", help="result folder (default results/table1, or "
                    "results/two_finger with --fingers 2)")
     s.add_argument("--overwrite", action="store_true", help="replace an existing result folder")
+    add_figure_arguments(s)
     s.set_defaults(func=cmd_simulate)
 
     a = sub.add_parser(
@@ -241,6 +247,7 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--fps", type=float, default=20.0, help="frames per second (default 20)")
     a.add_argument("--every", type=_positive_int, metavar="K",
                    help="draw every K-th sample (default: at most 100 frames)")
+    add_figure_arguments(a)
     a.set_defaults(func=cmd_animate)
 
     for name in PLUGINS:

@@ -1,8 +1,9 @@
-"""The paper's Figs. 6 and 7, the energy certificate (45) and the contact forces, as PNGs.
+"""The paper's Figs. 6 and 7, the energy certificate (45) and the contact forces.
 
 Each function takes a `simulate.Result` or a `results.Loaded` (anything with `.t`,
 `.output(name)`, `.state(name)` and `.model`) and returns a matplotlib Figure built
 without pyplot (Agg canvas), so importing this module never changes the user's backend.
+`write_all` writes them in the format and resolution of a `figures.FigureOutput`.
 """
 from __future__ import annotations
 
@@ -14,16 +15,18 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from .results import atomic_write
+from .figures import FINGER_COLORS, FigureOutput
 
-DPI = 80
 LINESTYLES = ("-", "--", ":", "-.")
-FILES = {"fig6": "fig6_delta_D.png", "fig7": "fig7_velocity.png", "energy": "energy.png",
-         "forces": "contact_forces.png"}
+# one style per joint (up to the thumb's five) or per constraint row, the colour per finger
+COMPONENT_STYLES = ({"ls": "-"}, {"ls": "--"}, {"ls": ":"}, {"ls": "-."},
+                    {"ls": "-", "lw": 2.5, "alpha": 0.5})
+STEMS = {"fig6": "fig6_delta_D", "fig7": "fig7_velocity", "energy": "energy",
+         "forces": "contact_forces"}
 
 
 def _figure(w: float, h: float) -> Figure:
-    fig = Figure(figsize=(w, h), dpi=DPI, layout="constrained")
+    fig = Figure(figsize=(w, h), layout="constrained")
     FigureCanvasAgg(fig)
     return fig
 
@@ -38,15 +41,18 @@ def _columns(a: np.ndarray) -> np.ndarray:
     return a[:, None] if a.ndim == 1 else a
 
 
-def _panel(ax: Axes, t: np.ndarray, series: list[tuple[str, np.ndarray]], title: str, ylabel: str,
+def _panel(ax: Axes, t: np.ndarray, series: list[tuple], title: str, ylabel: str,
            log: bool = False) -> None:
-    multi = any(_columns(a).shape[1] > 1 for _, a in series)
-    for j, (label, a) in enumerate(series):
+    """Plot each (label, array[, matplotlib line style dict]) of `series`; without a style,
+    one line style per block and matplotlib's colour cycle."""
+    multi = any(_columns(s[1]).shape[1] > 1 for s in series)
+    for j, (label, a, *given) in enumerate(series):
         a = _columns(a)
         ls = LINESTYLES[j % len(LINESTYLES)] if multi else "-"  # one style per block
         for i in range(a.shape[1]):
             lab = label if a.shape[1] == 1 else f"{label}[{i + 1}]"
-            ax.plot(t, _positive(a[:, i]) if log else a[:, i], lw=1, ls=ls, label=lab)
+            style = {"lw": 1, **(given[0] if given else {"ls": ls})}
+            ax.plot(t, _positive(a[:, i]) if log else a[:, i], label=lab, **style)
     if log:
         ax.set_yscale("log")
     ax.set_title(title, fontsize=9)
@@ -54,23 +60,34 @@ def _panel(ax: Axes, t: np.ndarray, series: list[tuple[str, np.ndarray]], title:
     ax.set_xlabel("t [s]", fontsize=8)
     ax.tick_params(labelsize=7)
     ax.grid(True, alpha=0.3)
-    n = sum(_columns(a).shape[1] for _, a in series)
+    n = sum(_columns(s[1]).shape[1] for s in series)
     ax.legend(fontsize=6, ncol=2 if n > 6 else 1, loc="best")
+
+
+def _style(finger: str, k: int) -> dict:
+    """A finger's colour, and the line style of its k-th component (joint or row)."""
+    return {"color": FINGER_COLORS[finger], **COMPONENT_STYLES[k % len(COMPONENT_STYLES)]}
 
 
 def delta_D(res: Any) -> Figure | None:
     """Fig. 6: the components of ΔD∞ (42), (51) against time — Δf_j, Δλ_j and ΔN_j — on a
     linear axis (top) and as magnitudes on a log axis (bottom). None for two fingers (ΔD∞
-    is defined for the triple-finger controller only)."""
+    is defined for the triple-finger controller only). Colour: the finger; line style: the
+    joint (ΔN) or the constraint row (Δλ)."""
     model = res.model
     if "Delta_f_" + model.fingers[0] not in model.outputs:
         return None
     t = res.t
     groups = [
-        ("Δf_j [N]", [(f"Δf_{f}", res.output(f"Delta_f_{f}")) for f in model.fingers]),
-        ("Δλ [N]", [(f"Δλ_{c}", res.output(f"Delta_lambda_{c}"))
-                    for c in model.manifest["constraints"]]),
-        ("ΔN_j [N m]", [(f"ΔN_{f}", res.output(f"Delta_N_{f}")) for f in model.fingers]),
+        ("Δf_j [N]", [(f"Δf {f}", res.output(f"Delta_f_{f}"), _style(f, 0))
+                      for f in model.fingers]),
+        ("Δλ [N]", [(f"Δλ_{c.split('_')[0]} {f}", res.output(f"Delta_lambda_{c}"), _style(f, k))
+                    for f in model.fingers
+                    for k, c in enumerate(c for c in model.manifest["constraints"]
+                                          if c.endswith("_" + f))]),
+        ("ΔN_j [m]", [(f"ΔN {f} joint {k + 1}", _columns(res.output(f"Delta_N_{f}"))[:, k],
+                       _style(f, k)) for f in model.fingers
+                      for k in range(_columns(res.output(f"Delta_N_{f}")).shape[1])]),
     ]
     fig = _figure(12, 6.5)
     axes = fig.subplots(2, 3)
@@ -152,17 +169,15 @@ def contact_forces(res: Any) -> Figure:
     return fig
 
 
-def save(fig: Figure, path: str | Path) -> Path:
-    return atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=DPI))
-
-
-def write_all(res: Any, folder: str | Path) -> list[Path]:
-    """Every plot of a run into `folder`; returns the paths written."""
+def write_all(res: Any, folder: str | Path, output: FigureOutput | None = None) -> list[Path]:
+    """Every plot of a run into `folder` (PNG at 150 dpi unless `output` says otherwise);
+    returns the paths written."""
     folder = Path(folder)
+    output = output or FigureOutput()
     out = []
     for key, make in (("fig6", delta_D), ("fig7", velocities), ("energy", energy),
                       ("forces", contact_forces)):
         fig = make(res)
         if fig is not None:
-            out.append(save(fig, folder / FILES[key]))
+            out.append(output.save(fig, folder / output.name(STEMS[key])))
     return out

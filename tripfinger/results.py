@@ -212,16 +212,18 @@ def write_trajectory(res: Any, path: str | Path, command: str | None = None) -> 
     return atomic_write(path, writer)
 
 
-def write(res: Any, folder: str | Path, command: str | None = None, plots: bool = True) -> list[Path]:
+def write(res: Any, folder: str | Path, command: str | None = None, plots: bool = True,
+          figures: Any = None) -> list[Path]:
     """Write a run's result folder (created if needed): trajectory.h5, summary.json and, if
-    `plots`, the PNGs of `plots.write_all`. Returns the paths written."""
+    `plots`, the figures of `plots.write_all` (`figures`: a figures.FigureOutput, default PNG
+    at 150 dpi). Returns the paths written."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     written = [write_trajectory(res, folder / TRAJECTORY, command),
                atomic_write_text(folder / SUMMARY, dumps(summary(res, command)))]
     if plots and len(res.t):
         from . import plots as tf_plots
-        written += tf_plots.write_all(res, folder)
+        written += tf_plots.write_all(res, folder, figures)
     return written
 
 

@@ -28,6 +28,7 @@ import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
 from .errors import ConfigError, TripfingerError
+from .figures import FigureOutput, add_arguments, from_args
 from .model import Model, load
 from .params import Params, from_dict, pack
 from .simulate import Result, simulate
@@ -44,6 +45,15 @@ GRAVITY_T = 10.0
 
 SPIN_FILES = ("spin.csv", "spin.md", "spin.png")
 GRAVITY_FILES = ("gravity.json", "gravity.md", "spin_gravity.png")
+
+
+def spin_files(figures: FigureOutput) -> tuple[str, ...]:
+    """SPIN_FILES with the figure in `figures`' format."""
+    return SPIN_FILES[:2] + (figures.name("spin"),)
+
+
+def gravity_files(figures: FigureOutput) -> tuple[str, ...]:
+    return GRAVITY_FILES[:2] + (figures.name("spin_gravity"),)
 COLUMNS = ("fingers", "twist_damping", "omega0", "achieved_rate", "peak_angle", "t_peak",
            "t_stop", "angle_5s", "final_rate", "max_turn_back", "status",
            "certificate_passed", "balance_residual")
@@ -287,7 +297,7 @@ class SpinTable:
         raise KeyError((fingers, twist_damping, omega0))
 
 
-def plot_spin(runs: list[SpinRun], path: Path) -> None:
+def plot_spin(runs: list[SpinRun], path: Path, figures: FigureOutput | None = None) -> None:
     """θ(t) of every run, one figure: linear panel for all, and a zoom on three fingers."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -314,12 +324,15 @@ def plot_spin(runs: list[SpinRun], path: Path) -> None:
     ax_three.grid(True, alpha=0.3)
     fig.legend(*ax_all.get_legend_handles_labels(), loc="outside lower center", ncol=2,
                fontsize=8)
-    fig.savefig(path, dpi=110)
+    (figures or FigureOutput()).save(fig, path)
 
 
-def write_spin(runs: list[SpinRun], out_dir: Path) -> dict[str, Path]:
+def write_spin(runs: list[SpinRun], out_dir: Path,
+               figures: FigureOutput | None = None) -> dict[str, Path]:
+    figures = figures or FigureOutput()
     out_dir.mkdir(parents=True, exist_ok=True)
-    paths = {n: out_dir / n for n in SPIN_FILES}
+    names = spin_files(figures)
+    paths = {n: out_dir / n for n in names}
     rows = [r.row() for r in runs]
     with open(paths["spin.csv"], "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=COLUMNS)
@@ -328,17 +341,20 @@ def write_spin(runs: list[SpinRun], out_dir: Path) -> dict[str, Path]:
     paths["spin.md"].write_text(
         "# Spin about the opposition axis (θ in rad, rates in rad/s, times in s)\n\n"
         + markdown_table(rows, COLUMNS))
-    plot_spin(runs, paths["spin.png"])
+    plot_spin(runs, paths[names[2]], figures)
     return paths
 
 
 def run_spin_set(out_dir: str | Path, *, overwrite: bool = False,
-                 settled: dict[int, np.ndarray] | None = None, progress=None) -> SpinTable:
-    """The eight spin runs; writes spin.csv, spin.md and spin.png into out_dir."""
+                 settled: dict[int, np.ndarray] | None = None, progress=None,
+                 figures: FigureOutput | None = None) -> SpinTable:
+    """The eight spin runs; writes spin.csv, spin.md and spin.png (or the format of
+    `figures`) into out_dir."""
     out_dir = Path(out_dir)
-    _check_out(out_dir, SPIN_FILES, overwrite)
+    figures = figures or FigureOutput()
+    _check_out(out_dir, spin_files(figures), overwrite)
     runs = spin_runs(settled, progress=progress)
-    return SpinTable(runs=runs, paths=write_spin(runs, out_dir))
+    return SpinTable(runs=runs, paths=write_spin(runs, out_dir, figures))
 
 
 # ---------------------------------------------------------------- gravity
@@ -414,7 +430,7 @@ def gravity_run(gravity: tuple[float, float, float] = GRAVITY,
     return GravityRun(with_g=with_g, without_g=without_g)
 
 
-def plot_gravity(g: GravityRun, path: Path) -> None:
+def plot_gravity(g: GravityRun, path: Path, figures: FigureOutput | None = None) -> None:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -435,7 +451,7 @@ def plot_gravity(g: GravityRun, path: Path) -> None:
     ax_e.set(xlabel="t [s]", ylabel="J", title="certificate (45) with gravity's potential")
     ax_e.grid(True, alpha=0.3)
     ax_e.legend(fontsize=8)
-    fig.savefig(path, dpi=110)
+    (figures or FigureOutput()).save(fig, path)
 
 
 def gravity_markdown(s: dict[str, Any]) -> str:
@@ -463,16 +479,19 @@ def gravity_markdown(s: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def run_gravity(out_dir: str | Path, *, overwrite: bool = False) -> dict[str, Any]:
+def run_gravity(out_dir: str | Path, *, overwrite: bool = False,
+                figures: FigureOutput | None = None) -> dict[str, Any]:
     """Table I with gravity (0, 0, −9.81) m/s²; writes gravity.json, gravity.md and a plot."""
     out_dir = Path(out_dir)
-    _check_out(out_dir, GRAVITY_FILES, overwrite)
+    figures = figures or FigureOutput()
+    names = gravity_files(figures)
+    _check_out(out_dir, names, overwrite)
     g = gravity_run()
     s = g.summary()
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "gravity.json").write_text(json.dumps(s, indent=2) + "\n")
     (out_dir / "gravity.md").write_text(gravity_markdown(s))
-    plot_gravity(g, out_dir / "spin_gravity.png")
+    plot_gravity(g, out_dir / names[2], figures)
     return s
 
 
@@ -480,19 +499,21 @@ def run_gravity(out_dir: str | Path, *, overwrite: bool = False) -> dict[str, An
 
 def _cmd_spin(args) -> int:
     out = Path(args.out)
-    _check_out(out, SPIN_FILES + GRAVITY_FILES, args.overwrite)
+    figures = from_args(args)
+    files = spin_files(figures) + gravity_files(figures)
+    _check_out(out, files, args.overwrite)
 
     def progress(r: SpinRun) -> None:
         print(f"fingers {r.fingers}, twist damping {'on ' if r.twist_damping else 'off'}, "
               f"ω0 {r.omega0:g} rad/s: achieved {r.achieved_rate:.4g} rad/s, peak "
               f"{r.peak_angle:.4g} rad, θ(5 s) {r.final_angle:.4g} rad, {r.status}", flush=True)
 
-    table = run_spin_set(out, overwrite=True, progress=progress)
-    s = run_gravity(out, overwrite=True)
+    table = run_spin_set(out, overwrite=True, progress=progress, figures=figures)
+    s = run_gravity(out, overwrite=True, figures=figures)
     print(f"gravity {tuple(s['gravity'])}: {s['message']}; sag Δz = {s['sag_z_end_mm']:.3g} mm "
           f"at t = {s['t_end']:.4g} s; certificate passed = {s['certificate']['passed']}")
     bad = [r for r in table.runs if r.status != "success"]
-    print(f"wrote {', '.join(str(out / n) for n in SPIN_FILES + GRAVITY_FILES)}")
+    print(f"wrote {', '.join(str(out / n) for n in files)}")
     return 1 if bad else 0
 
 
@@ -506,4 +527,5 @@ def register(subparsers) -> None:
     p.add_argument("--out", default="results/spin", metavar="DIR",
                    help="output directory (default: results/spin)")
     p.add_argument("--overwrite", action="store_true", help="replace existing output files")
+    add_arguments(p)
     p.set_defaults(func=_cmd_spin)

@@ -784,11 +784,12 @@ def _client(scheduler: str | None, workers: int | None) -> tuple[Any, Any]:
 def run(sw: Sweep, out: str | Path, *, client: Any = None, scheduler: str | None = None,
         workers: int | None = None, resume: bool = False, overwrite: bool = False,
         progress: bool = True, maps: bool = True,
-        on_part: Callable[[Any, Path], None] | None = None) -> Outcome:
+        on_part: Callable[[Any, Path], None] | None = None, figures: Any = None) -> Outcome:
     """Run the sweep on Dask (a LocalCluster of `workers` processes, an existing `client`, or
     the cluster at `scheduler`), streaming each finished batch to OUT/parts; then assemble
     OUT/runs.parquet, OUT/summary.json and the maps. `on_part(client, path)` is called after
-    each part is written (tests use it to kill a worker)."""
+    each part is written (tests use it to kill a worker). `figures` (a figures.FigureOutput):
+    the maps' format and resolution."""
     from tqdm import tqdm
     from distributed import as_completed
     from .results import atomic_write_text, versions
@@ -844,7 +845,7 @@ def run(sw: Sweep, out: str | Path, *, client: Any = None, scheduler: str | None
     wall = time.perf_counter() - t0
     table = assemble(out, sw)
     files = [atomic_write_bytes_parquet(out / TABLE, table)]
-    map_files = write_maps(table, sw, out) if maps else []
+    map_files = write_maps(table, sw, out, figures=figures) if maps else []
     summ = summarise(table, sw)
     summ.update({"wall_time_s": round(wall, 2), "resumed_runs": done_before,
                  "maps": [p.name for p in map_files],
@@ -951,13 +952,15 @@ def _edges(v: np.ndarray) -> np.ndarray:
     return np.concatenate([[2 * v[0] - mid[0]], mid, [2 * v[-1] - mid[-1]]])
 
 
-def write_maps(df: Any, sw: Sweep, out: Path, max_slices: int = 8) -> list[Path]:
-    """PNG maps: for each slice (the other axes fixed), class and settling time over the two
-    map axes, one column per finger count."""
+def write_maps(df: Any, sw: Sweep, out: Path, max_slices: int = 8,
+               figures: Any = None) -> list[Path]:
+    """Maps (PNG at 150 dpi, or as `figures` says): for each slice (the other axes fixed),
+    class and settling time over the two map axes, one column per finger count."""
+    from .figures import FigureOutput
+    figures = figures or FigureOutput()
     from matplotlib.colors import ListedColormap
     from matplotlib.figure import Figure
     from matplotlib.patches import Patch
-    from .results import atomic_write
     mx, my = _map_axes(sw, df)
     if mx is None:
         return []
@@ -1014,9 +1017,8 @@ def write_maps(df: Any, sw: Sweep, out: Path, max_slices: int = 8) -> list[Path]
             if (grid and others) else ("projection of all samples" if others else "")
         fig.suptitle(f"sweep {sw.name}: |v| < {sw.threshold:g} by t_end = {sw.t_end:g} s"
                      + (f" ({desc})" if desc else ""), fontsize=10)
-        name = "map.png" if len(slices) == 1 else f"map-{k + 1:02d}.png"
-        files.append(atomic_write(out / name, lambda tmp: fig.savefig(tmp, dpi=110,
-                                                                      format="png")))
+        name = figures.name("map" if len(slices) == 1 else f"map-{k + 1:02d}")
+        files.append(figures.save(fig, out / name))
     return files
 
 
@@ -1024,12 +1026,15 @@ def write_maps(df: Any, sw: Sweep, out: Path, max_slices: int = 8) -> list[Path]
 # Command line
 
 def cmd_sweep(args: argparse.Namespace) -> int:
+    from .figures import from_args
+    from_args(args)  # a bad --dpi is refused before any run
     sw = load_sweep(args.config)
     out = Path(args.out) if args.out else Path("results") / f"sweep-{sw.name}"
     quiet = getattr(args, "quiet", False)
     try:
         res = run(sw, out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
-                  overwrite=args.overwrite, progress=not quiet and sys.stderr.isatty())
+                  overwrite=args.overwrite, progress=not quiet and sys.stderr.isatty(),
+                  figures=from_args(args))
     except KeyboardInterrupt:
         n = len(_done_ids(out)) if (out / PARTS).is_dir() else 0
         print(f"tripfinger sweep: interrupted; {n} of {sw.n} runs are stored in "
@@ -1046,7 +1051,7 @@ def register(subparsers: Any) -> None:
         "sweep", help="map the stable region: many runs on Dask, classified",
         description="Run every combination of a sweep file's axes (a grid or a Latin "
         "hypercube) on Dask, classify each run (converged with its settling time, not "
-        "settled, contact lost, ...), and write runs.parquet, summary.json and PNG maps. "
+        "settled, contact lost, ...), and write runs.parquet, summary.json and maps. "
         "See docs/README-sweep.md for the sweep-file format.")
     p.add_argument("--config", required=True, metavar="SWEEP.toml", help="the sweep file")
     p.add_argument("--out", metavar="DIR", help="output folder (default results/sweep-NAME)")
@@ -1054,11 +1059,13 @@ def register(subparsers: Any) -> None:
                    help="an existing Dask scheduler, e.g. tcp://host:8786 (default: a "
                    "LocalCluster over the local cores)")
     from .cli import _positive_int
+    from .figures import add_arguments
     p.add_argument("--workers", type=_positive_int, metavar="N",
                    help="LocalCluster worker processes (default: the number of cores)")
     p.add_argument("--resume", action="store_true",
                    help="continue an interrupted sweep in --out (finished runs are kept)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing --out")
+    add_arguments(p)
     # SUPPRESS: as tripfinger.cli's common options, given before or after the command
     p.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS,
                    help="no progress bar, no summary")

@@ -1,0 +1,64 @@
+"""How figures are written: file format and resolution, shared by every command that draws.
+
+`--fig-format png|pdf|svg` and `--dpi N` (PNG at 150 dpi by default) reach the plot writers
+(plots, animate's still, spin, sweep maps) as one `FigureOutput`. The finger colours are
+here too, so that every figure draws a finger in the same colour.
+"""
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .errors import ConfigError
+
+FORMATS = ("png", "pdf", "svg")
+DEFAULT_DPI = 150
+MAX_DPI = 1200
+FINGER_COLORS = {"index": "#1f5fbf", "middle": "#1e9e3a", "thumb": "#c8281e"}
+
+
+@dataclass(frozen=True)
+class FigureOutput:
+    """`format` of every figure file and its `dpi` (for vector formats: of embedded images)."""
+
+    format: str = "png"
+    dpi: int = DEFAULT_DPI
+
+    def __post_init__(self) -> None:
+        if self.format not in FORMATS:
+            raise ConfigError(f"--fig-format = {self.format!r}: must be one of "
+                              f"{', '.join(FORMATS)}")
+        if isinstance(self.dpi, bool) or not isinstance(self.dpi, int) \
+                or not 1 <= self.dpi <= MAX_DPI:
+            raise ConfigError(f"--dpi = {self.dpi!r}: must be an integer from 1 to {MAX_DPI}")
+
+    def name(self, stem: str) -> str:
+        """The file name of figure `stem` ("fig6_delta_D" → "fig6_delta_D.svg")."""
+        return f"{stem}.{self.format}"
+
+    def save(self, fig: Any, path: str | Path) -> Path:
+        """Write a matplotlib Figure atomically in this format."""
+        from .results import atomic_write
+        return atomic_write(path, lambda tmp: fig.savefig(tmp, format=self.format,
+                                                          dpi=self.dpi))
+
+
+def all_names(stem: str) -> tuple[str, ...]:
+    """Figure `stem` in every format (to remove a stale figure whatever its format)."""
+    return tuple(f"{stem}.{f}" for f in FORMATS)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add --fig-format and --dpi to a command that draws."""
+    parser.add_argument("--fig-format", choices=FORMATS, default="png",
+                        help="file format of the figures (default png)")
+    parser.add_argument("--dpi", type=int, default=DEFAULT_DPI, metavar="N",
+                        help=f"figure resolution in dots per inch (default {DEFAULT_DPI}; "
+                        "for pdf and svg it applies to embedded images only)")
+
+
+def from_args(args: argparse.Namespace) -> FigureOutput:
+    return FigureOutput(format=getattr(args, "fig_format", "png"),
+                        dpi=getattr(args, "dpi", DEFAULT_DPI))
