@@ -72,8 +72,11 @@ def problems(name: str, text: str, files: set[str], basenames: set[str], section
         for target in LINK.findall(text):
             if re.match(r"[a-z]+:", target) or target.startswith("#"):
                 continue
-            if not exists(target.split("#")[0]):
-                report_missing(target.split("#")[0], "links to")
+            path = target.split("#")[0]
+            # a renderer resolves a relative link from the file's folder, "/x" from the root
+            resolved = ROOT / path.lstrip("/") if path.startswith("/") else here / path
+            if not resolved.exists():
+                report_missing(path, "links to")
     for m in PATH.finditer(text):
         path, _, test = m.group(0).partition("::")
         if not exists(path):
@@ -135,13 +138,15 @@ def test_the_checker_finds_each_kind_of_broken_reference():
     text = "\n".join([
         f"see {NOTE}.md §4 and {NOTE} §9",               # the note, twice
         "[cli](docs/no-such-page.md) [ok](docs/model.md) [web](https://example.org)",
+        "![from the root, wrong in docs/](img/spin.png)",
         "tests/test_nothing_here.py and tests/test_references.py::test_no_such_test",
         "tests/test_references.py::test_no_reference_to_anything_missing is fine",
         "read OTHER-NOTES.md; spin.md is an output",
         "docs/model.md §3, §99 and docs/model.md §1–§2",
     ])
     found = problems("README.md", text, files, basenames, {1, 2, 3}, {"spin.md"})
-    expected = [f"{NOTE}.md", f"{NOTE} §", "docs/no-such-page.md", "tests/test_nothing_here.py",
+    expected = [f"{NOTE}.md", f"{NOTE} §", "docs/no-such-page.md", "img/spin.png",
+                "tests/test_nothing_here.py",
                 "test_no_such_test", "OTHER-NOTES.md", "§99"]
     for e in expected:
         assert any(e in p for p in found), (e, found)

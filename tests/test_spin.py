@@ -211,3 +211,10 @@ def test_cli_out_is_a_file(tmp_path):
 def test_bad_omega():
     with pytest.raises(ConfigError, match="omega0"):
         spin.run_spin(spin.base_params(2), np.zeros(1), float("nan"))
+
+
+def test_spin_figures_in_the_format_asked(runs, tmp_path):
+    from tripfinger.figures import FigureOutput
+    paths = spin.write_spin(list(runs.values()), tmp_path, FigureOutput("svg", 72))
+    assert "<svg" in paths["spin.svg"].read_text(encoding="utf-8")[:400]
+    assert not (tmp_path / "spin.png").exists()

@@ -181,6 +181,13 @@ def test_dask_equals_serial(small, small_file, reference, client, tmp_path):
     pd.testing.assert_frame_equal(_parquet(out2), reference, check_exact=True)
 
 
+def test_maps_in_the_format_asked(small, reference, tmp_path):
+    from tripfinger.figures import FigureOutput
+    files = sweep.write_maps(reference, small, tmp_path, figures=FigureOutput("pdf"))
+    assert [p.name for p in files] == ["map.pdf"]
+    assert files[0].read_bytes()[:5] == b"%PDF-"
+
+
 def test_killed_worker_loses_no_run(small, reference, client, tmp_path):
     """SIGKILL a worker that is running a batch: the batch is retried elsewhere."""
     killed: list[int] = []
