@@ -177,7 +177,8 @@ def control(s: FingerSymbols) -> tuple[sp.MatrixExpr, sp.MatrixExpr]:
     return u, gain * s.Gamma.inverse() * s.JOmega * s.qd
 
 
-def energy(fs: list[FingerSymbols]):
+def energy(fs: list[FingerSymbols]
+           ) -> tuple[sp.MatrixExpr, sp.MatrixExpr, list[tuple[sp.MatrixExpr, sp.Expr]]]:
     """φ, V_N and the dissipation terms (q̇_jᵀ C_j q̇_j, ξ_j Δṙ_j² + 2 T_j) of each finger:
     E = K + P + φ + V_N, dE/dt = −Σ_j (both) along solutions with A v = 0 (docs/model.md §7)."""
     phi = F_D / (2 * SIGMA_R) * sum((((s.x0 - X_M).T * (s.x0 - X_M)) for s in fs),
