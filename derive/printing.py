@@ -204,8 +204,9 @@ def block(eq_no: str, title: str, lines: list[str], note: str | None) -> str:
 ROW_NOTES = {
     "index": "the paper's Z_qi has Δy_i for Δr_i.",
     "middle": "the paper labels the middle finger's ω coefficients X_ωi and Z_ωi.",
-    "thumb": ("the paper omits X_qt, prints the thumb's X row under the labels Z_xt, Z_ωt, and "
-              "gives the Z row's ẋ coefficient as −r_Yᵀ; the derivation gives −r_Zᵀ."),
+    "thumb": ("the paper omits X_qt and prints the X row's other two parts as Z_xt = −r_Zᵀ "
+              "and Z_ωt (labels X_xt, X_ωt, and X_xt = −r_Xᵀ); for the Z row it gives "
+              "Z_xt = −r_Yᵀ where the derivation gives −r_Zᵀ."),
 }
 
 
