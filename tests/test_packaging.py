@@ -1,4 +1,4 @@
-"""A non-editable install carries generated/ and works; the state Jacobian is compiled on demand."""
+"""A non-editable install carries generated/ (C sources and the serialized rhs) and works."""
 from __future__ import annotations
 
 import os
@@ -6,10 +6,6 @@ import subprocess
 import sys
 import zipfile
 from pathlib import Path
-
-import numpy as np
-
-from conftest import random_params, random_state
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -21,7 +17,7 @@ def test_wheel_contains_generated_and_runs(tmp_path):
     (whl,) = wheels.glob("tripfinger-*.whl")
     names = set(zipfile.ZipFile(whl).namelist())
     for model in ("three_finger", "two_finger"):
-        for f in ("model.c", "model.h", "rhs_jac.c", "manifest.json", "table1.toml"):
+        for f in ("model.c", "model.h", "rhs.casadi", "manifest.json", "table1.toml"):
             assert f"tripfinger/_generated/{model}/{f}" in names
     assert "tripfinger/csrc/integrator.c" in names
     site = tmp_path / "site"
@@ -29,26 +25,13 @@ def test_wheel_contains_generated_and_runs(tmp_path):
                     str(site), str(whl)], check=True, capture_output=True)
     code = ("import tripfinger.model as m; from tripfinger.simulate import simulate; "
             "from tripfinger import params; print(m.generated_dir()); "
-            "r = simulate(params.from_dict({'fingers': 2}), t_end=0.05); print(r.status)")
+            "r = simulate(params.from_dict({'fingers': 2}), t_end=0.05); print(r.status); "
+            "from tripfinger.jacobians import derivatives; "
+            "print(derivatives('two_finger').jac_x(r.x[-1], params.pack(r.params, "
+            "r.model.manifest)).shape)")
     env = dict(os.environ, PYTHONPATH=str(site), TRIPFINGER_CACHE=str(tmp_path / "cache"))
     out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, check=True,
                          capture_output=True, text=True).stdout.split()
     assert out[0].startswith(str(site)) and out[0].endswith("_generated")
     assert out[1] == "success"
-
-
-def test_state_jacobian_matches_finite_differences(model3):
-    rng = np.random.default_rng(2)
-    prm = random_params(rng)
-    x, p = random_state(model3, prm, rng)
-    J = np.asarray(model3.function("rhs_jac")(x, p))
-    h = 1e-7 * np.maximum(np.abs(x), 1e-2)
-    fd = np.empty_like(J)
-    for k in range(len(x)):
-        e = np.zeros_like(x)
-        e[k] = h[k]
-        fd[:, k] = (model3.c_rhs(x + e, p) - model3.c_rhs(x - e, p)) / (2 * h[k])
-    # central differences with relative steps 1e-7: truncation ~1e-14·|f'''|, rounding
-    # ~eps·|f|/h ~ 1e-9·|f|; compared relative to each column's scale.
-    scale = np.maximum(np.abs(J).max(axis=0), 1e-300)
-    assert (np.abs(J - fd).max(axis=0) / scale).max() < 1e-4
+    assert out[2] == "(32,"  # the two-finger state Jacobian from the installed rhs.casadi

@@ -32,7 +32,6 @@ BASE_CFLAGS = ("-O2", "-fPIC", "-shared", "-fno-fast-math")
 # x86-64-v3 (AVX2, FMA) where this CPU has it: the right-hand side 3.2 → 2.3 µs (`make bench`).
 # The flags are part of the cache key, so a library built for one CPU is never loaded on another.
 X86_64_V3 = {"avx", "avx2", "bmi1", "bmi2", "f16c", "fma", "movbe", "xsave", "abm"}
-JAC_CFLAGS = ("-O0", "-fPIC", "-shared", "-fno-fast-math")
 
 
 def generated_dir() -> Path:
@@ -210,14 +209,10 @@ class Model:
         c.tf_rhs_loop.argtypes = [dp, dp, dp, ctypes.c_long]
 
     def function(self, fname: str) -> ca.Function:
-        """A generated CasADi function (rhs, outputs, validity, kinematics, terms, rhs_jac)."""
+        """A generated CasADi function (rhs, outputs, validity, kinematics, terms); the
+        derivatives are in tripfinger.jacobians."""
         if fname not in self._fns:
-            if fname == "rhs_jac":
-                lib = compile_cached(f"{self.name}_jac", [self.dir / "rhs_jac.c"], JAC_CFLAGS,
-                                     self.dir)
-            else:
-                lib = self.library
-            self._fns[fname] = ca.external(fname, str(lib))
+            self._fns[fname] = ca.external(fname, str(self.library))
         return self._fns[fname]
 
     def c_rhs(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
