@@ -26,7 +26,7 @@ PROG = "tripfinger"
 EXIT_FAILED_RUN = 1
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
-PLUGINS = ("tripfinger.sweep", "tripfinger.spin")
+PLUGINS = ("tripfinger.sweep", "tripfinger.spin", "tripfinger.stability", "tripfinger.tune")
 DEFAULT_OUT = {3: Path("results") / "table1", 2: Path("results") / "two_finger"}
 
 
