@@ -6,6 +6,7 @@ on demand by CasADi's algorithmic differentiation:
 
   jac_x(x, p) = ∂f/∂x          (nx × nx), the state Jacobian
   jac_p(x, p) = ∂f/∂p          (nx × np), the parameter Jacobian
+  jvp_p(x, p, dp) = ∂f/∂p · dp  (nx), one column of it along a parameter direction
   djac(x, p, dx, dp) = d/dε ∂f/∂x (x + ε dx, p + ε dp) at ε = 0   (nx × nx), second
                        derivatives as the directional derivative of the state Jacobian
 
@@ -30,7 +31,7 @@ from .errors import CompileError
 from .model import cache_dir, compile_cached, generated_dir
 
 SERIALIZED = "rhs.casadi"
-KINDS = ("jac_x", "jac_p", "djac")
+KINDS = ("jac_x", "jac_p", "jvp_p", "djac")
 # -O0: the Jacobian's C is large and straight-line; -O2 takes minutes for no gain here.
 DERIV_CFLAGS = ("-O0", "-fPIC", "-shared", "-fno-fast-math")
 
@@ -51,25 +52,32 @@ def rhs_function(model_name: str) -> ca.Function:
     return ca.Function.load(str(path))
 
 
-def symbolic(model_name: str, kind: str) -> ca.Function:
-    """The derivative `kind` (one of KINDS) of the model's f as a CasADi SX function."""
+def symbolic(model_name: str, kind: str, cse: bool = False) -> ca.Function:
+    """The derivative `kind` (one of KINDS) of the model's f as a CasADi SX function.
+
+    cse (common subexpressions merged; for generated C) costs seconds to form and saves
+    little in the virtual machine, so it is off there.
+    """
     if kind not in KINDS:
         raise ValueError(f"unknown derivative {kind!r}; known: {', '.join(KINDS)}")
     f = rhs_function(model_name)
     x = ca.SX.sym("x", f.size1_in(0))
     p = ca.SX.sym("p", f.size1_in(1))
-    xdot = f(x, p)
-    J = ca.jacobian(xdot, x)
-    if kind == "jac_x":
-        return ca.Function("jac_x", [x, p], [J], ["x", "p"], ["jac_x"], {"cse": True})
-    if kind == "jac_p":
-        return ca.Function("jac_p", [x, p], [ca.jacobian(xdot, p)], ["x", "p"], ["jac_p"],
-                           {"cse": True})
     dx = ca.SX.sym("dx", x.shape[0])
     dp = ca.SX.sym("dp", p.shape[0])
+    xdot = f(x, p)
+    opts = {"cse": cse}
+    if kind == "jac_p":
+        return ca.Function("jac_p", [x, p], [ca.jacobian(xdot, p)], ["x", "p"], ["jac_p"], opts)
+    if kind == "jvp_p":
+        return ca.Function("jvp_p", [x, p, dp], [ca.jtimes(xdot, p, dp)], ["x", "p", "dp"],
+                           ["jvp_p"], opts)
+    J = ca.jacobian(xdot, x)
+    if kind == "jac_x":
+        return ca.Function("jac_x", [x, p], [J], ["x", "p"], ["jac_x"], opts)
     dJ = ca.jtimes(ca.vec(J), ca.vertcat(x, p), ca.vertcat(dx, dp))
     return ca.Function("djac", [x, p, dx, dp], [ca.reshape(dJ, J.shape)],
-                       ["x", "p", "dx", "dp"], ["djac"], {"cse": True})
+                       ["x", "p", "dx", "dp"], ["djac"], opts)
 
 
 def _source(model_name: str, kind: str) -> Path:
@@ -80,7 +88,7 @@ def _source(model_name: str, kind: str) -> Path:
     if not src.is_file():
         with tempfile.TemporaryDirectory(dir=cache_dir()) as tmp:
             gen = ca.CodeGenerator(f"{kind}.c", {"with_header": False})
-            gen.add(symbolic(model_name, kind))
+            gen.add(symbolic(model_name, kind, cse=True))
             gen.generate(tmp + os.sep)
             os.replace(Path(tmp) / f"{kind}.c", src)
     return src
@@ -122,6 +130,10 @@ class Derivatives:
     def jac_p(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
         """∂f/∂p at (x, p)."""
         return np.asarray(self.function("jac_p")(x, p))
+
+    def jvp_p(self, x: np.ndarray, p: np.ndarray, dp: np.ndarray) -> np.ndarray:
+        """∂f/∂p · dp at (x, p)."""
+        return np.asarray(self.function("jvp_p")(x, p, dp)).ravel()
 
     def djac(self, x: np.ndarray, p: np.ndarray, dx: np.ndarray, dp: np.ndarray) -> np.ndarray:
         """The derivative of ∂f/∂x along (dx, dp): Σ_k ∂²f/∂x∂z_k · dz_k, z = (x, p)."""
