@@ -57,8 +57,14 @@ def distances(model: Model, tan: Tangent, x_a: np.ndarray, x_b: np.ndarray) -> d
     return out
 
 
+# max |v̇| [SI] of "converged": Newton's iterates on Table I stagnate between 1e-11 and 1e-10
+# (the rounding of v̇'s largest terms, stiffness × penetration ~1e5 × eps), and the settled
+# states' own |v̇| is ≥ 3e-8 (the creep), so 1e-9 is above the floor and far below the signal.
+TOL = 1e-9
+
+
 def find(model: Model, deriv: Derivatives, x_near: np.ndarray, p: np.ndarray,
-         tol: float = 1e-11, max_iter: int = 30) -> Equilibrium:
+         tol: float = TOL, max_iter: int = 30) -> Equilibrium:
     """Newton from x_near with its velocities set to zero, until max |v̇| < tol."""
     iv = velocity_indices(model)
     x = x_near.copy()

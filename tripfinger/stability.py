@@ -25,6 +25,7 @@ from .jacobians import Derivatives, derivatives
 from .linearize import EPS, Modes, Tangent, block_shares, modes, tangent, zero_tolerance
 from .model import Model, load
 from .params import pack
+from .state import R_from_quat
 
 STABILITY_JSON = "stability.json"
 EIGENVALUES_PNG = "eigenvalues.png"
@@ -50,11 +51,18 @@ def linearise(model: Model, x: np.ndarray, p: np.ndarray,
     return Linearisation(model, x, p, tan, J, modes(J))
 
 
-def numerical_rank(M: np.ndarray) -> tuple[int, float]:
-    """Rank with the usual floating-point threshold max(shape)·eps·σ_max (as numpy's)."""
+def numerical_rank(M: np.ndarray, rel: float | None = None) -> tuple[int, float]:
+    """Rank with threshold rel·σ_max; rel defaults to max(shape)·eps (numpy's rule)."""
     s = sl.svdvals(M)
-    tol = max(M.shape) * EPS * (s[0] if s.size else 0.0)
+    tol = (max(M.shape) * EPS if rel is None else rel) * (s[0] if s.size else 0.0)
     return int((s > tol).sum()), float(tol)
+
+
+def gap(M: np.ndarray, rank: int) -> list[float]:
+    """The smallest kept and the largest dropped singular value."""
+    s = sl.svdvals(M)
+    return [float(s[rank - 1]) if rank else float("inf"),
+            float(s[rank]) if rank < s.size else 0.0]
 
 
 def jordan_partners(J: np.ndarray) -> int:
@@ -80,7 +88,9 @@ def zero_count(lin: Linearisation, at_eq: Linearisation) -> dict[str, Any]:
     tol = zero_tolerance(lin.J)
     tan = lin.tangent
     K = lin.J[tan.blocks["velocity"]][:, tan.static]
-    rank_static, rank_tol = numerical_rank(K)
+    # √eps·σ_max: off the equilibrium by O(|v|), the singular values that vanish on the
+    # manifold are lifted far above eps·σ_max (the gap is recorded)
+    rank_static, rank_tol = numerical_rank(K, np.sqrt(EPS))
     manifold = K.shape[1] - rank_static
     partners = jordan_partners(at_eq.J)
     return {
@@ -95,7 +105,9 @@ def zero_count(lin: Linearisation, at_eq: Linearisation) -> dict[str, Any]:
                 "value": manifold,
                 "why": f"{K.shape[1]} unknowns at v = 0 (configuration in tangent coordinates "
                        f"and N̂) minus rank {rank_static} of the static equations' Jacobian "
-                       f"∂v̇/∂(q, x, θ, N̂) (rank threshold {rank_tol:.3g})"},
+                       f"∂v̇/∂(q, x, θ, N̂) (threshold √eps·σ_max = {rank_tol:.3g}; "
+                       f"singular values kept/dropped at the gap: "
+                       f"{gap(K, rank_static)[0]:.3g} / {gap(K, rank_static)[1]:.3g})"},
             "jordan_partners": {
                 "value": partners,
                 "why": "dim(range J_r ∩ null J_r) at the equilibrium found by Newton: a "
@@ -176,6 +188,27 @@ def creep(lin: Linearisation, eq: eqm.Equilibrium, tol: float) -> dict[str, Any]
             "interpretation": "velocity_from_zero_modes ≫ velocity_from_decaying_modes means a "
                               "drift along the equilibrium manifold that no mode damps "
                               "(a Jordan partner), not a slow approach"}
+
+
+def rotation_about(lin: Linearisation, axis_world: np.ndarray) -> dict[str, float]:
+    """Is turning the object about `axis_world` (joints, position and N̂ fixed) a direction
+    of the equilibrium manifold at lin's state (an equilibrium)?
+
+    static_residual: |K d| / (‖K‖ |d|) for that direction d of the static unknowns (0 when
+    the turn keeps v̇ = 0 to first order); angle_to_manifold: the angle between d and
+    null(K) [rad] (0: the manifold contains it; π/2: orthogonal).
+    """
+    tan = lin.tangent
+    K = lin.J[tan.blocks["velocity"]][:, tan.static]
+    R = R_from_quat(lin.x[lin.model.state["object.quat"].slice])
+    z = np.zeros(tan.nz)
+    theta = tan.blocks["object"].start + 3
+    z[theta:theta + 3] = R.T @ (axis_world / np.linalg.norm(axis_world))
+    d = z[tan.static]
+    N = sl.null_space(K, rcond=max(K.shape) * EPS)
+    inside = np.linalg.norm(N.T @ d) if N.size else 0.0
+    return {"static_residual": float(np.linalg.norm(K @ d) / (sl.norm(K, 2) * np.linalg.norm(d))),
+            "angle_to_manifold": float(np.arccos(min(1.0, inside / np.linalg.norm(d))))}
 
 
 def analyse(model: Model, x: np.ndarray, p: np.ndarray) -> dict[str, Any]:

@@ -1,0 +1,123 @@
+"""tripfinger stability: the spectrum on the tangent space, the equilibrium, the files."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from tripfinger import cli, params, results
+from tripfinger import equilibrium as eqm
+from tripfinger import stability as st
+from tripfinger.jacobians import derivatives
+from tripfinger.linearize import Tangent, modes
+
+KEYS = ("eigenvalues", "n_zero", "zero_tolerance", "n_zero_predicted", "slowest_decay_rate",
+        "fastest_mode", "modes", "equilibrium", "creep")
+
+
+def test_known_spectrum_through_the_same_code_path():
+    """Three masses: two damped springs and one free; plus one estimate with no dynamics.
+
+    c̈ = −K c − D ċ, K = diag(4, 2, 0), D = diag(1, 3, 0): eigenvalues −½ ± i√3.75, −1, −2
+    and a 2×2 Jordan block at 0 (the free mass); the estimate adds a simple 0. The static
+    equations' Jacobian [K 0] has rank 2 of 4 unknowns: a manifold of dimension 2, plus one
+    Jordan partner, so 3 zeros."""
+    K, D = np.diag([4.0, 2.0, 0.0]), np.diag([1.0, 3.0, 0.0])
+    J = np.zeros((7, 7))
+    J[0:3, 3:6] = np.eye(3)
+    J[3:6, 0:3] = -K
+    J[3:6, 3:6] = -D
+    tan = Tangent(np.eye(7), np.eye(7), {"q": slice(0, 3), "object": slice(3, 3),
+                                         "velocity": slice(3, 6), "N_hat": slice(6, 7)},
+                  [f"z{k}" for k in range(7)])
+    lin = st.Linearisation(None, np.zeros(7), np.zeros(0), tan, J, modes(J))
+    out = st.spectrum(lin, lin)
+    lam = np.array([complex(*e) for e in out["eigenvalues"]])
+    nonzero = np.sort_complex(lam[np.abs(lam) > 1e-6])
+    expected = np.sort_complex(np.array([-0.5 + 1j * np.sqrt(3.75), -0.5 - 1j * np.sqrt(3.75),
+                                         -1.0, -2.0]))
+    np.testing.assert_allclose(nonzero, expected, rtol=1e-12)
+    assert out["n_zero"] == 3
+    assert out["n_zero_predicted_terms"]["equilibrium_manifold"]["value"] == 2
+    assert out["n_zero_predicted_terms"]["jordan_partners"]["value"] == 1
+    assert out["n_zero_predicted"] == 3
+    assert out["slowest_decay_rate"] == pytest.approx(0.5, rel=1e-12)
+    assert out["fastest_mode"]["im"] == pytest.approx(np.sqrt(3.75), rel=1e-12)
+    # the −1 and −2 modes live on mass 2 alone: its position and velocity
+    for rec in out["modes"]:
+        if abs(rec["re"] + 1.0) < 1e-9:
+            assert rec["participation"]["N_hat"] < 1e-12
+            assert rec["participation"]["q"] + rec["participation"]["velocity"] == \
+                pytest.approx(1.0)
+
+
+@pytest.fixture(scope="module")
+def settled(table1_run):
+    r = table1_run
+    return r.model, r.x[-1], params.pack(r.params, r.model.manifest)
+
+
+def test_eigenvalues_match_a_finite_difference_jacobian(settled):
+    model, x, p = settled
+    lin = st.linearise(model, x, p)
+    # central differences of the compiled rhs, h_k = 1e-7·max(|x_k|, 1e-2) (test_jacobians)
+    h = 1e-7 * np.maximum(np.abs(x), 1e-2)
+    Jfd = np.stack([(model.c_rhs(x + e, p) - model.c_rhs(x - e, p)) / (2 * hk)
+                    for e, hk in zip(np.diag(h), h)], axis=1)
+    lam_fd = np.linalg.eigvals(lin.tangent.P @ Jfd @ lin.tangent.T)
+    tol = st.zero_tolerance(lin.J)
+    lam = lin.modes.eigenvalues
+    # Bauer–Fike with the FD error (~1e-9 of each column's scale, ≈ 1e-2 absolute for
+    # ‖J‖ ~ 1e7) and eigenvector condition numbers ≲ 1e2: |Δλ| ≲ 1; checked relative to
+    # |λ| + 1 so both the slow (~1/s) and the fast (~8e3/s) modes are tested
+    for z in lam[np.abs(lam) >= tol]:
+        assert np.min(np.abs(lam_fd - z)) < 1e-3 * (abs(z) + 1.0)
+    assert np.sum(np.abs(lam_fd) < tol) == np.sum(np.abs(lam) < tol)
+
+
+def test_newton_equilibrium(settled):
+    model, x, p = settled
+    eq = eqm.find(model, derivatives(model.name), x, p)
+    assert eq.converged and eq.residual < eqm.TOL
+    # the nearest equilibrium is close (the creep keeps |v| ~ 3e-5, see the docs) but not x
+    assert 1e-7 < eq.distance["joints_rad"] < 1e-3
+    assert np.abs(model.c_rhs(eq.x, p)).max() < eqm.TOL  # every rate vanishes, not just v̇
+
+
+def test_table1_decay_and_files(table1_run, tmp_path):
+    """`tripfinger stability R` on Table I 10 s: keys, files, and the slowest decay rate
+    against a least-squares fit of ln|v| over 2–6 s within 5 %. The fit is biased by the
+    next mode (5.7/s, relative weight e^{-4.5·2} ≈ 1e-4 at 2 s) and by the creep
+    (2.8e-5, ≤ 5 % of |v| at 6 s: ≈ 1 % on the slope); rtol 1e-8 adds nothing visible."""
+    results.write(table1_run, tmp_path, plots=False)
+    assert cli.main(["-q", "stability", str(tmp_path)]) == 0
+    d = json.loads((tmp_path / st.STABILITY_JSON).read_text())
+    assert (tmp_path / st.EIGENVALUES_PNG).stat().st_size > 10_000
+    for k in KEYS:
+        assert k in d
+    t, v = table1_run.t, table1_run.speed
+    m = (t >= 2.0) & (t <= 6.0)
+    fit = -np.polyfit(t[m], np.log(v[m]), 1)[0]
+    assert d["slowest_decay_rate"] == pytest.approx(fit, rel=0.05)
+    assert d["n_zero"] == d["n_zero_predicted"]
+    assert d["fastest_mode"]["re"] < 0 and abs(d["fastest_mode"]["im"]) > 1e3
+    assert all(e[0] < d["zero_tolerance"] for e in d["eigenvalues"])  # nothing unstable
+    assert cli.main(["stability", str(tmp_path), "--time", "99"]) == 2
+    assert cli.main(["stability", str(tmp_path / "nothing")]) == 2
+
+
+def test_two_fingers_rotation_about_the_opposition_axis_is_an_equilibrium_direction():
+    from tripfinger.spin import base_params, opposition_axis
+    from tripfinger.simulate import simulate
+    out = {}
+    for fingers in (2, 3):
+        P = base_params(fingers)
+        r = simulate(P, t_end=6.0)
+        m = r.model
+        p = params.pack(P, m.manifest)
+        eq = eqm.find(m, derivatives(m.name), r.x[-1], p)
+        lin = st.linearise(m, eq.x, p)
+        out[fingers] = st.rotation_about(lin, opposition_axis(m.kinematics(eq.x, p)))
+    assert out[2]["static_residual"] < 1e-12 and out[2]["angle_to_manifold"] < 1e-6
+    assert out[3]["static_residual"] > 1e-4 and out[3]["angle_to_manifold"] > 0.1

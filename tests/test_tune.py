@@ -1,0 +1,55 @@
+"""tripfinger tune: sensitivities against differences of σ; a detuned grasp improved."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from tripfinger import cli, params
+from tripfinger import tune as tu
+
+
+@pytest.fixture(scope="module")
+def detuned():
+    """Table I with the joint damping tripled: the slow overdamped mode (rate ≈ K/C) slows."""
+    base = params.table1()
+    return base.with_values(**tu.overrides(base, {"scale.C": 3.0}))
+
+
+def test_sensitivity_matches_differences_of_the_rate(table1_run):
+    """dσ/dθ from left/right eigenvectors and ∂J/∂p (with the equilibrium's shift) against
+    central differences of σ re-solved by Newton at θ ± h (h = 1e-4: σ is smooth where
+    the slowest mode is simple; truncation ~h²σ''' ≈ 1e-8, Newton residual 1e-11)."""
+    base = params.table1()
+    x = table1_run.x[-1]
+    for key in ("scale.C", "control.f_d"):
+        th = tu.initial_theta(base, [key])
+        pt = tu.evaluate(base, th, x)
+        h = 1e-4
+        up = tu.evaluate(base, {key: th[key] + h}, pt.x_eq, with_gradient=False).rate
+        dn = tu.evaluate(base, {key: th[key] - h}, pt.x_eq, with_gradient=False).rate
+        assert abs(pt.gradient[key]) > 1e-2
+        assert pt.gradient[key] == pytest.approx((up - dn) / (2 * h), rel=1e-4)
+
+
+def test_tuning_improves_a_detuned_grasp(detuned, tmp_path):
+    tn = tu.tune(detuned, {"scale.C": (0.1, 1.0)}, t_settle=16.0)
+    s = tn.summary()
+    assert s["tuned"]["rate"] > 1.5 * s["base"]["rate"]
+    assert s["base"]["measured_settling"] is not None and s["tuned"]["measured_settling"]
+    assert s["measured_factor"] > 1.3
+    # the issue's criterion: settling improves by the predicted factor within 20 %
+    assert s["measured_factor"] == pytest.approx(s["predicted_factor"], rel=0.2)
+    files = tu.write(tn, detuned, tmp_path)
+    assert [p.name for p in files] == list(tu.TUNE_FILES)
+    assert json.loads((tmp_path / "tune.json").read_text())["parameters"] == ["scale.C"]
+    tuned = params.from_dict(params.load_toml(tmp_path / "tuned.toml"))
+    np.testing.assert_allclose(np.diag(tuned.hand[0].C),
+                               np.diag(detuned.hand[0].C) * s["tuned"]["theta"]["scale.C"])
+
+
+def test_tune_bad_input(tmp_path):
+    assert cli.main(["tune", "--param", "scale.C", "--out", str(tmp_path)]) == 2
+    assert cli.main(["tune", "--param", "scale.C=2:1", "--out", str(tmp_path)]) == 2
+    assert cli.main(["tune", "--param", "object.I=0:1", "--out", str(tmp_path)]) == 2
