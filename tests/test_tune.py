@@ -41,7 +41,7 @@ def test_tuning_improves_a_detuned_grasp(detuned, tmp_path):
     assert s["measured_factor"] > 1.3
     # the criterion: settling improves by the predicted factor within 20 %
     assert s["measured_factor"] == pytest.approx(s["predicted_factor"], rel=0.2)
-    files = tu.write(tn, detuned, tmp_path)
+    files = tu.write(tn, tmp_path)
     assert [p.name for p in files] == list(tu.TUNE_FILES)
     assert json.loads((tmp_path / "tune.json").read_text())["parameters"] == ["scale.C"]
     tuned = params.from_dict(params.load_toml(tmp_path / "tuned.toml"))

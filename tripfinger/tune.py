@@ -299,12 +299,34 @@ def tune(base: Params, bounds: dict[str, tuple[float, float]], t_settle: float =
 
 # ---------------------------------------------------------------- files
 
-def toml_text(params: Params, theta: dict[str, float], base: Params) -> str:
-    lines = [f"# tuned by `tripfinger tune`: {theta}", ""]
-    for key, v in sorted(overrides(base, theta).items()):
-        sec, name = key.split(".", 1)
-        lines.append(f"[{sec}]\n{name} = {v!r}\n".replace("'", '"'))
-    return "\n".join(lines)
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    return repr(float(v)) if isinstance(v, float) else repr(v)
+
+
+def toml_text(params: Params, theta: dict[str, float]) -> str:
+    """The whole tuned configuration (params.to_dict) as TOML, readable by --config."""
+    lines = [f"# tuned by `tripfinger tune`: {theta}"]
+
+    def table(name: str, data: dict) -> None:
+        if name:
+            lines.extend(["", f"[{name}]"])
+        subs = {k: v for k, v in data.items() if isinstance(v, dict)}
+        for k, v in data.items():
+            if isinstance(v, (list, tuple)) and v and all(isinstance(e, dict) for e in v):
+                raise ConfigError(f"tuned.toml: {name}.{k} (a list of tables) is not supported")
+            if not isinstance(v, dict):
+                lines.append(f"{k} = {_toml_value(v)}")
+        for k, v in subs.items():
+            table(f"{name}.{k}" if name else k, v)
+
+    table("", params.to_dict())
+    return "\n".join(lines) + "\n"
 
 
 def plot(tn: Tuning, path: Path) -> Path:
@@ -321,6 +343,7 @@ def plot(tn: Tuning, path: Path) -> Path:
         if ts is not None:
             ax.axvline(ts, color=line.get_color(), lw=0.8)
     ax.axhline(THRESHOLD, color="0.5", lw=0.8, ls="--")
+    ax.set_ylim(bottom=0.1 * min(float(tn.base_run.speed[-1]), float(tn.tuned_run.speed[-1])))
     ax.set_xlabel("t [s]")
     ax.set_ylabel("|v|")
     ax.set_title(f"tune {', '.join(tn.names)}: settling {s['measured_factor'] or float('nan'):.3g}x "
@@ -329,11 +352,10 @@ def plot(tn: Tuning, path: Path) -> Path:
     return save(fig, path)
 
 
-def write(tn: Tuning, base: Params, out: Path) -> list[Path]:
+def write(tn: Tuning, out: Path) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     return [results.atomic_write_text(out / "tune.json", results.dumps(tn.summary())),
-            results.atomic_write_text(out / "tuned.toml",
-                                      toml_text(tn.tuned.params, tn.tuned.theta, base)),
+            results.atomic_write_text(out / "tuned.toml", toml_text(tn.tuned.params, tn.tuned.theta)),
             plot(tn, out / "tune.png")]
 
 
@@ -360,6 +382,10 @@ def parse_param(text: str) -> tuple[str, tuple[float, float]]:
         raise ConfigError(f"--param {text!r}: expected NAME=LO:HI, e.g. scale.C=0.25:4") from None
 
 
+def _fmt(v: float | None) -> str:
+    return "never" if v is None else f"{v:.4g}"
+
+
 def _cmd_tune(args: argparse.Namespace) -> int:
     data = load_toml(args.config) if args.config else None
     sets = dict(parse_set(s) for s in args.set or [])
@@ -373,14 +399,14 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         raise ConfigError(f"--out {str(out)!r}: holds tune files; use --overwrite")
     results.check_writable(out)
     tn = tune(base, bounds, t_settle=args.t_settle)
-    files = write(tn, base, out)
+    files = write(tn, out)
     s = tn.summary()
     if not args.quiet:
         print(f"tuned {s['tuned']['theta']}: slowest decay {s['base']['rate']:.4g} -> "
               f"{s['tuned']['rate']:.4g} 1/s; settling (|v| < {THRESHOLD:g}) predicted "
               f"{s['base']['predicted_settling']:.3g} -> {s['tuned']['predicted_settling']:.3g} s "
-              f"({s['predicted_factor']:.3g}x), measured {s['base']['measured_settling']} -> "
-              f"{s['tuned']['measured_settling']} s ({s['measured_factor']}x)")
+              f"({s['predicted_factor']:.3g}x), measured {_fmt(s['base']['measured_settling'])} -> "
+              f"{_fmt(s['tuned']['measured_settling'])} s ({_fmt(s['measured_factor'])}x)")
         print(f"wrote {out}/: " + " ".join(p.name for p in files))
     return 0
 
