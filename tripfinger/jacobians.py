@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import json
 import os
 import sys
 import tempfile
@@ -39,7 +40,6 @@ DERIV_CFLAGS = ("-O0", "-fPIC", "-shared", "-fno-fast-math")
 @functools.lru_cache(maxsize=None)
 def rhs_function(model_name: str) -> ca.Function:
     """The serialized right-hand side f(x, p) of `model_name`, checked against its manifest."""
-    import json
     folder = generated_dir() / model_name
     path = folder / SERIALIZED
     if not path.is_file():

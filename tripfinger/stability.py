@@ -25,6 +25,7 @@ from .jacobians import Derivatives, derivatives
 from .linearize import EPS, Modes, Tangent, block_shares, modes, tangent, zero_tolerance
 from .model import Model, load
 from .params import pack
+from .plots import _figure, save
 from .state import R_from_quat
 
 STABILITY_JSON = "stability.json"
@@ -237,7 +238,6 @@ def sample_index(t: np.ndarray, time: float | None) -> int:
 
 def plot(data: dict[str, Any], path: Path) -> Path:
     """eigenvalues.png: the complex plane on symmetric-log axes."""
-    from .plots import _figure, save
     lam = np.array(data["eigenvalues"])
     fig = _figure(6.5, 5.0)
     ax = fig.add_subplot(111)

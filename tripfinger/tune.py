@@ -27,12 +27,13 @@ from __future__ import annotations
 import argparse
 import math
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import scipy.linalg as sl
+from scipy.optimize import linprog
 
 from . import equilibrium as eqm
 from . import results
@@ -40,8 +41,9 @@ from .errors import ConfigError
 from .jacobians import derivatives
 from .model import Model, load
 from .params import Params, flatten, from_dict, load_toml, pack
-from .simulate import Result, simulate
 from .linearize import zero_tolerance
+from .plots import _figure, save
+from .simulate import Result, simulate
 from .stability import linearise, slowest_index
 
 SCALES = {"scale.C": "C", "scale.Gamma_N": "Gamma_N"}
@@ -177,7 +179,6 @@ def clip(theta: dict[str, float], bounds: dict[str, tuple[float, float]]) -> dic
 def lp_step(pt: Point, bounds: dict[str, tuple[float, float]], radius: float) -> dict[str, float]:
     """The step maximising min_i (σ_i + g_i·dθ) over the slow modes, |dθ_k| ≤ radius·width_k,
     inside the bounds (a linear programme in (dθ, t))."""
-    from scipy.optimize import linprog
     names = list(bounds)
     n = len(names)
     A, b = [], []
@@ -248,7 +249,6 @@ class Tuning:
     tuned_run: Result
     t0: float
     speed_t0: float
-    extra: dict[str, Any] = field(default_factory=dict)
 
     @property
     def base(self) -> Point:
@@ -269,10 +269,12 @@ class Tuning:
             "threshold": THRESHOLD, "t0": self.t0, "speed_t0": self.speed_t0,
             "base": {"theta": self.base.theta, "rate": self.base.rate,
                      "mode": [self.base.mode.real, self.base.mode.imag],
-                     "predicted_settling": pb, "measured_settling": mb},
+                     "predicted_settling": pb, "measured_settling": mb,
+                     "status": self.base_run.status},
             "tuned": {"theta": self.tuned.theta, "rate": self.tuned.rate,
                       "mode": [self.tuned.mode.real, self.tuned.mode.imag],
-                      "predicted_settling": pt, "measured_settling": mt},
+                      "predicted_settling": pt, "measured_settling": mt,
+                     "status": self.tuned_run.status},
             "path": [{"theta": q.theta, "rate": q.rate, "gradient": q.gradient}
                      for q in self.path],
             "predicted_factor": pb / pt,
@@ -287,6 +289,9 @@ def tune(base: Params, bounds: dict[str, tuple[float, float]], t_settle: float =
          iterations: int = 15) -> Tuning:
     """Tune θ within bounds from `base`; simulate base and tuned until t_settle."""
     check_names(base, bounds)
+    if not (math.isfinite(t_settle) and t_settle > T0 + 1.0):
+        raise ConfigError(f"--t-settle {t_settle!r}: must be a number > {T0 + 1:g} s (the "
+                          f"settling model starts at t0 = {T0:g} s)")
     base_run = simulate(base, t_end=t_settle)
     if base_run.status != "success":
         raise ConfigError(f"base run: {base_run.status}: {base_run.message}")
@@ -330,7 +335,6 @@ def toml_text(params: Params, theta: dict[str, float]) -> str:
 
 
 def plot(tn: Tuning, path: Path) -> Path:
-    from .plots import _figure, save
     fig = _figure(7.0, 4.2)
     ax = fig.add_subplot(111)
     s = tn.summary()
