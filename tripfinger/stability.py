@@ -278,7 +278,8 @@ def stability(folder: str | Path, time: float | None = None, write: bool = True)
                           f"{model.name} model {model.nx}; re-run the simulation")
     p = pack(res.params, model.manifest)
     data = {"model": model.name, "folder": str(folder), "time": float(res.t[k]),
-            "speed_at_time": float(res.speed[k])}
+            "speed_at_time": float(res.speed[k]),
+            "same_model_build": res.manifest_hash == model.hash}
     data.update(analyse(model, res.x[k], p))
     if write:
         add_to_folder(folder, data)
