@@ -65,14 +65,19 @@ def test_eigenvalues_match_a_finite_difference_jacobian(settled):
     h = 1e-7 * np.maximum(np.abs(x), 1e-2)
     Jfd = np.stack([(model.c_rhs(x + e, p) - model.c_rhs(x - e, p)) / (2 * hk)
                     for e, hk in zip(np.diag(h), h)], axis=1)
-    lam_fd = np.linalg.eigvals(lin.tangent.P @ Jfd @ lin.tangent.T)
+    Jr_fd = lin.tangent.P @ Jfd @ lin.tangent.T
+    dJ = np.linalg.norm(Jr_fd - lin.J, 2)
+    # FD rounding ~eps·|terms|/h ≈ 2e-9 of the Jacobian's scale (test_jacobians' analysis);
+    # 1e-7 allows a factor 50 of cancellation inside v̇; a wrong term is O(1)
+    assert dJ < 1e-7 * np.linalg.norm(lin.J, 2)
+    lam_fd = np.linalg.eigvals(Jr_fd)
     tol = st.zero_tolerance(lin.J)
     lam = lin.modes.eigenvalues
-    # Bauer–Fike with the FD error (~1e-9 of each column's scale, ≈ 1e-2 absolute for
-    # ‖J‖ ~ 1e7) and eigenvector condition numbers ≲ 1e2: |Δλ| ≲ 1; checked relative to
-    # |λ| + 1 so both the slow (~1/s) and the fast (~8e3/s) modes are tested
-    for z in lam[np.abs(lam) >= tol]:
-        assert np.min(np.abs(lam_fd - z)) < 1e-3 * (abs(z) + 1.0)
+    # first-order perturbation bound for a simple eigenvalue: |Δλ_i| ≤ κ_i ‖ΔJ‖₂, with
+    # κ_i = |l_i| |r_i| / |l_iᴴ r_i| (modes() normalises l_iᴴ r_i = 1)
+    kappa = np.linalg.norm(lin.modes.left, axis=0) * np.linalg.norm(lin.modes.right, axis=0)
+    for i in np.where(np.abs(lam) >= tol)[0]:
+        assert np.min(np.abs(lam_fd - lam[i])) <= kappa[i] * dJ
     assert np.sum(np.abs(lam_fd) < tol) == np.sum(np.abs(lam) < tol)
 
 
