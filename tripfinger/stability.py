@@ -321,6 +321,8 @@ def register(subparsers: Any) -> None:
                     "stability.json and eigenvalues.png into the folder.")
     p.add_argument("dir", metavar="DIR", help="a result folder written by `tripfinger simulate`")
     p.add_argument("--time", type=float, metavar="T", help="sample time [s] (default: last)")
+    p.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS,
+                   help="no summary on stdout")
     p.set_defaults(func=_cmd_stability)
 
 

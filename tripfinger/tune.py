@@ -433,4 +433,6 @@ def register(subparsers: Any) -> None:
     p.add_argument("--out", default="results/tune", metavar="DIR",
                    help="output folder (default results/tune)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing folder")
+    p.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS,
+                   help="no summary on stdout")
     p.set_defaults(func=_cmd_tune)
