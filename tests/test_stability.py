@@ -108,6 +108,14 @@ def test_table1_decay_and_files(table1_run, tmp_path):
     assert d["n_zero"] == d["n_zero_predicted"]
     assert d["fastest_mode"]["re"] < 0 and abs(d["fastest_mode"]["im"]) > 1e3
     assert all(e[0] < d["zero_tolerance"] for e in d["eigenvalues"])  # nothing unstable
+    # at 10 s the creep flattens the tail: ln|v| falls slower than the slowest mode
+    trend = d["creep"]["trend"]
+    assert -d["slowest_decay_rate"] < trend["ln_speed_slope"] < 0
+    # the energy rates balance the dissipation over the window (mean of 1 ms samples
+    # against the endpoint differences: ~dt/window ≈ 5e-4 of the largest term)
+    pw = trend["mean_power_W"]
+    rates = sum(v for k, v in pw.items() if k != "dissipation")
+    assert abs(rates + pw["dissipation"]) < 1e-2 * max(abs(v) for v in pw.values())
     assert cli.main(["stability", str(tmp_path), "--time", "99"]) == 2
     assert cli.main(["stability", str(tmp_path / "nothing")]) == 2
 

@@ -267,6 +267,31 @@ def add_to_folder(folder: Path, data: dict[str, Any]) -> list[Path]:
             plot(data, folder / EIGENVALUES_PNG)]
 
 
+ENERGY_TERMS = ("K", "P", "V_g", "phi", "V_N", "dissipation")
+TREND_WINDOW = 2.0   # s of trajectory before the analysed sample
+
+
+def creep_trend(res: Any, k: int, window: float = TREND_WINDOW) -> dict[str, Any] | None:
+    """From the samples in [t_k − window, t_k]: the slope of ln|v| (≈ −slowest rate for a
+    decaying tail, ≈ 0 for the drift) and the mean power of each energy term [W]."""
+    t = res.t
+    m = (t >= t[k] - window) & (t <= t[k])
+    if m.sum() < 10 or t[k] - t[m][0] < window / 2:
+        return None
+    out: dict[str, Any] = {"window_s": float(t[k] - t[m][0]),
+                           "ln_speed_slope": float(np.polyfit(t[m], np.log(res.speed[m]), 1)[0])}
+    i0 = int(np.nonzero(m)[0][0])
+    span = t[k] - t[i0]
+    power = {}
+    for name in ENERGY_TERMS:
+        if name in res.names():
+            y = np.asarray(res[name]).ravel()
+            power[name] = float(np.mean(y[m])) if name == "dissipation" else \
+                float((y[k] - y[i0]) / span)
+    out["mean_power_W"] = power
+    return out
+
+
 def stability(folder: str | Path, time: float | None = None, write: bool = True) -> dict[str, Any]:
     """Analyse a result folder at its last sample (or the one nearest `time`)."""
     folder = Path(folder)
@@ -281,6 +306,7 @@ def stability(folder: str | Path, time: float | None = None, write: bool = True)
             "speed_at_time": float(res.speed[k]),
             "same_model_build": res.manifest_hash == model.hash}
     data.update(analyse(model, res.x[k], p))
+    data["creep"]["trend"] = creep_trend(res, k)
     if write:
         add_to_folder(folder, data)
     return data
