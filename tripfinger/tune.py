@@ -18,9 +18,9 @@ linear programme) inside the user's bounds; a step is accepted when σ, re-linea
 its own equilibrium (Newton from the previous one), grows.
 
 Settling-time model: after t₀ the slowest mode dominates |v|, so |v|(t) ≈ |v|(t₀)·e^{−σ(t−t₀)}
-and |v| < thr at t_s ≈ t₀ + ln(|v|(t₀)/thr)/σ, with t₀ and |v|(t₀) measured on the base run
-and assumed unchanged by θ (the early transient is set by the initial state and the fast
-modes). The tuned configuration is then simulated and its settling time measured.
+and |v| < thr at t_s ≈ t₀ + ln(|v|(t₀)/thr)/σ, with t₀ = min(2 s, half the base run's
+settling time) and |v|(t₀) measured on the base run and assumed unchanged by θ (the early
+transient is set by the initial state and the fast modes). The tuned configuration is then simulated and its settling time measured.
 """
 from __future__ import annotations
 
@@ -48,7 +48,7 @@ from .stability import linearise, slowest_index
 
 SCALES = {"scale.C": "C", "scale.Gamma_N": "Gamma_N"}
 THRESHOLD = 1e-3      # |v| of "settled" [SI]
-T0 = 2.0              # s: the start of the slowest mode's tail on Table I (docs)
+T0 = 2.0              # s: the start of the slowest mode's tail on Table I (docs/README-stability.md)
 TUNE_FILES = ("tune.json", "tuned.toml", "tune.png")
 
 
@@ -264,8 +264,9 @@ class Tuning:
         mb, mt = settling_time(self.base_run), settling_time(self.tuned_run)
         out = {
             "parameters": self.names, "bounds": {k: list(v) for k, v in self.bounds.items()},
-            "settling_model": "t_s = t0 + ln(|v|(t0)/threshold)/sigma, t0 and |v|(t0) from "
-                              "the base run, sigma the slowest decay rate at the equilibrium",
+            "settling_model": "t_s = t0 + ln(|v|(t0)/threshold)/sigma; t0 = min(2 s, half the "
+                              "base run's settling time) and |v|(t0) from the base run, sigma "
+                              "the slowest decay rate at the equilibrium",
             "threshold": THRESHOLD, "t0": self.t0, "speed_t0": self.speed_t0,
             "base": {"theta": self.base.theta, "rate": self.base.rate,
                      "mode": [self.base.mode.real, self.base.mode.imag],
@@ -295,11 +296,19 @@ def tune(base: Params, bounds: dict[str, tuple[float, float]], t_settle: float =
     base_run = simulate(base, t_end=t_settle)
     if base_run.status != "success":
         raise ConfigError(f"base run: {base_run.status}: {base_run.message}")
-    k0 = int(np.searchsorted(base_run.t, T0 - 1e-9))
+    t0 = tail_start(base_run)
+    k0 = int(np.searchsorted(base_run.t, t0 - 1e-9))
     path = optimise(base, bounds, base_run.x[-1], iterations=iterations)
     tuned_run = simulate(path[-1].params, t_end=t_settle)
-    return Tuning(list(bounds), bounds, path, base_run, tuned_run, T0,
+    return Tuning(list(bounds), bounds, path, base_run, tuned_run, t0,
                   float(base_run.speed[k0]))
+
+
+def tail_start(base_run: Result) -> float:
+    """t₀ of the settling model: T0 (2 s, where Table I's ln|v| becomes a straight line), or
+    half the base run's settling time if it settles sooner (two fingers: 1.5 s)."""
+    ts = settling_time(base_run)
+    return T0 if ts is None else min(T0, ts / 2)
 
 
 # ---------------------------------------------------------------- files
