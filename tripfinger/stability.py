@@ -25,7 +25,8 @@ from .jacobians import Derivatives, derivatives
 from .linearize import EPS, Modes, Tangent, block_shares, modes, tangent, zero_tolerance
 from .model import Model, load
 from .params import pack
-from .plots import _figure, save
+from .figures import FigureOutput
+from .plots import _figure
 from .state import R_from_quat
 
 STABILITY_JSON = "stability.json"
@@ -258,7 +259,7 @@ def plot(data: dict[str, Any], path: Path) -> Path:
     ax.set_ylabel("Im λ [1/s]")
     ax.set_title(f"{data['model']} at t = {data['time']:.4g} s")
     ax.legend(fontsize=8, loc="upper right")
-    return save(fig, path)
+    return FigureOutput().save(fig, path)
 
 
 def add_to_folder(folder: Path, data: dict[str, Any]) -> list[Path]:

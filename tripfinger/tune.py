@@ -42,7 +42,8 @@ from .jacobians import derivatives
 from .model import Model, load
 from .params import Params, flatten, from_dict, load_toml, pack
 from .linearize import zero_tolerance
-from .plots import _figure, save
+from .figures import FigureOutput
+from .plots import _figure
 from .simulate import Result, simulate
 from .stability import linearise, slowest_index
 
@@ -362,7 +363,7 @@ def plot(tn: Tuning, path: Path) -> Path:
     ax.set_title(f"tune {', '.join(tn.names)}: settling {s['measured_factor'] or float('nan'):.3g}x "
                  f"faster (predicted {s['predicted_factor']:.3g}x)")
     ax.legend(fontsize=8)
-    return save(fig, path)
+    return FigureOutput().save(fig, path)
 
 
 def write(tn: Tuning, out: Path) -> list[Path]:
