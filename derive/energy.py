@@ -3,7 +3,7 @@
     K  = Σ_j ½ q̇_jᵀ H_j q̇_j + ½ m |ẋ|² + ½ wᵀ I w                     (23)
     P  = Σ_j k Δr_j³ / 3                                                (24)
     V_g = −Σ_links m g·c − m_obj g·x         (gravity; zero by default)
-    φ  = (f_d / 2Σr) Σ_j |x_0j − x_M|²       (controller's virtual spring, triple)
+    φ  = (f_d / 2Σr) Σ_j |x_0j − x_M|²       (controller's virtual spring, tahara)
        = (f_d / 2(r_m + r_t)) |x_0m − x_0t|²  (pair, DESIGN.md §9)
     V_N = Σ_j ½ N̂_jᵀ Γ_Nj N̂_j
     E  = K + P + V_g + φ + V_N,   dE/dt = −Σ_j (q̇_jᵀ C_j q̇_j + ξ_j Δṙ_j² + 2 T_j)   (45)
@@ -54,7 +54,7 @@ def spring_potential(hand: Hand, kins: list[FingerKinematics], contacts: list[Co
                      P: Parameters) -> sp.Expr:
     """φ, whose q_j-gradient is the position part of the controller (1) (DESIGN.md §7, §9)."""
     gain = grasp_gain(hand, contacts, P)
-    if hand.controller == "triple":
+    if hand.adaptive:
         x_M = centroid(kins)
         return gain / 2 * sum(((k.x_0 - x_M).T * (k.x_0 - x_M))[0, 0] for k in kins)
     a, b = kins

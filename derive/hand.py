@@ -1,15 +1,27 @@
-"""The hand as data: which fingers, their joint axes, links and faces (DESIGN.md §1–§2).
+"""The hand as data: read a hand file (TOML) into fingers, faces and default parameters.
 
-Nothing here is symbolic. The derivation (kinematics, contact, equations) reads these
-descriptions, so the two-finger model is the same code run with another `Hand`.
-Numbers are Table I's, used only as the manifest's defaults: every one of them is a
-run-time parameter of the generated functions.
+A hand file (hands/three_finger.toml, hands/two_finger.toml, or a user's) names each finger,
+its root, joint-axis sequence, link axis and the object face it touches, the controller
+("tahara" or "pair") and the default value of every run-time parameter (docs/model.md §1–§2).
+Nothing here is symbolic: the derivation (kinematics, contact, equations) reads these
+descriptions, so every hand is the same code run with another `Hand`.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+import hashlib
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
 
 AXES = "xyz"
+FORMAT = 1
+CONTROLLERS = ("tahara", "pair")
+HANDS_DIR = Path(__file__).resolve().parent.parent / "hands"
+
+
+class HandError(ValueError):
+    """A hand file that cannot describe a hand (one line: file, key, what is allowed)."""
 
 
 @dataclass(frozen=True)
@@ -17,14 +29,23 @@ class Face:
     """The object face a fingertip touches.
 
     `normal` is the object axis ("X" or "Y") of the face's outward normal, `sign` its
-    direction (+1: +r_normal), `distance` the parameter naming the face's distance from the
-    object's centre, and `tangents` the two object axes of the contact coordinates (11).
+    direction (+1: +r_normal), `distance` the object parameter naming the face's distance from
+    the object's centre, and `tangents` the two object axes of the contact coordinates (11).
     """
 
     normal: str
     sign: int
     distance: str
     tangents: tuple[str, str]
+
+
+# The box's four side faces (docs/model.md §1), by the name a hand file uses.
+BOX_FACES = {
+    "+X": Face(normal="X", sign=+1, distance="D_i", tangents=("Y", "Z")),
+    "-X": Face(normal="X", sign=-1, distance="d", tangents=("Y", "Z")),
+    "+Y": Face(normal="Y", sign=+1, distance="W_m", tangents=("X", "Z")),
+    "-Y": Face(normal="Y", sign=-1, distance="W_t", tangents=("X", "Z")),
+}
 
 
 @dataclass(frozen=True)
@@ -34,7 +55,8 @@ class Finger:
     `joints[k]` lists the elementary rotation axes (of the moving frame) that come before
     link k+1; link k's frame is the product of every rotation up to and including group k.
     Links point along `link_axis` of their own frame. The tip hemisphere's centre x_0j is
-    at the end of the last link.
+    at the end of the last link. `defaults` holds the finger's default parameter values
+    (keys of parameters.finger_blocks) and its initial joint angles q0.
     """
 
     name: str
@@ -43,6 +65,7 @@ class Finger:
     face: Face
     root: tuple[float, float, float]
     q0: tuple[float, ...]
+    defaults: dict[str, Any] = field(default_factory=dict, compare=False)
 
     @property
     def dof(self) -> int:
@@ -53,73 +76,120 @@ class Finger:
         return len(self.joints)
 
 
-INDEX = Finger(
-    name="index",
-    joints=(("x", "y"), ("y",), ("y",)),
-    link_axis="x",
-    face=Face(normal="X", sign=+1, distance="D_i", tangents=("Y", "Z")),
-    root=(0.0148, 0.0188, 0.0),
-    q0=(0.0, -0.91, -0.83, -0.25),
-)
-MIDDLE = Finger(
-    name="middle",
-    joints=(("y", "x"), ("x",), ("x",)),
-    link_axis="y",
-    face=Face(normal="Y", sign=+1, distance="W_m", tangents=("X", "Z")),
-    root=(0.0, 0.0376, 0.0),
-    q0=(0.0, 1.09, 0.95, -0.35),
-)
-THUMB = Finger(
-    name="thumb",
-    joints=(("z", "y", "x"), ("x",), ("x",)),
-    link_axis="y",
-    face=Face(normal="Y", sign=-1, distance="W_t", tangents=("X", "Z")),
-    root=(0.0, 0.0, 0.0),
-    q0=(0.0, 0.0, 2.05, -0.95, -0.35),
-)
-
-
 @dataclass(frozen=True)
 class Hand:
-    """A set of fingers and the controller family that drives them.
+    """A set of fingers, the controller family that drives them and the box's defaults.
 
-    `controller` is "triple" (the paper's (1), (32)–(34) with the adaptive N̂_j) or
-    "pair" (the two-finger blind grasping of DESIGN.md §9, no adaptive term).
+    `controller` is "tahara" (the paper's (1), (32)–(34) with the adaptive N̂_j, for any
+    number of fingers) or "pair" (two opposed fingers, docs/model.md §9, no adaptive term).
+    `source` is the hand file's bytes (hashed into the manifest).
     """
 
     name: str
     fingers: tuple[Finger, ...]
     controller: str
+    defaults: dict[str, dict[str, Any]] = field(default_factory=dict, compare=False)
+    source: bytes = field(default=b"", compare=False, repr=False)
+
+    @property
+    def adaptive(self) -> bool:
+        """Whether the controller carries the adaptive estimates N̂_j (33)."""
+        return self.controller == "tahara"
+
+    @property
+    def source_sha256(self) -> str:
+        return hashlib.sha256(self.source).hexdigest()
 
 
-THREE_FINGERS = Hand("three_finger", (INDEX, MIDDLE, THUMB), controller="triple")
-TWO_FINGERS = Hand("two_finger", (MIDDLE, THUMB), controller="pair")
-HANDS = {h.name: h for h in (THREE_FINGERS, TWO_FINGERS)}
-
-# Table I (and DESIGN.md §1, §6), the defaults written into each manifest.
-LINK_LENGTHS = (0.05, 0.03, 0.02)
-LINK_MASS_CENTRES = (0.025, 0.015, 0.010)
-LINK_MASSES = (0.05, 0.03, 0.02)
-# Table I's diag(a, a, c): c is about the link's own long axis.
-LINK_INERTIA_AC = ((1.04e-5, 0.06e-5), (2.25e-6, 0.38e-6), (0.67e-6, 0.25e-6))
-TIP_RADIUS = 0.010
-STIFFNESS = 3.0e5
-XI_COEFF = 500.0
-ETA_COEFF = 0.1
-JOINT_DAMPING = {4: (1.5e-3, 1.5e-3, 1.0e-3, 0.8e-3), 5: (1.5e-3, 1.5e-3, 1.5e-3, 1.0e-3, 0.8e-3)}
-GAMMA_N = 1.0e-4
-OBJECT = {
-    "D_i": 0.0175, "d": 0.0175, "W_m": 0.01, "W_t": 0.01, "h": 0.035, "m": 0.05,
-    "I": (6.8e-6, 1.02e-5, 6.8e-6),
-}
-OBJECT_X0 = (0.005, 0.025, 0.085)
-F_D = 1.0
-ALPHA = 100.0
+def _need(where: str, table: dict, key: str, kind: type | tuple[type, ...]) -> Any:
+    if key not in table:
+        raise HandError(f"{where}: missing key {key!r}")
+    v = table[key]
+    if not isinstance(v, kind) or isinstance(v, bool):
+        raise HandError(f"{where}.{key} = {v!r}: wrong type")
+    return v
 
 
-def link_inertia_default(finger: Finger, k: int) -> list[list[float]]:
-    """Table I's centroidal inertia of link k, in the link's frame (DESIGN.md §1)."""
-    a, c = LINK_INERTIA_AC[k]
-    diag = [a, a, a]
-    diag[AXES.index(finger.link_axis)] = c
-    return [[diag[i] if i == j else 0.0 for j in range(3)] for i in range(3)]
+def _numbers(where: str, v: Any, n: int | None = None) -> tuple[float, ...]:
+    if not isinstance(v, list) or any(isinstance(x, bool) or not isinstance(x, (int, float))
+                                      for x in v):
+        raise HandError(f"{where} = {v!r}: expected a list of numbers")
+    if n is not None and len(v) != n:
+        raise HandError(f"{where} = {v!r}: expected {n} numbers")
+    return tuple(float(x) for x in v)
+
+
+def _finger(where: str, t: dict, shared: dict) -> Finger:
+    name = _need(where, t, "name", str)
+    if not name.isidentifier():
+        raise HandError(f"{where}.name = {name!r}: must be an identifier (letters, digits, _)")
+    where = f"finger {name!r}"
+    joints = _need(where, t, "joints", list)
+    if not joints or any(not isinstance(g, list) or not g or any(a not in AXES for a in g)
+                         for g in joints):
+        raise HandError(f"{where}.joints = {joints!r}: expected one non-empty list of axes "
+                        f"({', '.join(AXES)}) per link")
+    link_axis = _need(where, t, "link_axis", str)
+    if link_axis not in AXES:
+        raise HandError(f"{where}.link_axis = {link_axis!r}: must be one of x, y, z")
+    face = _need(where, t, "face", str)
+    if face not in BOX_FACES:
+        raise HandError(f"{where}.face = {face!r}: must be one of {', '.join(BOX_FACES)}")
+    dof = sum(len(g) for g in joints)
+    q0 = _numbers(f"{where}.q0", _need(where, t, "q0", list), dof)
+    defaults = {**shared, **{k: v for k, v in t.items()
+                             if k not in ("name", "joints", "link_axis", "face", "root", "q0")}}
+    return Finger(name=name, joints=tuple(tuple(g) for g in joints), link_axis=link_axis,
+                  face=BOX_FACES[face], root=_numbers(f"{where}.root", _need(where, t, "root", list), 3),  # type: ignore[arg-type]
+                  q0=q0, defaults=defaults)
+
+
+def parse_hand(text: str, where: str = "hand") -> Hand:
+    """A Hand from a hand file's text; every problem is one HandError line."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise HandError(f"{where}: TOML syntax error: {exc}") from None
+    fmt = data.get("format")
+    if fmt != FORMAT:
+        raise HandError(f"{where}: format = {fmt!r}; this derive reads hand files of format "
+                        f"{FORMAT}")
+    name = _need(where, data, "name", str)
+    if not name.isidentifier():
+        raise HandError(f"{where}: name = {name!r}: must be an identifier (letters, digits, _)")
+    controller = _need(where, data, "controller", str)
+    if controller not in CONTROLLERS:
+        raise HandError(f"{where}: controller = {controller!r}: must be one of "
+                        f"{', '.join(CONTROLLERS)}")
+    shared = data.get("finger_defaults", {})
+    tables = _need(where, data, "finger", list)
+    fingers = tuple(_finger(f"{where}: finger[{i}]", t, shared) for i, t in enumerate(tables))
+    names = [f.name for f in fingers]
+    if len(set(names)) != len(names):
+        raise HandError(f"{where}: finger names {names} repeat")
+    if controller == "pair" and len(fingers) != 2:
+        raise HandError(f"{where}: controller \"pair\" needs exactly 2 fingers, got {len(fingers)}")
+    if len(fingers) < 2:
+        raise HandError(f"{where}: a grasp needs at least 2 fingers, got {len(fingers)}")
+    defaults = {sec: dict(data.get(sec, {})) for sec in ("object", "control", "model")}
+    return Hand(name=name, fingers=fingers, controller=controller, defaults=defaults,
+                source=text.encode())
+
+
+def load_hand(path: str | Path) -> Hand:
+    """Read a hand file."""
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as exc:
+        raise HandError(f"hand file {str(p)!r}: cannot be read ({exc.strerror})") from None
+    return parse_hand(text, f"hand file {p.name!r}")
+
+
+def shipped_hands() -> dict[str, Path]:
+    """The hands `make derive` derives: every hands/*.toml of the project, by name."""
+    return {p.stem: p for p in sorted(HANDS_DIR.glob("*.toml"))}
+
+
+def shipped(name: str) -> Hand:
+    return load_hand(shipped_hands()[name])

@@ -1,7 +1,8 @@
-"""Run-time parameters as SymPy symbols, with names, units and Table I defaults.
+"""Run-time parameters as SymPy symbols, with names, units, constraints and defaults.
 
-Every number of Table I is an input of the generated functions, in the order listed
-here; the manifest records the layout so the runtime packs values by name.
+Every parameter block is declared once here (finger_blocks, OBJECT_BLOCKS); the defaults come
+from the hand file. Every number is an input of the generated functions, in the order listed
+here; the manifest records the layout so the runtime packs and checks values by name.
 """
 from __future__ import annotations
 
@@ -21,6 +22,7 @@ class Param:
     unit: str
     doc: str
     default: list
+    constraint: str = "finite"
     symbols: list[sp.Symbol] = field(default_factory=list)
 
     @property
@@ -57,8 +59,9 @@ class Parameters:
         self.blocks: list[Param] = []
         self.by_name: dict[str, Param] = {}
 
-    def add(self, name: str, shape: tuple[int, ...], unit: str, doc: str, default) -> Param:
-        p = Param(name, shape, unit, doc, default)
+    def add(self, name: str, shape: tuple[int, ...], unit: str, doc: str, default,
+            constraint: str = "finite") -> Param:
+        p = Param(name, shape, unit, doc, default, constraint)
         n = p.size
         safe = name.replace(".", "_")
         p.symbols = [sp.Symbol(f"{safe}_{k}" if n > 1 else safe, real=True) for k in range(n)]
@@ -78,45 +81,100 @@ class Parameters:
         out, offset = [], 0
         for b in self.blocks:
             out.append({"name": b.name, "shape": list(b.shape), "offset": offset, "size": b.size,
-                        "unit": b.unit, "doc": b.doc, "default": b.default})
+                        "unit": b.unit, "doc": b.doc, "constraint": b.constraint,
+                        "default": b.default})
             offset += b.size
         return out
 
 
+@dataclass(frozen=True)
+class Block:
+    """A parameter block's declaration: its key within a finger or section, shape, unit,
+    description and the constraint the runtime checks (see CONSTRAINTS)."""
+
+    key: str
+    shape: tuple[int, ...]
+    unit: str
+    doc: str
+    constraint: str
+
+
+# What each constraint kind means (written into the manifest; tripfinger/params.py checks it).
+CONSTRAINTS = {
+    "finite": "finite numbers",
+    "positive": "every entry > 0",
+    "nonnegative": "every entry >= 0 (zero switches it off)",
+    "mass_centre": "every entry > 0 and <= the finger's link length l",
+    "spd": "symmetric positive definite",
+    "psd": "symmetric positive semi-definite",
+    "inertia": "symmetric positive definite, principal moments obeying the triangle inequality",
+}
+
+
+def finger_blocks(n_joints: int, n_links: int, adaptive: bool) -> list[Block]:
+    """Every per-finger parameter block, declared once (units from docs/model.md §3)."""
+    blocks = [
+        Block("root", (3,), "m", "root of the finger's first joint, world frame", "finite"),
+        Block("l", (n_links,), "m", "link lengths l_j1..l_j3", "positive"),
+        Block("lg", (n_links,), "m", "mass-centre distances lg_j1..lg_j3 from the proximal joint",
+              "mass_centre"),
+        Block("m", (n_links,), "kg", "link masses m_j1..m_j3", "positive"),
+        *[Block(f"I{k + 1}", (3, 3), "kg m^2",
+                f"centroidal inertia of link {k + 1} in the link's frame", "inertia")
+          for k in range(n_links)],
+        Block("r", (), "m", "fingertip radius r_j", "positive"),
+        Block("k", (), "N/m^2", "fingertip stiffness k in f = k dr^2 (21)", "positive"),
+        Block("xi", (), "N s/m^3", "xi_j = xi * pi * (2 r dr - dr^2) (21)", "nonnegative"),
+        Block("eta", (), "N s/m", "eta_j = eta * pi * (2 r dr - dr^2) (22)", "nonnegative"),
+        Block("C", (n_joints, n_joints), "N m s/rad", "joint damping gain C_j of (1)", "psd"),
+    ]
+    if adaptive:
+        blocks.append(Block("Gamma_N", (3, 3), "N/m", "adaptive gain Gamma_Nj of (33)", "spd"))
+    return blocks
+
+
+OBJECT_BLOCKS = [
+    Block("object.D_i", (), "m", "centre to the +X (index) face", "positive"),
+    Block("object.d", (), "m", "centre to the -X face", "positive"),
+    Block("object.W_m", (), "m", "centre to the +Y (middle) face", "positive"),
+    Block("object.W_t", (), "m", "centre to the -Y (thumb) face", "positive"),
+    Block("object.h", (), "m", "height along r_Z (centre at mid-height)", "positive"),
+    Block("object.m", (), "kg", "object mass", "positive"),
+    Block("object.I", (3, 3), "kg m^2", "object inertia in the object frame", "inertia"),
+    Block("control.f_d", (), "N", "nominal desired grasping force f_d", "nonnegative"),
+    Block("model.alpha", (), "1/s", "constraint drift damping alpha (docs/model.md §5)",
+          "nonnegative"),
+    Block("model.gravity", (3,), "m/s^2", "gravity acceleration vector (paper: zero)", "finite"),
+]
+
+
+def _default(where: str, shape: tuple[int, ...], value):
+    """A hand file's default for a block of `shape`; an n x n matrix may be its diagonal."""
+    if value is None:
+        raise hd.HandError(f"{where}: no default value in the hand file")
+    if len(shape) == 2 and isinstance(value, list) and value and all(
+            not isinstance(v, list) for v in value):
+        value = [[float(value[i]) if i == j else 0.0 for j in range(shape[1])]
+                 for i in range(shape[0])]
+    n = 1
+    for s in shape:
+        n *= s
+    if len(_flatten(value)) != n:
+        raise hd.HandError(f"{where} = {value!r}: expected shape {list(shape)}")
+    return value
+
+
 def hand_parameters(hand: hd.Hand) -> Parameters:
-    """Declare every run-time parameter of `hand` (Table I values as defaults)."""
+    """Declare every run-time parameter of `hand`, with the hand file's defaults."""
     P = Parameters()
     for f in hand.fingers:
-        n = f.dof
-        P.add(f"{f.name}.root", (3,), "m", "root of the finger's first joint, world frame", list(f.root))
-        P.add(f"{f.name}.l", (3,), "m", "link lengths l_j1..l_j3", list(hd.LINK_LENGTHS))
-        P.add(f"{f.name}.lg", (3,), "m", "mass-centre distances lg_j1..lg_j3 from the proximal joint",
-              list(hd.LINK_MASS_CENTRES))
-        P.add(f"{f.name}.m", (3,), "kg", "link masses m_j1..m_j3", list(hd.LINK_MASSES))
-        for k in range(3):
-            P.add(f"{f.name}.I{k + 1}", (3, 3), "kg m^2",
-                  f"centroidal inertia of link {k + 1} in the link's frame",
-                  hd.link_inertia_default(f, k))
-        P.add(f"{f.name}.r", (), "m", "fingertip radius r_j", hd.TIP_RADIUS)
-        P.add(f"{f.name}.k", (), "N/m^2", "fingertip stiffness k in f = k dr^2 (21)", hd.STIFFNESS)
-        P.add(f"{f.name}.xi", (), "N s/m^2", "xi_j = xi * pi * (2 r dr - dr^2) (21)", hd.XI_COEFF)
-        P.add(f"{f.name}.eta", (), "N m s", "eta_j = eta * pi * (2 r dr - dr^2) (22)", hd.ETA_COEFF)
-        C = hd.JOINT_DAMPING[n]
-        P.add(f"{f.name}.C", (n, n), "N m s/rad", "joint damping gain C_j of (1)",
-              [[C[i] if i == j else 0.0 for j in range(n)] for i in range(n)])
-        if hand.controller == "triple":
-            P.add(f"{f.name}.Gamma_N", (3, 3), "N m rad", "adaptive gain Gamma_Nj of (33)",
-                  [[hd.GAMMA_N if i == j else 0.0 for j in range(3)] for i in range(3)])
-    o = hd.OBJECT
-    P.add("object.D_i", (), "m", "centre to the +X (index) face", o["D_i"])
-    P.add("object.d", (), "m", "centre to the -X face", o["d"])
-    P.add("object.W_m", (), "m", "centre to the +Y (middle) face", o["W_m"])
-    P.add("object.W_t", (), "m", "centre to the -Y (thumb) face", o["W_t"])
-    P.add("object.h", (), "m", "height along r_Z (centre at mid-height)", o["h"])
-    P.add("object.m", (), "kg", "object mass", o["m"])
-    P.add("object.I", (3, 3), "kg m^2", "object inertia in the object frame",
-          [[o["I"][i] if i == j else 0.0 for j in range(3)] for i in range(3)])
-    P.add("control.f_d", (), "N", "nominal desired grasping force f_d", hd.F_D)
-    P.add("model.alpha", (), "1/s", "constraint drift damping alpha (DESIGN.md §5)", hd.ALPHA)
-    P.add("model.gravity", (3,), "m/s^2", "gravity acceleration vector (paper: zero)", [0.0, 0.0, 0.0])
+        values = {**f.defaults, "root": list(f.root)}
+        for b in finger_blocks(f.dof, f.n_links, hand.adaptive):
+            name = f"{f.name}.{b.key}"
+            P.add(name, b.shape, b.unit, b.doc, _default(name, b.shape, values.get(b.key)),
+                  b.constraint)
+    for b in OBJECT_BLOCKS:
+        sec, key = b.key.split(".")
+        P.add(b.key, b.shape, b.unit, b.doc,
+              _default(b.key, b.shape, hand.defaults.get(sec, {}).get(key)), b.constraint)
     return P

@@ -8,7 +8,7 @@ forces on the rotation are directional derivatives along R[δθ×]. The generate
 R from a unit quaternion in the state (see codegen.py); the state layout is
 
     q (all fingers) | x (3) | quat (4: w, x, y, z) | q̇ (all fingers) | ẋ (3) | w (3)
-    | N̂_j (3 per finger, triple controller only) | ∫dissipation (1)
+    | N̂_j (3 per finger, tahara controller only) | ∫dissipation (1)
 """
 from __future__ import annotations
 
@@ -62,7 +62,7 @@ def make_state(hand: Hand) -> State:
     fingers = {}
     for f in hand.fingers:
         n = f.dof
-        N_hat = sp.Matrix(_syms(f"Nhat_{f.name}_", 3)) if hand.controller == "triple" else None
+        N_hat = sp.Matrix(_syms(f"Nhat_{f.name}_", 3)) if hand.adaptive else None
         fingers[f.name] = FingerState(sp.Matrix(_syms(f"q_{f.name}_", n)),
                                       sp.Matrix(_syms(f"qd_{f.name}_", n)), N_hat)
     R = sp.Matrix(3, 3, [sp.Symbol(f"R{i}{j}", real=True) for i in range(3) for j in range(3)])

@@ -24,9 +24,9 @@ N = 20
 def derived():
     from derive.codegen import Generated
     from derive.equations import build
-    from derive.hand import THREE_FINGERS
+    from derive.hand import shipped
     from derive.state import time_derivative
-    m = build(THREE_FINGERS)
+    m = build(shipped("three_finger"))
     gen = Generated(m)
     s = m.s
     args = list(s.q_all) + list(s.x) + list(s.R) + list(s.qd_all) + list(s.xd) + list(s.w) \

@@ -8,8 +8,8 @@ __version__ = "0.1.0"
 from .errors import (CompileError, ConfigError, InitialStateError, TripfingerError,  # noqa: E402
                      UnreachableGraspError)
 from .params import Params, from_dict, load_toml, table1  # noqa: E402
-from .simulate import STATUSES, Result, simulate  # noqa: E402
+from .simulate import STATUSES, Result, Status, simulate  # noqa: E402
 
-__all__ = ["simulate", "Result", "STATUSES", "Params", "from_dict", "load_toml", "table1",
+__all__ = ["simulate", "Result", "Status", "STATUSES", "Params", "from_dict", "load_toml", "table1",
            "TripfingerError", "ConfigError", "InitialStateError", "UnreachableGraspError",
            "CompileError"]

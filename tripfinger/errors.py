@@ -19,3 +19,7 @@ class UnreachableGraspError(InitialStateError):
 
 class CompileError(TripfingerError, RuntimeError):
     """The generated C could not be compiled or loaded."""
+
+
+class CallerError(TripfingerError, RuntimeError):
+    """Tripfinger called its compiled code wrongly (a bug, e.g. an output buffer too small)."""

@@ -28,6 +28,8 @@ from .errors import CompileError
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 MODELS = ("three_finger", "two_finger")
+# The model-folder format this runtime reads (derive/codegen.py MANIFEST_FORMAT).
+MANIFEST_FORMAT = 2
 BASE_CFLAGS = ("-O2", "-fPIC", "-shared", "-fno-fast-math")
 # x86-64-v3 (AVX2, FMA) where this CPU has it: the right-hand side 3.2 → 2.3 µs (`make bench`).
 # The flags are part of the cache key, so a library built for one CPU is never loaded on another.
@@ -99,9 +101,9 @@ def _sha256(path: Path) -> str:
     return h.hexdigest()
 
 
-def build_key(sources: list[Path], flags: tuple[str, ...]) -> str:
+def build_key(sources: list[Path], flags: tuple[str, ...], headers: tuple[Path, ...] = ()) -> str:
     h = hashlib.sha256()
-    for s in sources:
+    for s in [*sources, *headers]:
         h.update(s.name.encode())
         h.update(s.read_bytes())
     h.update(ca.__version__.encode())
@@ -119,9 +121,10 @@ def _valid_record(lib: Path, record: Path, key: str) -> bool:
 
 
 def compile_cached(name: str, sources: list[Path], flags: tuple[str, ...],
-                   include: Path) -> Path:
-    """Return a cached shared library built from `sources`, building it if needed."""
-    key = build_key(sources, flags)
+                   include: Path, headers: tuple[Path, ...] = ()) -> Path:
+    """Return a cached shared library built from `sources` (and `headers` they include),
+    building it if needed."""
+    key = build_key(sources, flags, headers)
     cdir = cache_dir()
     lib = cdir / f"{name}-{key[:24]}.so"
     record = lib.with_suffix(".json")
@@ -162,16 +165,45 @@ class Slot:
         return slice(self.offset, self.offset + self.size)
 
 
+def model_dir(ref: str | os.PathLike) -> Path:
+    """The folder of model `ref`: a shipped model's name, or a folder `tripfinger derive` wrote."""
+    ref = str(ref)
+    if ref in MODELS:
+        return generated_dir() / ref
+    path = Path(ref).expanduser()
+    if (path / "manifest.json").is_file():
+        return path.resolve()
+    if path.is_dir() or os.sep in ref:
+        raise CompileError(f"model folder {ref!r} has no manifest.json; derive one with "
+                           "`tripfinger derive --hand FILE --out DIR`")
+    raise CompileError(f"unknown model {ref!r}; known: {', '.join(MODELS)}, or a folder "
+                       "written by `tripfinger derive`")
+
+
+def read_manifest(folder: Path) -> dict:
+    """A model folder's manifest, refused with one line if unreadable or of another format."""
+    try:
+        m = json.loads((folder / "manifest.json").read_text())
+    except (OSError, ValueError) as exc:
+        raise CompileError(f"model folder {str(folder)!r}: manifest.json unreadable ({exc})") \
+            from None
+    fmt = m.get("format", 1)
+    if fmt != MANIFEST_FORMAT:
+        raise CompileError(f"model folder {str(folder)!r} has manifest format {fmt}; this "
+                           f"tripfinger reads format {MANIFEST_FORMAT}: re-derive it with "
+                           "`tripfinger derive`")
+    return m
+
+
 class Model:
     """One compiled model: its manifest, CasADi functions and the C integrator entry."""
 
     def __init__(self, name: str = "three_finger"):
-        if name not in MODELS:
-            raise CompileError(f"unknown model {name!r}; known: {', '.join(MODELS)}")
-        self.name = name
-        self.dir = generated_dir() / name
-        self.manifest = json.loads((self.dir / "manifest.json").read_text())
+        self.ref = str(name)
+        self.dir = model_dir(name)
+        self.manifest = read_manifest(self.dir)
         m = self.manifest
+        self.name = m["model"]
         self.state = {e["name"]: Slot(e["name"], e["offset"], e["size"])
                       for e in m["state"]["layout"]}
         self.nx = m["state"]["size"]
@@ -179,12 +211,17 @@ class Model:
         self.outputs = {e["name"]: Slot(e["name"], e["offset"], e["size"])
                         for e in m["outputs"]["layout"]}
         self.ny = m["outputs"]["size"]
-        self.validity_names = list(m["validity"])
+        self.checks = list(m["validity"])
+        self.validity_names = [c["name"] for c in self.checks]
         self.fingers = [f["name"] for f in m["fingers"]]
         self.dof = {f["name"]: f["dof"] for f in m["fingers"]}
-        self.triple = m["controller"] == "triple"
+        self.faces = {f["name"]: f["face"] for f in m["fingers"]}
+        self.parameters = {b["name"]: b for b in m["parameters"]["layout"]}
+        # The adaptive law (33) and its N̂_j states: the paper's controller ("tahara").
+        self.triple = m["controller"] == "tahara"
         self.library = compile_cached(
-            name, [self.dir / "model.c", PACKAGE_DIR / "csrc" / "integrator.c"], cflags(), self.dir)
+            self.name, [self.dir / "model.c", PACKAGE_DIR / "csrc" / "integrator.c"], cflags(),
+            self.dir, headers=(self.dir / "tf_status.h",))
         self._c = ctypes.CDLL(str(self.library))
         self._declare()
         self._fns: dict[str, ca.Function] = {}
@@ -240,10 +277,16 @@ def _ptr(a: np.ndarray):
     return a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
 
 
+def load(name: str | os.PathLike = "three_finger") -> Model:
+    """The compiled model `name` (a shipped model's name or a model folder), loaded once per
+    process."""
+    return _load(str(model_dir(name)))
+
+
 @functools.lru_cache(maxsize=None)
-def load(name: str = "three_finger") -> Model:
-    """The compiled model `name`, loaded once per process."""
-    return Model(name)
+def _load(folder: str) -> Model:
+    name = Path(folder).name
+    return Model(name if name in MODELS and Path(folder) == generated_dir() / name else folder)
 
 
 def clear_cache() -> None:

@@ -149,7 +149,7 @@ def summary(res: Any, command: str | None = None) -> dict:
     """summary.json's content for a Result."""
     return {
         "format": FORMAT,
-        "status": res.status,
+        "status": str(res.status),
         "message": res.message,
         "model": res.model_name,
         "fingers": res.params.fingers,
@@ -185,7 +185,7 @@ def write_trajectory(res: Any, path: str | Path, command: str | None = None) -> 
         "manifest_hash": res.manifest_hash,
         "model": res.model_name,
         "command": command if command is not None else command_line(),
-        "status": res.status,
+        "status": str(res.status),
         "message": res.message,
         "event": json.dumps(_jsonable(res.event)),
         "certificate": json.dumps(_jsonable(res.certificate.to_dict())),

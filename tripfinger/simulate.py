@@ -11,30 +11,65 @@ import ctypes
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from enum import Enum
 
 import numpy as np
 
 from . import certificate as cert
+from .errors import CallerError
 from .model import Model, load
 from .params import STEPS_PER_SECOND, Params, pack, table1
-from .state import InitialState, initial_state, parse_check
+from .state import InitialState, initial_state
 
-STATUSES = ("success", "contact_lost", "left_face", "penetration_limit", "nonfinite",
-            "integrator_failed", "certificate_failed", "interrupted")
-_C_STATUS = {0: "success", 1: "event", 2: "nonfinite", 3: "integrator_failed",
-             4: "integrator_failed", 5: "integrator_failed"}
-HINTS = {
-    "contact_lost": "a fingertip separated from the object (Δr ≤ 0): the grasp was released; "
-                    "try a larger f_d, a deeper initial penetration or a smaller disturbance",
-    "left_face": "a contact centre reached its face's edge; move the initial contacts inward",
-    "penetration_limit": "a penetration reached the fingertip radius (Δr ≥ r): the soft-"
-                         "contact model no longer holds; reduce f_d or k",
-    "nonfinite": "the state became NaN/inf; check the parameters (very small inertias?)",
-    "integrator_failed": "the step size underflowed or integrator.max_steps was reached "
-                         "(the dynamics became very stiff)",
-    "certificate_failed": "the energy balance (45) broke: tighten rtol/atol",
-    "interrupted": "stopped by the user",
-}
+class Status(str, Enum):
+    """How a run ended; each member carries its hint for the user (compares equal to its
+    string value, e.g. Status.SUCCESS == "success")."""
+
+    hint: str
+
+    def __new__(cls, value: str, hint: str) -> "Status":
+        member = str.__new__(cls, value)
+        member._value_ = value
+        member.hint = hint
+        return member
+
+    def __str__(self) -> str:
+        return self.value
+
+    __format__ = str.__format__
+
+    SUCCESS = "success", "the run reached t_end"
+    CONTACT_LOST = ("contact_lost",
+                    "a fingertip separated from the object (Δr ≤ 0): the grasp was released; "
+                    "try a larger f_d, a deeper initial penetration or a smaller disturbance")
+    LEFT_FACE = "left_face", "a contact centre reached its face's edge; move the initial contacts inward"
+    PENETRATION_LIMIT = ("penetration_limit",
+                         "a penetration reached the fingertip radius (Δr ≥ r): the soft-contact "
+                         "model no longer holds; reduce f_d or k")
+    NONFINITE = "nonfinite", "the state became NaN/inf; check the parameters (very small inertias?)"
+    INTEGRATOR_FAILED = ("integrator_failed",
+                         "the step size underflowed or integrator.max_steps was reached (the "
+                         "dynamics became very stiff)")
+    CERTIFICATE_FAILED = "certificate_failed", "the energy balance (45) broke: tighten rtol/atol"
+    INTERRUPTED = "interrupted", "stopped by the user"
+
+
+STATUSES = tuple(s.value for s in Status)
+HINTS = {s.value: s.hint for s in Status}
+
+
+def c_status(model: Model, rc: int) -> str:
+    """The integrator's return code as "event" or a Status value, by the manifest's table.
+
+    A code only a caller's bug produces (output buffer too small, work memory) raises
+    CallerError: it says nothing about the dynamics and is never reported as stiffness."""
+    for entry in model.manifest["integrator_status"]:
+        if entry["code"] == rc:
+            if entry["status"] == "caller_error":
+                raise CallerError(f"tf_integrate returned {entry['name']} ({entry['doc']}): a "
+                                  "bug in tripfinger, not a property of the run; please report it")
+            return entry["status"]
+    raise CallerError(f"tf_integrate returned the unknown code {rc}")
 
 
 @dataclass
@@ -46,7 +81,7 @@ class Result:
     t: np.ndarray
     x: np.ndarray
     y: np.ndarray
-    status: str
+    status: Status
     message: str
     certificate: cert.Certificate
     wall_time: float
@@ -68,7 +103,7 @@ class Result:
 
     @property
     def ok(self) -> bool:
-        return self.status == "success"
+        return self.status == Status.SUCCESS
 
     def state(self, name: str) -> np.ndarray:
         """A state block by name, e.g. "object.x", "thumb.q", "index.N_hat" (samples × size)."""
@@ -147,7 +182,7 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
     out_x = np.empty((n_chunk + 2, nx))
     out_y = np.empty((n_chunk + 2, ny))
     dp = ctypes.POINTER(ctypes.c_double)
-    status, message, event = "success", "", None
+    status, message, event = Status.SUCCESS, "", None
     monitor = cert.Monitor(opts.rtol, opts.atol)
     max_steps = opts.max_steps or max(100_000, int(STEPS_PER_SECOND * t_end))
     integrate = model.integrators[opts.method]
@@ -175,7 +210,7 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
                 ts.append(out_t[:n].copy())
                 xs.append(out_x[:n].copy())
                 ys.append(out_y[:n].copy())
-            c_status = _C_STATUS[rc]
+            status_c = c_status(model, rc)
             if check_certificate and n:
                 yy = ys[-1]
                 bad = monitor.update(yy[:, slot_E][:, 0], xs[-1][:, i_diss], yy[:, slot_Av],
@@ -183,23 +218,22 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
                 if bad is not None:
                     i_bad, what = bad
                     _truncate(ts, xs, ys, sum(len(c) for c in ts) - n + i_bad + 1)
-                    status = "certificate_failed"
+                    status = Status.CERTIFICATE_FAILED
                     message = f"certificate failed at t = {ts[-1][-1]:.6g} s: {what}"
                     break
             if progress is not None:
                 progress(float(t.value), t_end)
-            if c_status == "event":
-                name = model.validity_names[ev.value]
-                status, event = _event_status(name)
+            if status_c == "event":
+                status, event = _event_status(model.checks[ev.value])
                 event["t"] = float(t.value)
                 message = (f"{event['finger']}: {event['quantity']} at t = {t.value:.6g} s "
-                           f"({HINTS[status]})")
+                           f"({status.hint})")
                 _append(ts, xs, ys, model, float(t.value), xbuf, p)
                 break
-            if c_status != "success":
-                status = c_status
-                message = f"{status} at t = {t.value:.6g} s: {HINTS[status]}"
-                if c_status == "nonfinite":
+            if status_c != Status.SUCCESS:
+                status = Status(status_c)
+                message = f"{status} at t = {t.value:.6g} s: {status.hint}"
+                if status == Status.NONFINITE:
                     event = {"t": float(t.value)}
                 break
             if t.value >= t_end:
@@ -207,7 +241,7 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
                     _append(ts, xs, ys, model, float(t.value), xbuf, p)
                 break
     except KeyboardInterrupt:
-        status, message = "interrupted", f"interrupted by the user at t = {t.value:.6g} s"
+        status, message = Status.INTERRUPTED, f"interrupted by the user at t = {t.value:.6g} s"
     wall = time.perf_counter() - wall0
     T = np.concatenate(ts) if ts else np.empty(0)
     X = np.concatenate(xs) if xs else np.empty((0, nx))
@@ -220,9 +254,9 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
     else:
         certificate = cert.certify(np.array([np.nan]), np.array([np.nan]), np.array([0.0]),
                                    np.zeros((1, 1)), 0.0, 0.0)
-    if status == "success" and check_certificate and not certificate.passed:
-        status, message = "certificate_failed", "certificate failed at the end of the run"
-    if status == "success":
+    if status == Status.SUCCESS and check_certificate and not certificate.passed:
+        status, message = Status.CERTIFICATE_FAILED, "certificate failed at the end of the run"
+    if status == Status.SUCCESS:
         message = f"success: {t_end:g} s simulated"
     return Result(model_name=model.name, params=params, t=T, x=X, y=Y, status=status,
                   message=message, certificate=certificate, wall_time=wall,
@@ -231,13 +265,14 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
                   initial=initial_report, event=event, manifest_hash=model.hash, _model=model)
 
 
-def _event_status(name: str) -> tuple[str, dict]:
-    status, finger, qty, lower = parse_check(name)
-    quantity = {"contact_lost": "contact lost (delta_r = 0)",
-                "penetration_limit": "delta_r reached r"}.get(
-        status, f"contact coordinate {qty} reached the face's {'lower' if lower else 'upper'} "
+def _event_status(check: dict) -> tuple[Status, dict]:
+    """The status and event record of a crossed validity check (a manifest record)."""
+    status = Status(check["status"])
+    quantity = {Status.CONTACT_LOST: "contact lost (delta_r = 0)",
+                Status.PENETRATION_LIMIT: "delta_r reached r"}.get(
+        status, f"contact coordinate {check['quantity']} reached the face's {check['bound']} "
                 "edge")
-    return status, {"finger": finger, "quantity": quantity, "check": name}
+    return status, {"finger": check["finger"], "quantity": quantity, "check": check["name"]}
 
 
 def _append(ts, xs, ys, model: Model, t: float, x: np.ndarray, p: np.ndarray) -> None:

@@ -98,29 +98,18 @@ def config_state(model: Model, params: Params) -> np.ndarray:
 def check_validity(model: Model, x: np.ndarray, p: np.ndarray) -> None:
     """Raise InitialStateError naming the finger and quantity if g(x) > 0 fails."""
     g = np.asarray(model.function("validity")(x, p)).ravel()
-    bad = [(name, val) for name, val in zip(model.validity_names, g) if not val > 0]
+    bad = [(check, val) for check, val in zip(model.checks, g) if not val > 0]
     if bad:
-        msgs = [_explain(name, val) for name, val in bad]
+        msgs = [_explain(check, val) for check, val in bad]
         raise InitialStateError("initial state outside the model: " + "; ".join(msgs))
 
 
-def parse_check(name: str) -> tuple[str, str, str, bool]:
-    """A validity check's name (manifest "validity", e.g. "delta_r_index>0", "Y_index<max")
-    as (status it stands for, finger, quantity, whether it is a lower bound)."""
-    qty, op, _ = name.partition(">") if ">" in name else name.partition("<")
-    finger = qty.split("_")[-1]
-    lower = op == ">"
-    if qty.startswith("delta_r"):
-        return ("contact_lost" if lower else "penetration_limit"), finger, "delta_r", lower
-    return "left_face", finger, qty.split("_")[0], lower
-
-
-def _explain(name: str, val: float) -> str:
-    status, finger, _, _ = parse_check(name)
+def _explain(check: dict, val: float) -> str:
+    """One failed validity check (a manifest "validity" record) in words."""
     what = {"contact_lost": "contact lost (delta_r <= 0)",
             "penetration_limit": "penetration delta_r >= r"}.get(
-        status, f"contact centre off its face ({name})")
-    return f"{finger}: {what}, by {abs(val) * 1e3:.4g} mm"
+        check["status"], f"contact centre off its face ({check['name']})")
+    return f"{check['finger']}: {what}, by {abs(val) * 1e3:.4g} mm"
 
 
 def initial_state(model: Model, params: Params) -> InitialState:

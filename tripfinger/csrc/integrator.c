@@ -22,13 +22,9 @@
 #include <string.h>
 
 #include "model.h"
-
-#define TF_OK 0           /* reached t_stop */
-#define TF_EVENT 1        /* a validity function crossed zero; *t is its located time */
-#define TF_NONFINITE 2    /* the state or its derivative became non-finite */
-#define TF_STEP_FAILED 3  /* step size underflow or too many steps */
-#define TF_EVAL_FAILED 4  /* a generated function returned an error */
-#define TF_OUT_FULL 5     /* output buffer full before t_stop (caller passes a larger one) */
+/* TF_OK, TF_EVENT, ...: the return codes, generated from derive/statuses.py (the manifest's
+ * "integrator_status" lists the same codes for the runtime). */
+#include "tf_status.h"
 
 typedef int (*casadi_fn)(const casadi_real **, casadi_real **, casadi_int *, casadi_real *, int);
 typedef int (*casadi_work)(casadi_int *, casadi_int *, casadi_int *, casadi_int *);
