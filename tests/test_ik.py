@@ -32,15 +32,16 @@ def _contacts(model, P):
     out = {}
     for f in model.fingers:
         out[f] = (y[model.outputs[f"delta_r_{f}"].offset],
-                  np.array([y[model.outputs[n].offset] for n in ik.FACES[f].coord_names]))
+                  np.array([y[model.outputs[n].offset] for n in ik.faces(model)[f].coord_names]))
     return out
 
 
 def _targets(model, P, case):
     R = Rotation.from_rotvec(case["rotvec"]).as_matrix()
     dr = dict(zip(("index", "middle", "thumb"), case["delta_r"]))
-    return {f.name: ik.tip_target(ik.FACES[f.name], case["x"], R,
-                                  getattr(P.object, ik.FACES[f.name].distance), f.r,
+    face = ik.faces(model)
+    return {f.name: ik.tip_target(face[f.name], case["x"], R,
+                                  getattr(P.object, face[f.name].distance), f.r,
                                   np.array(case[f.name]), dr[f.name]) for f in P.hand}
 
 

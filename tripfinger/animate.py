@@ -32,8 +32,15 @@ GIF = "fig5_animation.gif"
 MP4 = "fig5_animation.mp4"
 STILL = "fig5_poses.png"
 MAX_FRAMES = 100
-COLORS = {"index": "#1f5fbf", "middle": "#1e9e3a", "thumb": "#c8281e"}
-TIP_COLORS = {"index": "#6fa0f0", "middle": "#70d688", "thumb": "#f07a6e"}
+# Finger colours by the face the finger touches (the paper's index +X, middle +Y, thumb −Y).
+COLORS = {"+X": "#1f5fbf", "+Y": "#1e9e3a", "-Y": "#c8281e", "-X": "#8a3fb0"}
+TIP_COLORS = {"+X": "#6fa0f0", "+Y": "#70d688", "-Y": "#f07a6e", "-X": "#c79be0"}
+
+
+def face_keys(model: Any) -> dict[str, str]:
+    """Each finger's face as "+X", "-Y", ... (the manifest's finger records), in model order."""
+    return {f["name"]: ("+" if f["face"]["sign"] > 0 else "-") + f["face"]["normal"]
+            for f in model.manifest["fingers"]}
 BOX_COLOR = "#e0b060"
 BOX_EDGE = "#6b4a10"
 SIZE_PX = (480, 560)
@@ -128,19 +135,20 @@ def poses(res: Any, indices: list[int]) -> list[Pose]:
 class Scene:
     """One axes drawing poses from a fixed camera; `draw(pose)` updates its artists."""
 
-    def __init__(self, ax: Axes, camera: Camera, fingers: list[str], limits: tuple,
+    def __init__(self, ax: Axes, camera: Camera, fingers: dict[str, str], limits: tuple,
                  label: str = "") -> None:
-        self.ax, self.camera, self.fingers = ax, camera, fingers
+        """`fingers`: name → face key (face_keys), which picks the colour."""
+        self.ax, self.camera, self.fingers = ax, camera, list(fingers)
         ax.set_aspect("equal")
         ax.set_xlim(limits[0], limits[1])
         ax.set_ylim(limits[2], limits[3])
         ax.set_axis_off()
         self.faces = [ax.add_patch(Polygon(np.zeros((4, 2)), closed=True, fc=BOX_COLOR,
                                            ec=BOX_EDGE, lw=1.2)) for _ in FACES]
-        self.links = {f: ax.plot([], [], "-o", color=COLORS[f], lw=4, ms=4,
-                                 solid_capstyle="round", label=f)[0] for f in fingers}
-        self.tips = {f: ax.add_patch(Polygon(np.zeros((3, 2)), closed=True, fc=TIP_COLORS[f],
-                                             ec=COLORS[f], lw=1.0)) for f in fingers}
+        self.links = {f: ax.plot([], [], "-o", color=COLORS[k], lw=4, ms=4,
+                                 solid_capstyle="round", label=f)[0] for f, k in fingers.items()}
+        self.tips = {f: ax.add_patch(Polygon(np.zeros((3, 2)), closed=True, fc=TIP_COLORS[k],
+                                             ec=COLORS[k], lw=1.0)) for f, k in fingers.items()}
         self.text = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", fontsize=11,
                             family="monospace")
         self.label = label
@@ -209,7 +217,7 @@ def render_frames(res: Any, indices: list[int], camera: Camera | None = None
     camera = camera or Camera()
     ps = poses(res, indices)
     fig = _figure()
-    scene = Scene(fig.add_subplot(1, 1, 1), camera, res.model.fingers, limits(ps, camera))
+    scene = Scene(fig.add_subplot(1, 1, 1), camera, face_keys(res.model), limits(ps, camera))
     frames = []
     for pose in ps:
         scene.draw(pose)
@@ -226,7 +234,7 @@ def still(res: Any, path: str | Path, camera: Camera | None = None) -> tuple[Pat
     fig = _figure(2)
     scenes = []
     for i, (pose, label) in enumerate(zip(ps, ("initial  ", "final  "))):
-        sc = Scene(fig.add_subplot(1, 2, i + 1), camera, res.model.fingers, lim, label)
+        sc = Scene(fig.add_subplot(1, 2, i + 1), camera, face_keys(res.model), lim, label)
         sc.draw(pose)
         scenes.append(sc)
     out = atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=DPI))

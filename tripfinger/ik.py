@@ -5,9 +5,9 @@ penetration Δr_j. Inverting (6) and (11) gives the fingertip centre each finger
 
     x_0j = x + R ℓ_j,   ℓ_j[normal] = s_j (a_j + r_j − Δr_j),   ℓ_j[tangents] = contact coords,
 
-with the face's outward normal axis and sign s_j (index: +r_X, a = D_i; middle: +r_Y, a = W_m;
-thumb: −r_Y, a = W_t) and its tangential axes (index: Y, Z; middle and thumb: X, Z). The
-fingers are redundant (thumb 5 joints, the others 4, for a 3-D target), so the joint angles
+with the face's outward normal axis and sign s_j, its distance a from the centre and its
+tangential axes, all read from the manifest's fingers (the paper's index: +r_X, a = D_i, tangents
+Y, Z). The fingers are redundant (4 or 5 joints for a 3-D target), so the joint angles
 solve
 
     min |q_j − q_ref,j|²  subject to  x_0j(q_j) = target_j,
@@ -55,11 +55,14 @@ class Face:
         return tuple(f"{'XYZ'[a]}_{self.finger}" for a in self.tangents)  # type: ignore
 
 
-FACES = {
-    "index": Face("index", 0, 1.0, "D_i", (1, 2)),
-    "middle": Face("middle", 1, 1.0, "W_m", (0, 2)),
-    "thumb": Face("thumb", 1, -1.0, "W_t", (0, 2)),
-}
+def faces(model: Model) -> dict[str, Face]:
+    """Each finger's face, from the manifest's finger records."""
+    out = {}
+    for f in model.manifest["fingers"]:
+        face = f["face"]
+        out[f["name"]] = Face(f["name"], "XYZ".index(face["normal"]), float(face["sign"]),
+                              face["distance"], tuple("XYZ".index(a) for a in face["tangents"]))
+    return out
 
 
 def tip_target(face: Face, x: np.ndarray, R: np.ndarray, distance: float, r: float,
@@ -208,28 +211,33 @@ def current_grasp(params: Any) -> dict[str, Any]:
     y = model.outputs_of(config_state(model, params), p)
     out: dict[str, Any] = {"x": np.array(params.object.x0), "R": np.array(params.object.R0),
                            "delta_r": {}}
-    for f in model.fingers:
-        out[f] = np.array([y[model.outputs[n].offset] for n in FACES[f].coord_names])
+    for f, face in faces(model).items():
+        out[f] = np.array([y[model.outputs[n].offset] for n in face.coord_names])
         out["delta_r"][f] = float(y[model.outputs[f"delta_r_{f}"].offset])
     return out
 
 
 def _delta_r(value: Any, fingers: list[str], notes: list[str]) -> dict[str, float]:
-    from .params import _fmt, _number
+    """grasp.delta_r: one number, one per finger, or (a two-finger model inside a shipped
+    three-finger sweep) one per finger of the paper's hand, the extra ones ignored."""
+    from .params import DEFAULT_MODEL, _fmt, _fingers_word, _number, schema
     key = "grasp.delta_r"
     if not isinstance(value, (list, tuple, np.ndarray)):
         v = _number(key, value)
         return {f: v for f in fingers}
-    if len(value) == 3:
-        vals = dict(zip(("index", "middle", "thumb"), value))
-        if "index" not in fingers:
-            notes.append("two fingers: ignored grasp.delta_r[0] (index)")
-    elif len(value) == 2 and fingers == ["middle", "thumb"]:
+    paper = list(schema(DEFAULT_MODEL).fingers)
+    if len(value) == len(fingers):
         vals = dict(zip(fingers, value))
+    elif len(value) == len(paper) and set(fingers) <= set(paper):
+        vals = dict(zip(paper, value))
+        for i, f in enumerate(paper):
+            if f not in fingers:
+                notes.append(f"{_fingers_word(len(fingers))} fingers: ignored {key}[{i}] ({f})")
     else:
         raise ConfigError(f"{key} = {_fmt(value)}: expected one number (every finger) or "
                           f"{len(fingers)} numbers ({', '.join(fingers)})"
-                          + ("" if len(fingers) == 3 else " or 3 (index, middle, thumb)"))
+                          + ("" if len(fingers) == len(paper) or not set(fingers) <= set(paper)
+                             else f" or {len(paper)} ({', '.join(paper)})"))
     return {f: _number(f"{key}[{f}]", vals[f]) for f in fingers}
 
 
@@ -251,14 +259,10 @@ def parse_grasp(user: dict[str, Any], params: Any, notes: list[str]) -> dict[str
         g["R"] = R
     if "grasp.rotvec" in user:
         g["R"] = Rotation.from_rotvec(_vector("grasp.rotvec", user["grasp.rotvec"], 3)).as_matrix()
-    for f in ("index", "middle", "thumb"):
+    for f in fingers:
         key = f"grasp.{f}"
         if key in user:
-            coords = np.array(_vector(key, user[key], 2))
-            if f in fingers:
-                g[f] = coords
-            else:
-                notes.append(f"two fingers: ignored {key}")
+            g[f] = np.array(_vector(key, user[key], 2))
     if "grasp.delta_r" in user:
         g["delta_r"] = _delta_r(user["grasp.delta_r"], fingers, notes)
     return g
@@ -276,8 +280,9 @@ def resolve_grasp(params: Any, user: dict[str, Any]) -> Any:
     g = parse_grasp(user, params, notes)
     model = load(params.model_name)
     p = pack(params, model.manifest)
-    targets = {f.name: tip_target(FACES[f.name], g["x"], g["R"],
-                                  getattr(params.object, FACES[f.name].distance), f.r,
+    face = faces(model)
+    targets = {f.name: tip_target(face[f.name], g["x"], g["R"],
+                                  getattr(params.object, face[f.name].distance), f.r,
                                   g[f.name], g["delta_r"][f.name]) for f in params.hand}
     q_ref = {f.name: np.array(f.q0) for f in params.hand}
     sol = solve(model, p, targets, q_ref)
@@ -316,5 +321,5 @@ def grasp_state(params: Any, **grasp: Any) -> np.ndarray:
     return initial_state(load(P.model_name), P).x
 
 
-__all__ = ["FACES", "Face", "IKSolution", "current_grasp", "grasp_params", "grasp_state",
+__all__ = ["faces", "Face", "IKSolution", "current_grasp", "grasp_params", "grasp_state",
            "resolve_grasp", "solve", "tip_target"]

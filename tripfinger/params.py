@@ -1,14 +1,18 @@
 """Parameters and initial state as frozen, typed dataclasses (Table I by default).
 
-Table I comes from the generated model's `table1.toml`; a user's TOML or `--set KEY=VALUE`
-overrides any subset with dotted keys (`object.m`, `index.C`, `integrator.rtol`, `t_end`,
-`fingers`). Values are checked on construction; every error names the key, the value and
-what is allowed. Matrices may be given in full or, where diagonal, as their diagonal.
-Units: SI throughout (m, kg, kg·m², s, rad, N).
+The model's manifest is the schema: its fingers, and every parameter block with shape, unit
+and constraint. Defaults come from the model folder's `table1.toml` (the hand file's values);
+a user's TOML or `--set KEY=VALUE` overrides any subset with dotted keys (`object.m`,
+`index.C`, `integrator.rtol`, `t_end`, `model.name`). `model.name` selects the model (a
+shipped model's name or a folder `tripfinger derive` wrote); `fingers = 2|3` is an alias of
+`model.name = "two_finger"|"three_finger"`. Values are checked against the manifest's
+constraints; every error names the key, the value and what is allowed. Matrices may be given
+in full or, where diagonal, as their diagonal. Units: SI throughout (m, kg, kg·m², s, rad, N).
 """
 from __future__ import annotations
 
 import difflib
+import functools
 import math
 import tomllib
 from dataclasses import dataclass, field, fields, replace
@@ -17,13 +21,14 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ConfigError
-from .model import generated_dir
+from .errors import CompileError, ConfigError
+from .model import MODELS, model_dir, read_manifest
 
 Vec = tuple[float, ...]
 Mat = tuple[tuple[float, ...], ...]
-FINGER_NAMES = ("index", "middle", "thumb")
-DOF = {"index": 4, "middle": 4, "thumb": 5}
+# `fingers = n` in a configuration: an alias of the shipped model with n fingers.
+FINGERS_ALIAS = {3: "three_finger", 2: "two_finger"}
+DEFAULT_MODEL = "three_finger"
 
 
 def _fmt(v: Any) -> str:
@@ -122,30 +127,13 @@ class FingerParams:
     xi: float
     eta: float
     C: Mat
-    Gamma_N: Mat
+    Gamma_N: Mat | None   # None: the model has no adaptive law (pair controller)
     q0: Vec
     qd0: Vec
-    N_hat0: Vec
+    N_hat0: Vec | None
 
     def __post_init__(self) -> None:
-        n, p = DOF[self.name], self.name
-        for fname in ("l", "lg", "m"):
-            for i, x in enumerate(getattr(self, fname)):
-                _positive(f"{p}.{fname}[{i}]", x)
-        for i, (lg, l) in enumerate(zip(self.lg, self.l)):
-            if lg > l:
-                raise ConfigError(f"{p}.lg[{i}] = {lg!r}: the mass centre must lie on the link "
-                                  f"(<= l[{i}] = {l!r})")
-        for k in ("I1", "I2", "I3"):
-            _inertia(f"{p}.{k}", getattr(self, k))
-        _positive(f"{p}.r", self.r)
-        _positive(f"{p}.k", self.k)
-        _nonnegative(f"{p}.xi", self.xi)
-        _nonnegative(f"{p}.eta", self.eta)
-        if len(self.C) != n:
-            raise ConfigError(f"{p}.C: expected {n}x{n} for the {n}-joint {p}")
-        _spd(f"{p}.C", self.C, semi=True)
-        _spd(f"{p}.Gamma_N", self.Gamma_N)
+        n, p = len(self.C), self.name
         if len(self.q0) != n or len(self.qd0) != n:
             raise ConfigError(f"{p}.q0/qd0: expected {n} values for the {n}-joint {p}")
 
@@ -169,9 +157,6 @@ class ObjectParams:
     w0: Vec
 
     def __post_init__(self) -> None:
-        for k in ("D_i", "d", "W_m", "W_t", "h", "m"):
-            _positive(f"object.{k}", getattr(self, k))
-        _inertia("object.I", self.I)
         R = np.array(self.R0)
         if not (np.allclose(R.T @ R, np.eye(3), atol=1e-9) and np.linalg.det(R) > 0):
             raise ConfigError(f"object.R0 = {_fmt(self.R0)}: must be a rotation matrix "
@@ -214,8 +199,8 @@ class IntegratorOptions:
 # --- initial grasp by inverse kinematics (issue 7, DESIGN.md §9; see tripfinger/ik.py) --------
 @dataclass(frozen=True)
 class GraspFinger:
-    """One finger's requested contact: coords on its face [m] (index: Y, Z; middle and thumb:
-    X, Z), penetration delta_r [m], the reference posture q_ref [rad] the IK stayed closest to,
+    """One finger's requested contact: coords on its face [m] (along the face's tangents, the
+    manifest's finger "face"), penetration delta_r [m], the reference posture q_ref [rad] the IK stayed closest to,
     and the fingertip-centre residual [m] of the solved joint angles."""
 
     name: str
@@ -238,22 +223,22 @@ class GraspParams:
         out: dict[str, Any] = {"x": list(self.x), "R": _plain(self.R)}
         for f in self.fingers:
             out[f.name] = list(f.coords)
-        by = {f.name: f.delta_r for f in self.fingers}
-        out["delta_r"] = [by[n] for n in FINGER_NAMES if n in by]
+        out["delta_r"] = [f.delta_r for f in self.fingers]
         return out
 # --- end initial grasp -------------------------------------------------------------------------
 
 
 @dataclass(frozen=True)
 class Params:
-    """A whole run: the hand (2 or 3 fingers), object, controller, model and integrator.
+    """A whole run: the model, its hand, object, controller and integrator.
 
-    f_d [N] (>= 0; zero turns the controller's grasp off), alpha [1/s] (constraint drift
-    damping), gravity [m/s²]. `notes` records what the configuration implied (e.g. an
-    inertia from the uniform-box formula, ignored keys).
+    `model` is a shipped model's name or a model folder; f_d [N] (>= 0; zero turns the
+    controller's grasp off), alpha [1/s] (constraint drift damping), gravity [m/s²]. `notes`
+    records what the configuration implied (e.g. an inertia from the uniform-box formula,
+    ignored keys).
     """
 
-    fingers: int
+    model: str
     hand: tuple[FingerParams, ...]
     object: ObjectParams
     f_d: float = 1.0
@@ -265,15 +250,19 @@ class Params:
     grasp: GraspParams | None = None  # initial grasp (issue 7): q0 then solved by IK
 
     def __post_init__(self) -> None:
-        if self.fingers not in (2, 3):
-            raise ConfigError(f"fingers = {self.fingers!r}: must be 2 or 3")
         _nonnegative("control.f_d", self.f_d)
         _nonnegative("model.alpha", self.alpha)
         _positive("t_end", self.t_end)
 
     @property
     def model_name(self) -> str:
-        return "three_finger" if self.fingers == 3 else "two_finger"
+        """The model reference to load (a shipped model's name or a model folder)."""
+        return self.model
+
+    @property
+    def fingers(self) -> int:
+        """How many fingers the hand has."""
+        return len(self.hand)
 
     def finger(self, name: str) -> FingerParams:
         for f in self.hand:
@@ -283,16 +272,13 @@ class Params:
 
     def to_dict(self) -> dict:
         """The configuration as nested plain data (TOML/JSON), enough to rebuild it."""
-        out: dict[str, Any] = {"fingers": self.fingers, "t_end": self.t_end}
+        out: dict[str, Any] = {"t_end": self.t_end}
         for f in self.hand:
-            d = {k.name: _plain(getattr(f, k.name)) for k in fields(f) if k.name != "name"}
-            if self.fingers == 2:
-                d.pop("Gamma_N")
-                d.pop("N_hat0")
-            out[f.name] = d
+            out[f.name] = {k.name: _plain(getattr(f, k.name)) for k in fields(f)
+                           if k.name != "name" and getattr(f, k.name) is not None}
         out["object"] = {k.name: _plain(getattr(self.object, k.name)) for k in fields(self.object)}
         out["control"] = {"f_d": self.f_d}
-        out["model"] = {"alpha": self.alpha, "gravity": list(self.gravity)}
+        out["model"] = {"name": self.model, "alpha": self.alpha, "gravity": list(self.gravity)}
         out["integrator"] = {k.name: getattr(self.integrator, k.name)
                              for k in fields(self.integrator)
                              if getattr(self.integrator, k.name) is not None}
@@ -315,51 +301,135 @@ def _plain(v):
 
 
 # ---------------------------------------------------------------------------------------------
-# From configuration data
+# From configuration data: the model's manifest is the schema
 
-_FINGER_KEYS = [f.name for f in fields(FingerParams) if f.name != "name"]
-_OBJECT_KEYS = [f.name for f in fields(ObjectParams)]
+FINGER_KEYS = [f.name for f in fields(FingerParams) if f.name != "name"]
 _INTEGRATOR_KEYS = [f.name for f in fields(IntegratorOptions)]
-SECTIONS = {**{n: _FINGER_KEYS for n in FINGER_NAMES}, "object": _OBJECT_KEYS,
-            "control": ["f_d"], "model": ["alpha", "gravity"], "integrator": _INTEGRATOR_KEYS}
+# Keys of the configuration that are not parameter blocks of the generated model.
+INITIAL_KEYS = {"finger": ["q0", "qd0"], "object": ["x0", "R0", "xd0", "w0"]}
 TOP_LEVEL = ["fingers", "t_end"]
-# --- initial grasp (issue 7): [grasp] keys, resolved by ik.resolve_grasp -----------------------
-GRASP_KEYS = ["x", "R", "rotvec", "index", "middle", "thumb", "delta_r"]
-SECTIONS["grasp"] = GRASP_KEYS
-# --- end initial grasp -------------------------------------------------------------------------
+GRASP_POSE_KEYS = ["x", "R", "rotvec", "delta_r"]
 
 
-def all_keys() -> list[str]:
-    return TOP_LEVEL + [f"{s}.{k}" for s, ks in SECTIONS.items() for k in ks]
+@dataclass(frozen=True)
+class Schema:
+    """One model's configuration keys, from its manifest: fingers, parameter blocks, state."""
+
+    ref: str
+    folder: Path
+    manifest: dict
+    fingers: tuple[str, ...]
+    dof: dict[str, int]
+    adaptive: bool
+    sections: dict[str, list[str]]
+
+    @property
+    def keys(self) -> list[str]:
+        return TOP_LEVEL + [f"{s}.{k}" for s, ks in self.sections.items() for k in ks]
+
+    def defaults(self) -> dict:
+        """The model's default configuration (table1.toml of its folder)."""
+        return tomllib.loads((self.folder / "table1.toml").read_text())
 
 
-def _unknown(key: str) -> ConfigError:
-    close = difflib.get_close_matches(key, all_keys(), n=1, cutoff=0.6)
+@functools.lru_cache(maxsize=None)
+def schema(ref: str = DEFAULT_MODEL) -> Schema:
+    """The configuration schema of model `ref` (read from its manifest, nothing compiled)."""
+    try:
+        folder = model_dir(ref)
+        m = read_manifest(folder)
+    except CompileError as exc:
+        raise ConfigError(f"model.name = {ref!r}: {exc}") from None
+    fingers = tuple(f["name"] for f in m["fingers"])
+    state = {e["name"] for e in m["state"]["layout"]}
+    adaptive = m["controller"] == "tahara"
+    sections: dict[str, list[str]] = {f: [] for f in fingers}
+    sections.update(object=[], control=[], model=["name"])
+    for b in m["parameters"]["layout"]:
+        sec, key = b["name"].split(".", 1)
+        sections[sec].append(key)
+    for f in fingers:
+        sections[f] += INITIAL_KEYS["finger"] + (["N_hat0"] if f"{f}.N_hat" in state else [])
+    sections["object"] += INITIAL_KEYS["object"]
+    sections["integrator"] = list(_INTEGRATOR_KEYS)
+    # --- initial grasp (issue 7): [grasp] keys, resolved by ik.resolve_grasp ---------------
+    sections["grasp"] = GRASP_POSE_KEYS[:3] + list(fingers) + GRASP_POSE_KEYS[3:]
+    return Schema(ref=str(ref), folder=folder, manifest=m, fingers=fingers,
+                  dof={f["name"]: f["dof"] for f in m["fingers"]}, adaptive=adaptive,
+                  sections=sections)
+
+
+def shipped_keys() -> list[str]:
+    """Every key of any shipped model (a key of another shipped hand is ignored with a note)."""
+    out: list[str] = []
+    for name in MODELS:
+        out += [k for k in schema(name).keys if k not in out]
+    return out
+
+
+def all_keys(ref: str | None = None) -> list[str]:
+    """The configuration keys of model `ref` (default: of every shipped model)."""
+    return shipped_keys() if ref is None else schema(ref).keys
+
+
+def _unknown(key: str, keys: list[str] | None = None) -> ConfigError:
+    close = difflib.get_close_matches(key, keys or all_keys(), n=1, cutoff=0.6)
     hint = f"; did you mean {close[0]!r}?" if close else ""
     return ConfigError(f"unknown key {key!r}{hint}")
 
 
 def table1_data() -> dict:
     """Table I (three fingers) as configuration data, from the generated model."""
-    return tomllib.loads((generated_dir() / "three_finger" / "table1.toml").read_text())
+    return schema(DEFAULT_MODEL).defaults()
+
+
+def _raw_flatten(data: dict, sections: set[str]) -> dict[str, Any]:
+    """{"object": {"m": 1}} → {"object.m": 1}, without checking the keys."""
+    out: dict[str, Any] = {}
+    for k, v in data.items():
+        if isinstance(v, dict):
+            for kk, vv in v.items():
+                out[f"{k}.{kk}"] = vv
+        elif k in sections:
+            raise ConfigError(f"{k} = {_fmt(v)}: expected a table [{k}]")
+        else:
+            out[k] = v
+    return out
+
+
+def _model_of(layer: dict[str, Any]) -> str | None:
+    """The model a configuration layer selects: model.name, or the `fingers` alias."""
+    name = layer.get("model.name")
+    if name is not None and (not isinstance(name, str) or not name):
+        raise ConfigError(f"model.name = {_fmt(name)}: expected a model name or folder")
+    alias = None
+    if "fingers" in layer:
+        n = layer["fingers"]
+        if isinstance(n, bool) or n not in FINGERS_ALIAS:
+            raise ConfigError(f"fingers = {_fmt(n)}: must be 2 or 3 (an alias of model.name "
+                              f"{FINGERS_ALIAS[2]!r} or {FINGERS_ALIAS[3]!r}; another hand is "
+                              "selected by model.name)")
+        alias = FINGERS_ALIAS[n]
+    if name is not None and alias is not None and model_dir(name) != model_dir(alias):
+        raise ConfigError(f"fingers = {layer['fingers']!r} and model.name = {name!r} disagree: "
+                          "give one")
+    return name if name is not None else alias
 
 
 def flatten(data: dict, prefix: str = "") -> dict[str, Any]:
-    """{"object": {"m": 1}} → {"object.m": 1}; keys are checked against the known layout."""
-    out: dict[str, Any] = {}
-    for k, v in data.items():
-        key = f"{prefix}{k}"
-        if not prefix and k in SECTIONS:
-            if not isinstance(v, dict):
-                raise ConfigError(f"{k} = {_fmt(v)}: expected a table [{k}]")
-            out.update(flatten(v, f"{k}."))
-        elif not prefix and k in TOP_LEVEL:
-            out[key] = v
-        elif prefix and key in all_keys():
-            out[key] = v
-        else:
-            raise _unknown(key)
-    return out
+    """{"object": {"m": 1}} → {"object.m": 1}; keys are checked against the model's schema
+    (the model that `data` selects, or any shipped model's keys)."""
+    flat = _raw_flatten(data, set(shipped_keys_sections()))
+    ref = _model_of(flat)
+    keys = set(schema(ref).keys) | set(shipped_keys()) if ref else set(shipped_keys())
+    for k in flat:
+        if k not in keys:
+            raise _unknown(k)
+    return flat
+
+
+def shipped_keys_sections() -> list[str]:
+    return sorted({k.split(".", 1)[0] for k in shipped_keys() if "." in k})
 
 
 def box_inertia(m: float, depth: float, width: float, h: float) -> Mat:
@@ -368,25 +438,74 @@ def box_inertia(m: float, depth: float, width: float, h: float) -> Mat:
             (0.0, 0.0, m / 12 * (depth**2 + width**2)))
 
 
+def _parse(key: str, v: Any, shape: list[int]) -> Any:
+    """A configuration value of a manifest block's shape (a matrix may be its diagonal)."""
+    if not shape:
+        return _number(key, v)
+    if len(shape) == 1:
+        return _vector(key, v, shape[0])
+    return _matrix(key, v, shape[0])
+
+
+def _entries(key: str, value: Any) -> list[tuple[str, float]]:
+    if isinstance(value, tuple):
+        return [(f"{key}[{i}]", float(x)) for i, x in enumerate(value)]
+    return [(key, value)]
+
+
+def check_constraint(key: str, value: Any, constraint: str, finger: dict[str, Any]) -> None:
+    """Check one parameter block against its manifest constraint (derive/parameters.py)."""
+    if constraint == "finite":
+        return
+    if constraint in ("positive", "mass_centre"):
+        for k, x in _entries(key, value):
+            _positive(k, x)
+        if constraint == "mass_centre":
+            sec = key.rsplit(".", 1)[0]
+            for i, (lg, l) in enumerate(zip(value, finger[f"{sec}.l"])):
+                if lg > l:
+                    raise ConfigError(f"{key}[{i}] = {lg!r}: the mass centre must lie on the "
+                                      f"link (<= l[{i}] = {l!r})")
+    elif constraint == "nonnegative":
+        for k, x in _entries(key, value):
+            _nonnegative(k, x)
+    elif constraint in ("spd", "psd"):
+        _spd(key, value, semi=constraint == "psd")
+    elif constraint == "inertia":
+        _inertia(key, value)
+    else:
+        raise ConfigError(f"{key}: the model's manifest names an unknown constraint "
+                          f"{constraint!r}; update tripfinger")
+
+
+def _fingers_word(n: int) -> str:
+    return {2: "two", 3: "three", 4: "four", 5: "five"}.get(n, str(n))
+
+
 def from_dict(data: dict | None = None, overrides: dict[str, Any] | None = None) -> Params:
-    """Params from Table I, updated by nested `data` (a TOML table) and dotted `overrides`."""
-    base = flatten(table1_data())
-    user = flatten(data or {})
-    for k, v in (overrides or {}).items():
-        if k not in all_keys():
-            raise _unknown(k)
-        user[k] = v
-    values = {**base, **user}
+    """Params from the model's defaults, updated by nested `data` (a TOML table) and dotted
+    `overrides`. The model is selected by `model.name` (or `fingers`), overrides first."""
+    sections = set(shipped_keys_sections())
+    user_data = _raw_flatten(data or {}, sections)
+    user_over = dict(overrides or {})
+    ref = _model_of(user_over) or _model_of(user_data) or DEFAULT_MODEL
+    sch = schema(ref)
+    user = {k: v for k, v in {**user_data, **user_over}.items() if k not in ("fingers", "model.name")}
+    known, other = set(sch.keys), set(shipped_keys())
+    ignored = []
+    for k in list(user):
+        if k in known:
+            continue
+        if k in other:
+            ignored.append(k)
+            del user[k]
+        else:
+            raise _unknown(k, sch.keys)
     notes: list[str] = []
-    fingers = values.get("fingers", 3)
-    if isinstance(fingers, bool) or fingers not in (2, 3):
-        raise ConfigError(f"fingers = {_fmt(fingers)}: must be 2 or 3")
-    names = FINGER_NAMES if fingers == 3 else ("middle", "thumb")
-    if fingers == 2:
-        ignored = sorted(k for k in user if k.startswith("index.")
-                         or k.endswith(".Gamma_N") or k.endswith(".N_hat0"))
-        if ignored:
-            notes.append("two fingers: ignored " + ", ".join(ignored))
+    if ignored:
+        notes.append(f"{_fingers_word(len(sch.fingers))} fingers: ignored "
+                     + ", ".join(sorted(ignored)))
+    values = {**_raw_flatten(sch.defaults(), sections), **user}
     obj_geometry = {"object.D_i", "object.d", "object.W_m", "object.W_t", "object.h", "object.m"}
     if obj_geometry & set(user) and "object.I" not in user:
         values["object.I"] = box_inertia(
@@ -397,28 +516,26 @@ def from_dict(data: dict | None = None, overrides: dict[str, Any] | None = None)
         notes.append("object.I from the uniform-box formula (size or mass changed, no inertia "
                      "given)")
 
-    def finger(name: str) -> FingerParams:
-        n = DOF[name]
-        g = lambda k: values[f"{name}.{k}"]  # noqa: E731
-        return FingerParams(
-            name=name, root=_vector(f"{name}.root", g("root"), 3), l=_vector(f"{name}.l", g("l"), 3),
-            lg=_vector(f"{name}.lg", g("lg"), 3), m=_vector(f"{name}.m", g("m"), 3),
-            I1=_matrix(f"{name}.I1", g("I1"), 3), I2=_matrix(f"{name}.I2", g("I2"), 3),
-            I3=_matrix(f"{name}.I3", g("I3"), 3), r=_number(f"{name}.r", g("r")),
-            k=_number(f"{name}.k", g("k")), xi=_number(f"{name}.xi", g("xi")),
-            eta=_number(f"{name}.eta", g("eta")), C=_matrix(f"{name}.C", g("C"), n),
-            Gamma_N=_matrix(f"{name}.Gamma_N", g("Gamma_N"), 3),
-            q0=_vector(f"{name}.q0", g("q0"), n), qd0=_vector(f"{name}.qd0", g("qd0"), n),
-            N_hat0=_vector(f"{name}.N_hat0", g("N_hat0"), 3))
+    blocks: dict[str, Any] = {}
+    for b in sch.manifest["parameters"]["layout"]:
+        key = b["name"]
+        blocks[key] = _parse(key, values[key], b["shape"])
+        check_constraint(key, blocks[key], b["constraint"], blocks)
 
-    o = lambda k: values[f"object.{k}"]  # noqa: E731
-    obj = ObjectParams(
-        D_i=_number("object.D_i", o("D_i")), d=_number("object.d", o("d")),
-        W_m=_number("object.W_m", o("W_m")), W_t=_number("object.W_t", o("W_t")),
-        h=_number("object.h", o("h")), m=_number("object.m", o("m")),
-        I=_matrix("object.I", o("I"), 3), x0=_vector("object.x0", o("x0"), 3),
-        R0=_matrix("object.R0", o("R0"), 3), xd0=_vector("object.xd0", o("xd0"), 3),
-        w0=_vector("object.w0", o("w0"), 3))
+    def finger(name: str) -> FingerParams:
+        n = sch.dof[name]
+        own = {k.split(".", 1)[1]: v for k, v in blocks.items() if k.split(".", 1)[0] == name}
+        n_hat = _vector(f"{name}.N_hat0", values[f"{name}.N_hat0"], 3) \
+            if f"{name}.N_hat0" in known else None
+        return FingerParams(name=name, **{"Gamma_N": None, **own},
+                            q0=_vector(f"{name}.q0", values[f"{name}.q0"], n),
+                            qd0=_vector(f"{name}.qd0", values[f"{name}.qd0"], n), N_hat0=n_hat)
+
+    o = {k.split(".", 1)[1]: v for k, v in blocks.items() if k.startswith("object.")}
+    obj = ObjectParams(**o, x0=_vector("object.x0", values["object.x0"], 3),
+                       R0=_matrix("object.R0", values["object.R0"], 3),
+                       xd0=_vector("object.xd0", values["object.xd0"], 3),
+                       w0=_vector("object.w0", values["object.w0"], 3))
     integ = {}
     for k in _INTEGRATOR_KEYS:
         key = f"integrator.{k}"
@@ -433,10 +550,8 @@ def from_dict(data: dict | None = None, overrides: dict[str, Any] | None = None)
             else:
                 integ[k] = _number(key, values[key])
     params = Params(
-        fingers=fingers, hand=tuple(finger(n) for n in names), object=obj,
-        f_d=_number("control.f_d", values["control.f_d"]),
-        alpha=_number("model.alpha", values["model.alpha"]),
-        gravity=_vector("model.gravity", values["model.gravity"], 3),
+        model=sch.ref, hand=tuple(finger(n) for n in sch.fingers), object=obj,
+        f_d=blocks["control.f_d"], alpha=blocks["model.alpha"], gravity=blocks["model.gravity"],
         t_end=_number("t_end", values.get("t_end", 5.0)),
         integrator=IntegratorOptions(**integ), notes=tuple(notes))
     # --- initial grasp (issue 7): joint angles by inverse kinematics when grasp.* is given ---
@@ -465,19 +580,28 @@ def table1() -> Params:
     return from_dict()
 
 
+def block_value(params: Params, name: str) -> Any:
+    """The value of the manifest's parameter block `name` ("index.C", "object.m", ...)."""
+    sec, key = name.split(".", 1)
+    if sec == "object":
+        return getattr(params.object, key)
+    top = {"control.f_d": params.f_d, "model.alpha": params.alpha, "model.gravity": params.gravity}
+    if name in top:
+        return top[name]
+    return getattr(params.finger(sec), key)
+
+
 def pack(params: Params, manifest: dict) -> np.ndarray:
     """The generated parameter vector, in the manifest's order."""
-    vals: dict[str, Any] = {"control.f_d": params.f_d, "model.alpha": params.alpha,
-                            "model.gravity": params.gravity}
-    for f in params.hand:
-        for k in ("root", "l", "lg", "m", "I1", "I2", "I3", "r", "k", "xi", "eta", "C", "Gamma_N"):
-            vals[f"{f.name}.{k}"] = getattr(f, k)
-    for k in ("D_i", "d", "W_m", "W_t", "h", "m", "I"):
-        vals[f"object.{k}"] = getattr(params.object, k)
     layout = manifest["parameters"]["layout"]
     p = np.empty(manifest["parameters"]["size"])
     for b in layout:
-        arr = np.asarray(vals[b["name"]], dtype=float).ravel()
+        try:
+            value = block_value(params, b["name"])
+        except (KeyError, AttributeError):
+            raise ConfigError(f"{b['name']}: the model {manifest['model']!r} needs it but the "
+                              f"parameters (model {params.model!r}) have none") from None
+        arr = np.asarray(value, dtype=float).ravel()
         if arr.size != b["size"]:
             raise ConfigError(f"{b['name']}: expected {b['size']} values, got {arr.size}")
         p[b["offset"]:b["offset"] + b["size"]] = arr

@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 
 from .errors import ConfigError, InitialStateError, TripfingerError, UnreachableGraspError
+from .params import DEFAULT_MODEL, schema
 
 # ---------------------------------------------------------------------------------------------
 # Defaults and names
@@ -72,7 +73,8 @@ COLOURS = {"converged": "#2ca02c", "not_settled": "#e6c229", "contact_lost": "#d
            "integrator_failed": "#8c564b", "certificate_failed": "#e377c2",
            "interrupted": "#7f7f7f", "invalid_initial": "#c7c7c7", "unreachable": "#6f6f6f",
            "invalid_config": "#17becf", "error": "#1f77b4"}
-FINGERS = ("index", "middle", "thumb")
+# The paper's hand's fingers (its manifest): the order of grasp.delta_r and result columns.
+FINGERS = schema(DEFAULT_MODEL).fingers
 _KEY = re.compile(r"^([A-Za-z_][A-Za-z0-9_.]*)((?:\[\d+\])*)$")
 
 
@@ -432,10 +434,11 @@ class _Bases:
                 g = {"x": cg["x"].tolist(), "R": cg["R"].tolist(),
                      **{f: cg[f].tolist() for f in FINGERS if f in cg}}
                 dr = cg["delta_r"]
-            if "index" not in dr:
+            missing = [f for f in FINGERS if f not in dr]
+            if missing:  # a two-finger run: the paper's other fingers from the three-finger base
                 g3 = self.grasp(3)
-                dr = {"index": g3["grasp.delta_r"][0], **dr}
-                g["index"] = g3["grasp.index"]
+                dr = {**{f: g3["grasp.delta_r"][FINGERS.index(f)] for f in missing}, **dr}
+                g.update({f: g3[f"grasp.{f}"] for f in missing})
             g["delta_r"] = [float(dr[f]) for f in FINGERS]
             g["rotvec"] = Rotation.from_matrix(np.array(g["R"])).as_rotvec().tolist()
             self._grasp[fingers] = {f"grasp.{k}": v for k, v in g.items()}

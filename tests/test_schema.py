@@ -1,0 +1,108 @@
+"""The manifest is the runtime's schema (issue 13): no hand is re-typed in tripfinger/."""
+from __future__ import annotations
+
+import ctypes
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import importlib
+
+from tripfinger import params
+from tripfinger.errors import CallerError
+from tripfinger.state import initial_state
+
+sim = importlib.import_module("tripfinger.simulate")  # the module (the package exports the function)
+ROOT = Path(__file__).resolve().parents[1]
+FINGER_LITERAL = re.compile(r"[\"'](index|middle|thumb)[\"']")
+
+
+def test_runtime_names_no_finger():
+    """Finger names come from the manifest: no line of tripfinger/ spells one as a string."""
+    hits = [f"{p.relative_to(ROOT)}:{i}: {line.strip()}"
+            for p in sorted((ROOT / "tripfinger").rglob("*.py"))
+            for i, line in enumerate(p.read_text().splitlines(), 1) if FINGER_LITERAL.search(line)]
+    assert not hits, "\n".join(hits)
+
+
+def test_grep_pattern_catches_a_literal():
+    """The pattern of the test above finds the kind of line it must forbid."""
+    assert FINGER_LITERAL.search('FINGERS = ("index", "middle", "thumb")')
+    assert not FINGER_LITERAL.search("for f in model.fingers:")
+
+
+@pytest.mark.parametrize("name", ["three_finger", "two_finger"])
+def test_manifest_records(name, model3, model2):
+    model = model3 if name == "three_finger" else model2
+    m = model.manifest
+    assert m["format"] == 2
+    kinds = m["parameters"]["constraints"]
+    for b in m["parameters"]["layout"]:
+        assert b["unit"] and b["doc"] and b["constraint"] in kinds, b["name"]
+    fingers = {f["name"] for f in m["fingers"]}
+    for c in m["validity"]:
+        assert c["finger"] in fingers and c["bound"] in ("lower", "upper")
+        assert sim.Status(c["status"]).hint
+    assert len(m["validity"]) == 6 * len(fingers)
+
+
+@pytest.mark.parametrize("name", ["three_finger", "two_finger"])
+def test_status_header_is_the_manifest_table(name, model3, model2):
+    """tf_status.h defines exactly the manifest's codes, and integrator.c uses no others."""
+    model = model3 if name == "three_finger" else model2
+    header = (model.dir / "tf_status.h").read_text()
+    defined = {n: int(c) for n, c in re.findall(r"#define (TF_\w+)\s+(\d+)", header)}
+    assert defined == {e["name"]: e["code"] for e in model.manifest["integrator_status"]}
+    csrc = (ROOT / "tripfinger" / "csrc" / "integrator.c").read_text()
+    assert not re.search(r"#define TF_(OK|EVENT|NONFINITE|STEP_FAILED|EVAL_FAILED|OUT_FULL)\b",
+                         csrc)
+    for e in model.manifest["integrator_status"]:
+        assert e["status"] in ("event", "caller_error") or sim.Status(e["status"])
+
+
+def test_status_enum_carries_hints_and_compares_as_text():
+    assert sim.Status.CONTACT_LOST == "contact_lost" and f"{sim.Status.CONTACT_LOST}" == \
+        "contact_lost"
+    assert all(s.hint for s in sim.Status)
+    assert sim.STATUSES == tuple(s.value for s in sim.Status)
+
+
+def test_full_output_buffer_is_a_caller_error(model3):
+    """A too-small output buffer returns TF_OUT_FULL from the C integrator; the runtime calls
+    that a bug (CallerError), never integrator_failed (stiffness)."""
+    P = params.table1()
+    p = params.pack(P, model3.manifest)
+    x = np.ascontiguousarray(initial_state(model3, P).x)
+    dp = ctypes.POINTER(ctypes.c_double)
+    t, k, h = ctypes.c_double(0.0), ctypes.c_long(0), ctypes.c_double(1e-5)
+    n_out, ev = ctypes.c_int(0), ctypes.c_int(-1)
+    stats = np.zeros(4, dtype=np.int64)
+    out_t, out_x, out_y = np.empty(1), np.empty((1, model3.nx)), np.empty((1, model3.ny))
+    rc = model3.integrators["dop853"](
+        p.ctypes.data_as(dp), x.ctypes.data_as(dp), ctypes.byref(t), 0.01, 1e-3,
+        ctypes.byref(k), 1e-8, 1e-10, ctypes.byref(h), 1e-2, 100000, out_t.ctypes.data_as(dp),
+        out_x.ctypes.data_as(dp), out_y.ctypes.data_as(dp), 1, ctypes.byref(n_out),
+        ctypes.byref(ev), stats.ctypes.data_as(ctypes.POINTER(ctypes.c_long)))
+    codes = {e["name"]: e["code"] for e in model3.manifest["integrator_status"]}
+    assert rc == codes["TF_OUT_FULL"]
+    with pytest.raises(CallerError, match="TF_OUT_FULL"):
+        sim.c_status(model3, rc)
+    assert sim.c_status(model3, codes["TF_STEP_FAILED"]) == sim.Status.INTEGRATOR_FAILED
+
+
+def test_constraints_come_from_the_manifest():
+    """A block's constraint is the manifest's: xi may be zero (nonnegative), r may not."""
+    assert params.from_dict(overrides={"index.xi": 0.0}).finger("index").xi == 0.0
+    with pytest.raises(params.ConfigError, match=r"index\.r = -0\.01: must be > 0"):
+        params.from_dict(overrides={"index.r": -0.01})
+
+
+def test_fingers_alias_and_model_name_agree():
+    assert params.from_dict({"fingers": 2}).model == "two_finger"
+    assert params.from_dict({"model": {"name": "two_finger"}}).fingers == 2
+    with pytest.raises(params.ConfigError, match="disagree"):
+        params.from_dict({"fingers": 2, "model": {"name": "three_finger"}})
+    with pytest.raises(params.ConfigError, match="unknown model"):
+        params.from_dict({"model": {"name": "no_such_hand"}})
