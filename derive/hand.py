@@ -17,6 +17,7 @@ from typing import Any
 AXES = "xyz"
 FORMAT = 1
 CONTROLLERS = ("tahara", "pair")
+# hands/ beside derive/ (a source checkout), or tripfinger/hands beside tripfinger/_derive.
 HANDS_DIR = Path(__file__).resolve().parent.parent / "hands"
 
 

@@ -24,6 +24,10 @@ def test_wheel_contains_generated_and_runs(tmp_path):
         for f in ("model.c", "model.h", "rhs_jac.c", "manifest.json", "table1.toml"):
             assert f"tripfinger/_generated/{model}/{f}" in names
     assert "tripfinger/csrc/integrator.c" in names
+    for model in ("three_finger", "two_finger"):
+        assert f"tripfinger/_generated/{model}/tf_status.h" in names
+        assert f"tripfinger/hands/{model}.toml" in names
+    assert "tripfinger/_derive/codegen.py" in names and "tripfinger/derive_command.py" in names
     site = tmp_path / "site"
     subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target",
                     str(site), str(whl)], check=True, capture_output=True)
@@ -35,6 +39,22 @@ def test_wheel_contains_generated_and_runs(tmp_path):
                          capture_output=True, text=True).stdout.split()
     assert out[0].startswith(str(site)) and out[0].endswith("_generated")
     assert out[1] == "success"
+    # the wheel's derive/ (tripfinger._derive) finds the wheel's hands/
+    code = ("from tripfinger.derive_command import derive_package; d = derive_package(); "
+            "import importlib; h = importlib.import_module(d.__name__ + '.hand'); "
+            "print(d.__name__, sorted(h.shipped_hands()))")
+    out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, check=True,
+                         capture_output=True, text=True).stdout
+    assert out.split()[0] == "tripfinger._derive" and "'three_finger'" in out
+    # without SymPy, `tripfinger derive` says how to install it and exits 3 (environment)
+    code = ("import sys; sys.modules['sympy'] = None; from tripfinger.cli import main; "
+            f"sys.exit(main(['derive', '--hand', {str(ROOT / 'hands' / 'two_finger.toml')!r}, "
+            f"'--out', {str(tmp_path / 'm')!r}]))")
+    proc = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env,
+                          capture_output=True, text=True)
+    assert proc.returncode == 3, proc.stderr
+    assert "needs SymPy" in proc.stderr and "tripfinger[derive]" in proc.stderr
+    assert not (tmp_path / "m").exists()
 
 
 def test_state_jacobian_matches_finite_differences(model3):

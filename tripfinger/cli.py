@@ -26,8 +26,9 @@ PROG = "tripfinger"
 EXIT_FAILED_RUN = 1
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
-PLUGINS = ("tripfinger.sweep", "tripfinger.spin")
-DEFAULT_OUT = {3: Path("results") / "table1", 2: Path("results") / "two_finger"}
+PLUGINS = ("tripfinger.sweep", "tripfinger.spin", "tripfinger.derive_command")
+DEFAULT_OUT = {"three_finger": Path("results") / "table1",
+               "two_finger": Path("results") / "two_finger"}  # else results/<model name>
 
 
 class _Parser(argparse.ArgumentParser):
@@ -60,8 +61,8 @@ def parse_set(items: list[str]) -> dict[str, Any]:
 
 
 def build_params(config: str | None, sets: list[str], t_end: float | None,
-                 fingers: int | None) -> Any:
-    """Params from Table I < the config file < --set < --t-end / --fingers."""
+                 fingers: int | None, model: str | None = None) -> Any:
+    """Params from Table I < the config file < --set < --t-end / --fingers / --model."""
     from .params import from_dict, load_toml
     data = load_toml(config) if config else None
     overrides = parse_set(sets)
@@ -69,6 +70,8 @@ def build_params(config: str | None, sets: list[str], t_end: float | None,
         overrides["t_end"] = t_end
     if fingers is not None:
         overrides["fingers"] = fingers
+    if model is not None:
+        overrides["model.name"] = model
     return from_dict(data, overrides)
 
 
@@ -143,9 +146,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from .simulate import simulate
     from .state import initial_state
 
-    params = build_params(args.config, args.set or [], args.t_end, args.fingers)
-    initial_state(load_model(params.model_name), params)  # InitialStateError before any file
-    out = Path(args.out) if args.out else DEFAULT_OUT[params.fingers]
+    params = build_params(args.config, args.set or [], args.t_end, args.fingers, args.model)
+    model = load_model(params.model_name)
+    initial_state(model, params)  # InitialStateError before any file
+    out = Path(args.out) if args.out else DEFAULT_OUT.get(model.name,
+                                                          Path("results") / model.name)
     check_output(out, args.overwrite)
     _make_dir(out)
     bar = _Progress(params.t_end, sys.stderr.isatty() and not args.quiet)
@@ -226,7 +231,11 @@ def build_parser() -> argparse.ArgumentParser:
                    "true); repeatable")
     s.add_argument("--t-end", type=float, metavar="S", help="simulated time [s] (default 5)")
     s.add_argument("--fingers", type=int, choices=(2, 3),
-                   help="3: Table I's triple-finger hand; 2: middle and thumb only")
+                   help="3: Table I's triple-finger hand; 2: middle and thumb only (aliases of "
+                   "--model three_finger / two_finger)")
+    s.add_argument("--model", metavar="NAME|DIR", help="the model: three_finger (default), "
+                   "two_finger, or a folder written by `tripfinger derive` (config key "
+                   "model.name)")
     s.add_argument("--out", metavar="DIR", help="result folder (default results/table1, or "
                    "results/two_finger with --fingers 2)")
     s.add_argument("--overwrite", action="store_true", help="replace an existing result folder")

@@ -70,7 +70,7 @@ def delta_D(res: Any) -> Figure | None:
         ("Δf_j [N]", [(f"Δf_{f}", res.output(f"Delta_f_{f}")) for f in model.fingers]),
         ("Δλ [N]", [(f"Δλ_{c}", res.output(f"Delta_lambda_{c}"))
                     for c in model.manifest["constraints"]]),
-        ("ΔN_j [N m]", [(f"ΔN_{f}", res.output(f"Delta_N_{f}")) for f in model.fingers]),
+        ("ΔN_j [m]", [(f"ΔN_{f}", res.output(f"Delta_N_{f}")) for f in model.fingers]),
     ]
     fig = _figure(12, 6.5)
     axes = fig.subplots(2, 3)
@@ -90,8 +90,9 @@ def velocities(res: Any) -> Figure:
     panels = [(f"q̇_{f} [rad/s]", [(f"q̇_{f}", res.state(f"{f}.qd"))]) for f in model.fingers]
     panels += [("ẋ [m/s]", [("ẋ", res.state("object.xd"))]),
                ("w [rad/s] (object frame)", [("w", res.state("object.w"))])]
-    fig = _figure(12, 6.5)
-    axes = fig.subplots(2, 3).ravel()
+    rows = -(-(len(panels) + 1) // 3)  # one panel per finger, ẋ, w and |v|: 2 rows for 3 fingers
+    fig = _figure(12, 3.25 * rows)
+    axes = fig.subplots(rows, 3).ravel()
     for ax, (ylabel, series) in zip(axes, panels):
         _panel(ax, t, series, ylabel.split(" [")[0], ylabel)
     _panel(axes[len(panels)], t, [("|v|", res.output("speed"))], "|v|, log axis (Fig. 7)",

@@ -32,7 +32,9 @@ from .errors import ConfigError
 
 TRAJECTORY = "trajectory.h5"
 SUMMARY = "summary.json"
-FORMAT = "tripfinger-result/1"
+FORMAT = "tripfinger-result/2"
+# Formats `load` reads: 1 (before hand files: `fingers` in params, no model.name) reads as 2.
+READABLE_FORMATS = (FORMAT, "tripfinger-result/1")
 # Lossless; level 1 is ~25 % smaller than raw for ~0.1 s on a Table I run.
 _COMPRESSION = {"compression": "gzip", "compression_opts": 1, "shuffle": True}
 
@@ -152,6 +154,7 @@ def summary(res: Any, command: str | None = None) -> dict:
         "status": str(res.status),
         "message": res.message,
         "model": res.model_name,
+        "model_source": res.params.model,
         "fingers": res.params.fingers,
         "t_end": res.params.t_end,
         "t_reached": float(res.t[-1]) if len(res.t) else 0.0,
@@ -282,7 +285,8 @@ class Loaded:
     def model(self) -> Any:
         if self._model is None:
             from .model import load as load_model
-            self._model = load_model(self.model_name)
+            stored = self.params_dict.get("model", {}).get("name")  # format 2: name or folder
+            self._model = load_model(stored or self.model_name)
         return self._model
 
     def names(self) -> list[str]:
@@ -353,6 +357,9 @@ def load(folder: str | Path) -> Loaded:
                                int(ds.attrs["size"]))
     except (OSError, KeyError) as exc:
         raise ConfigError(f"{str(path)!r}: not a readable tripfinger trajectory ({exc})") from None
+    if attrs.get("format") not in READABLE_FORMATS:
+        raise ConfigError(f"{str(path)!r}: result format {attrs.get('format')!r}; this tripfinger "
+                          f"reads {', '.join(READABLE_FORMATS)}")
     summ = None
     if (folder / SUMMARY).is_file():
         summ = json.loads((folder / SUMMARY).read_text())

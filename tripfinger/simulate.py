@@ -94,7 +94,7 @@ class Result:
     @property
     def model(self) -> Model:
         if self._model is None:
-            self._model = load(self.model_name)
+            self._model = load(self.params.model)
         return self._model
 
     @property

@@ -1,0 +1,84 @@
+"""`tripfinger derive --hand FILE --out DIR`: derive, generate and check a model folder for a
+user's hand (SymPy → CasADi → C), which `tripfinger simulate --model DIR` then runs.
+
+The derivation (derive/, shipped in the wheel as tripfinger._derive) is imported only here, and
+only when the command runs: the runtime never needs SymPy. Without SymPy the command says how
+to install it and exits 3 (an environment failure).
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import shutil
+import sys
+import time
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+from .errors import ConfigError
+
+EXIT_ENVIRONMENT = 3
+INSTALL_HINT = "pip install 'tripfinger[derive]' (or: pip install sympy==1.14.0)"
+
+
+def derive_package() -> ModuleType:
+    """The derivation package: derive/ of a source checkout or tripfinger._derive of a wheel."""
+    try:
+        return importlib.import_module("tripfinger._derive")
+    except ModuleNotFoundError as exc:
+        if exc.name not in ("tripfinger._derive",):
+            raise
+    return importlib.import_module("derive")
+
+
+def cmd_derive(args: argparse.Namespace) -> int:
+    try:
+        importlib.import_module("sympy")
+    except ModuleNotFoundError:
+        print(f"tripfinger: error: `tripfinger derive` needs SymPy, which is not installed: "
+              f"{INSTALL_HINT}", file=sys.stderr)
+        return EXIT_ENVIRONMENT
+    pkg = derive_package()
+    hand_mod = importlib.import_module(f"{pkg.__name__}.hand")
+    codegen = importlib.import_module(f"{pkg.__name__}.codegen")
+    try:
+        hand = hand_mod.load_hand(args.hand)
+    except hand_mod.HandError as exc:
+        raise ConfigError(str(exc)) from None
+    out = Path(args.out)
+    if out.exists() and any(out.iterdir()):
+        if not args.overwrite:
+            raise ConfigError(f"--out {str(out)!r} exists and is not empty; pass --overwrite to "
+                              "replace it")
+        if not (out / "manifest.json").is_file():
+            raise ConfigError(f"--out {str(out)!r} is not a model folder; refusing to replace it")
+        shutil.rmtree(out)
+    sys.setrecursionlimit(max(sys.getrecursionlimit(), 100000))
+    t0 = time.perf_counter()
+    try:
+        codegen.generate(hand, out)
+    except hand_mod.HandError as exc:
+        raise ConfigError(str(exc)) from None
+    if not args.quiet:
+        print(f"derived {hand.name} ({len(hand.fingers)} fingers, controller {hand.controller}) "
+              f"in {time.perf_counter() - t0:.1f} s -> {out}/; run it with "
+              f"`tripfinger simulate --model {out}`")
+    return 0
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "derive", help="derive a model folder for a hand file (needs SymPy)",
+        description="Derive the equations of motion, controller and energy of the hand "
+        "described by a hand file (TOML, like hands/three_finger.toml or "
+        "examples/hands/four_finger.toml) and write a model folder: generated C, manifest and "
+        "default parameters. Run it with `tripfinger simulate --model DIR`.")
+    p.add_argument("--hand", required=True, metavar="FILE", help="the hand file (TOML)")
+    p.add_argument("--out", required=True, metavar="DIR", help="the model folder to write")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing model folder")
+    p.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS,
+                   help="no summary on stdout")
+    p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                   help="show tracebacks on errors")
+    p.set_defaults(func=cmd_derive)
