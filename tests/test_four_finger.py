@@ -1,0 +1,153 @@
+"""A user's hand through the generator (issue 13): examples/hands/four_finger.toml, the paper's
+hand plus a fourth finger on the far −X face, derived with `tripfinger derive`, compiled, and
+checked like the shipped hands (energy identity, no slip from rigid-body kinematics, the static
+finger equations of ΔD∞, the certificate). The derive and compile take about a minute, so
+those tests are `slow`; the quick test checks the hand file's grasp with numpy alone."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conftest import random_state
+from tripfinger import cli
+from tripfinger import params as tp
+from tripfinger.model import load
+from tripfinger.simulate import simulate
+from tripfinger.state import R_from_quat
+
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+HAND = ROOT / "examples" / "hands" / "four_finger.toml"
+
+
+def _rot(axis: str, a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return {"x": np.array([[1, 0, 0], [0, c, -s], [0, s, c]]),
+            "y": np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]]),
+            "z": np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])}[axis]
+
+
+def test_fourth_finger_mirrors_the_index():
+    """The hand file's fourth finger, by forward kinematics written here (numpy), touches the
+    −X face with the index's penetration and contact coordinates: the index mirrored in the
+    object's mid-plane, as the file says."""
+    import tomllib
+    hand = tomllib.loads(HAND.read_text())
+    fingers = {f["name"]: {**hand["finger_defaults"], **f} for f in hand["finger"]}
+    obj = hand["object"]
+    x_obj = np.array(obj["x0"])
+
+    def tip(f):
+        R, p, k = np.eye(3), np.array(f["root"], float), 0
+        for link, group in enumerate(f["joints"]):
+            for a in group:
+                R = R @ _rot(a, f["q0"][k])
+                k += 1
+            p = p + f["l"][link] * R @ np.eye(3)["xyz".index(f["link_axis"])]
+        return p
+
+    ti, tr = tip(fingers["index"]), tip(fingers["ring"])
+    dr_index = fingers["index"]["r"] + obj["D_i"] - (ti[0] - x_obj[0])   # (6), face +X
+    dr_ring = fingers["ring"]["r"] + obj["d"] + (tr[0] - x_obj[0])       # (6), face −X
+    assert 0 < dr_ring < fingers["ring"]["r"]
+    assert abs(dr_ring - dr_index) < 1e-12
+    np.testing.assert_allclose(tr[1:], ti[1:], rtol=0, atol=1e-12)   # same Y, Z on its face
+    assert abs(tr[0] - x_obj[0] + (ti[0] - x_obj[0])) < 1e-12           # mirrored in X
+    assert [f["face"] for f in hand["finger"]] == ["+X", "+Y", "-Y", "-X"]
+
+
+@pytest.fixture(scope="module")
+def model4(tmp_path_factory):
+    out = tmp_path_factory.mktemp("models") / "four_finger"
+    assert cli.main(["derive", "--hand", str(HAND), "--out", str(out), "-q"]) == 0
+    return load(out)
+
+
+@pytest.fixture(scope="module")
+def run4(model4):
+    P = tp.from_dict({"model": {"name": str(model4.dir)}})
+    return simulate(P, t_end=5.0)
+
+
+@pytest.mark.slow
+def test_four_finger_manifest(model4):
+    assert model4.fingers == ["index", "middle", "thumb", "ring"]
+    assert model4.dof["ring"] == 4 and model4.faces["ring"]["distance"] == "d"
+    assert len(model4.manifest["constraints"]) == 8
+    assert model4.triple  # the paper's controller, n = 4
+
+
+@pytest.mark.slow
+def test_four_finger_energy_identity(model4):
+    """dE/dt (E's gradient times the state derivative) = −dissipation at 20 random consistent
+    states (rel 1e-9, as for the shipped hands)."""
+    rng = np.random.default_rng(4)
+    P = tp.from_dict({"model": {"name": str(model4.dir)}})
+    for _ in range(20):
+        x, p = random_state(model4, P, rng, consistent=True)
+        y = model4.outputs_of(x, p)
+        dE = float(y[model4.outputs["dE_dt"].offset])
+        D = float(y[model4.outputs["dissipation"].offset])
+        assert D > 0 and abs(dE + D) <= 1e-9 * D
+
+
+@pytest.mark.slow
+def test_four_finger_runs_with_its_certificate(run4):
+    assert run4.status == "success", run4.message
+    assert run4.certificate.passed
+    assert run4.certificate.balance_residual <= 1e-6
+
+
+@pytest.mark.slow
+def test_four_finger_no_slip(run4, model4):
+    """Tangential velocities of fingertip and object material points at each contact centre,
+    by rigid-body kinematics (not from A), agree to 1e-8 m/s along the run."""
+    r, P = run4, run4.params
+    p = tp.pack(P, model4.manifest)
+    worst = 0.0
+    for i in range(0, len(r.t), 100):
+        x = r.x[i]
+        kin = model4.kinematics(x, p)
+        R = R_from_quat(x[model4.state["object.quat"].slice])
+        xo, xd = x[model4.state["object.x"].slice], x[model4.state["object.xd"].slice]
+        om = R @ x[model4.state["object.w"].slice]
+        for f in model4.fingers:
+            fc = model4.faces[f]
+            qd = x[model4.state[f"{f}.qd"].slice]
+            x0 = kin[f"x0_{f}"].ravel()
+            n_out = fc["sign"] * R[:, "XYZ".index(fc["normal"])]
+            c = x0 - (P.finger(f).r - r[f"delta_r_{f}"][i]) * n_out
+            slip = (kin[f"J0_{f}"] @ qd + np.cross(kin[f"JOmega_{f}"] @ qd, c - x0)) \
+                - (xd + np.cross(om, c - xo))
+            for a in fc["tangents"]:
+                worst = max(worst, abs(R[:, "XYZ".index(a)] @ slip))
+    assert worst <= 1e-8, worst
+
+
+@pytest.mark.slow
+def test_four_finger_static_equations_close(run4, model4):
+    """At the end of the run (|v| ~ 1e-6) each finger's static equation in ΔD∞'s terms,
+    −s J_0ᵀ n Δf + (rows_q)ᵀ Δλ + r Q ΔN = 0 (docs/model.md §8, n = 4), closes to 1e-4 of its
+    largest term: the generic ΔD∞ (derive/equilibrium.py) on the new −X face as well."""
+    r, P = run4, run4.params
+    x, y = r.x[-1], r.y[-1]
+    p = tp.pack(P, model4.manifest)
+    kin = model4.kinematics(x, p)
+    R = R_from_quat(x[model4.state["object.quat"].slice])
+    g = lambda n: y[model4.outputs[n].slice]  # noqa: E731
+    col = 0
+    for j, f in enumerate(model4.fingers):
+        fc, n = model4.faces[f], model4.dof[f]
+        n_out = fc["sign"] * R[:, "XYZ".index(fc["normal"])]
+        rows = kin["A"][2 * j:2 * j + 2, col:col + n]
+        dl = np.array([g(f"Delta_lambda_{a}_{f}")[0] for a in fc["tangents"]])
+        lam = np.array([g(f"lambda_{a}_{f}")[0] for a in fc["tangents"]])
+        res = (-kin[f"J0_{f}"].T @ n_out * g(f"Delta_f_{f}")[0] + rows.T @ dl
+               + P.finger(f).r * g("Q")[0] * g(f"Delta_N_{f}"))
+        largest = max(np.abs(kin[f"J0_{f}"].T @ n_out * g(f"f_{f}")[0]).max(),
+                      np.abs(rows.T @ lam).max())
+        # |v| ≈ 2e-6 at 5 s: the residual inertial and damping terms are ~1e-6 of the largest
+        assert np.abs(res).max() <= 1e-4 * largest, (f, np.abs(res).max() / largest)
+        col += n
+    assert abs(g("Q")[0] - P.f_d / (4 * sum(h.r for h in P.hand))) <= 1e-15
