@@ -1,6 +1,6 @@
 """Blind-grasping control (paper (1), (32)–(34); DESIGN.md §6, §9).
 
-Tahara: u_j = −(f_d/Σr) J_0jᵀ (x_0j − x_M) − C_j q̇_j − (r_j f_d / nΣr) J_Ωjᵀ N̂_j     (1),(32),(34)
+Tahara: u_j = −(f_d/Σr) J_0jᵀ (x_0j − x_M) − C_j q̇_j − (r_j f_d / nΣr) J_Ωjᵀ N̂_j  (1),(32),(34)
         dN̂_j/dt = (r_j f_d / nΣr) Γ_Nj⁻¹ J_Ωj q̇_j                                    (33)
         (n fingers, x_M their centroid; the paper's hand has n = 3)
 Pair:   u_j = −(f_d/(r_m + r_t)) J_0jᵀ (x_0j − x_0k) − C_j q̇_j                        (§9)

@@ -35,7 +35,7 @@ def lambda_symbols(labels: list[str]) -> list[sp.Symbol]:
 
 
 def _normal_cross(s: State, normal: str, D: sp.Matrix) -> sp.Matrix:
-    """r_n × (R D) written column by column: Σ_k ε(n, k, m) r_m D_k (no orthonormality needed)."""
+    """r_n × (R D) column by column: Σ_k ε(n, k, m) r_m D_k (needs no orthonormality of R)."""
     n = AXIS[normal]
     out = sp.zeros(3, 1)
     for k in range(3):

@@ -140,9 +140,9 @@ def _finger(where: str, t: dict, shared: dict) -> Finger:
     q0 = _numbers(f"{where}.q0", _need(where, t, "q0", list), dof)
     defaults = {**shared, **{k: v for k, v in t.items()
                              if k not in ("name", "joints", "link_axis", "face", "root", "q0")}}
+    root = _numbers(f"{where}.root", _need(where, t, "root", list), 3)
     return Finger(name=name, joints=tuple(tuple(g) for g in joints), link_axis=link_axis,
-                  face=BOX_FACES[face], root=_numbers(f"{where}.root", _need(where, t, "root", list), 3),  # type: ignore[arg-type]
-                  q0=q0, defaults=defaults)
+                  face=BOX_FACES[face], root=root, q0=q0, defaults=defaults)  # type: ignore[arg-type]
 
 
 def parse_hand(text: str, where: str = "hand") -> Hand:

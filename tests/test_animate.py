@@ -146,7 +146,8 @@ def test_gif_pixels_show_the_box_and_the_tips(animated):
             assert set(shown) == {"index", "thumb"}
             for f in shown:
                 row, col = scene.pixel(exp["tips"][f], img.shape[0])
-                assert np.abs(img[row, col] - _rgb(animate.TIP_COLORS[animate.face_keys(res.model)[f]])).max() <= 24, f
+                tip = animate.TIP_COLORS[animate.face_keys(res.model)[f]]
+                assert np.abs(img[row, col] - _rgb(tip)).max() <= 24, f
             # and a point well away from everything is background
             assert (img[2, img.shape[1] - 3] >= 245).all()
 

@@ -128,8 +128,8 @@ def test_four_finger_no_slip(run4, model4):
 @pytest.mark.slow
 def test_four_finger_static_equations_close(run4, model4):
     """At the end of the run (|v| ~ 1e-6) each finger's static equation in ΔD∞'s terms,
-    −s J_0ᵀ n Δf + (rows_q)ᵀ Δλ + r Q ΔN = 0 (docs/model.md §8, n = 4), closes to 1e-4 of its
-    largest term: the generic ΔD∞ (derive/equilibrium.py) on the new −X face as well."""
+    −s J_0ᵀ n Δf + (rows_q)ᵀ Δλ + r Q ΔN = 0 (docs/model.md §8, n = 4), closes to 1e-4 of
+    its largest term: the generic ΔD∞ (derive/equilibrium.py) on the new −X face as well."""
     r, P = run4, run4.params
     x, y = r.x[-1], r.y[-1]
     p = tp.pack(P, model4.manifest)

@@ -14,7 +14,7 @@ from tripfinger import params
 from tripfinger.errors import CallerError
 from tripfinger.state import initial_state
 
-sim = importlib.import_module("tripfinger.simulate")  # the module (the package exports the function)
+sim = importlib.import_module("tripfinger.simulate")  # the module, not the function
 ROOT = Path(__file__).resolve().parents[1]
 FINGER_LITERAL = re.compile(r"[\"'](index|middle|thumb)[\"']")
 

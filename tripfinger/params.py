@@ -109,9 +109,10 @@ class FingerParams:
     """One finger: Table I's links, fingertip and gains, and its initial state.
 
     root [m], l (link lengths) [m], lg (mass-centre distances) [m], m [kg],
-    I1..I3 (centroidal, link frame) [kg m²], r [m], k [N/m²], xi [N s/m²], eta [N m s]
-    (ξ_j = xi·π(2rΔr − Δr²), η_j = eta·π(2rΔr − Δr²)), C [N m s/rad], Gamma_N [N m rad],
-    q0 [rad], qd0 [rad/s], N_hat0.
+    I1..I3 (centroidal, link frame) [kg m²], r [m], k [N/m²], xi [N s/m³], eta [N s/m]
+    (ξ_j = xi·π(2rΔr − Δr²), η_j = eta·π(2rΔr − Δr²)), C [N m s/rad], Gamma_N [N/m],
+    q0 [rad], qd0 [rad/s], N_hat0 [m] (the manifest's units, checked by tests/test_units.py).
+    Gamma_N and N_hat0 are None for a model without the adaptive law (pair).
     """
 
     name: str
@@ -200,8 +201,8 @@ class IntegratorOptions:
 @dataclass(frozen=True)
 class GraspFinger:
     """One finger's requested contact: coords on its face [m] (along the face's tangents, the
-    manifest's finger "face"), penetration delta_r [m], the reference posture q_ref [rad] the IK stayed closest to,
-    and the fingertip-centre residual [m] of the solved joint angles."""
+    manifest's finger "face"), penetration delta_r [m], the reference posture q_ref [rad] the IK
+    stayed closest to, and the fingertip-centre residual [m] of the solved joint angles."""
 
     name: str
     coords: Vec
@@ -490,7 +491,8 @@ def from_dict(data: dict | None = None, overrides: dict[str, Any] | None = None)
     user_over = dict(overrides or {})
     ref = _model_of(user_over) or _model_of(user_data) or DEFAULT_MODEL
     sch = schema(ref)
-    user = {k: v for k, v in {**user_data, **user_over}.items() if k not in ("fingers", "model.name")}
+    user = {k: v for k, v in {**user_data, **user_over}.items()
+            if k not in ("fingers", "model.name")}
     known, other = set(sch.keys), set(shipped_keys())
     ignored = []
     for k in list(user):

@@ -42,7 +42,8 @@ class Status(str, Enum):
     CONTACT_LOST = ("contact_lost",
                     "a fingertip separated from the object (Δr ≤ 0): the grasp was released; "
                     "try a larger f_d, a deeper initial penetration or a smaller disturbance")
-    LEFT_FACE = "left_face", "a contact centre reached its face's edge; move the initial contacts inward"
+    LEFT_FACE = ("left_face",
+                 "a contact centre reached its face's edge; move the initial contacts inward")
     PENETRATION_LIMIT = ("penetration_limit",
                          "a penetration reached the fingertip radius (Δr ≥ r): the soft-contact "
                          "model no longer holds; reduce f_d or k")
