@@ -21,7 +21,7 @@ import sympy as sp
 from . import hand as hd
 from .contact import face_bounds
 from .equations import Model, build
-from .equilibrium import delta_D, lambda_symbols
+from .equilibrium import delta_D, lambda_symbols, net_wrench
 from .kinematics import christoffel_coriolis
 from .parameters import CONSTRAINTS
 from .statuses import C_STATUSES, status_header
@@ -328,11 +328,7 @@ class Generated:
         for k, lab in enumerate(labels):
             add(f"Av_{lab}", self.Av[k], "constraint residual (A v)", "m/s")
         add("speed", ca.norm_2(self.v), "|v|, v = (q̇, ẋ, w)", "SI")
-        n_q = self.n_q
-        # Net contact wrench on the object: its generalized force minus the constraint forces.
-        obj = slice(n_q, n_q + 6)
-        wrench = self.F[obj] - ca.mtimes(self.A.T, self.lam)[obj] + \
-            ca.vertcat(ca.SX(3, 1), self.cv(m.bias[n_q + 3:n_q + 6, 0]))
+        wrench = self.with_lambda()(net_wrench(m, self.lambda_by_label()))
         add("object_force", wrench[0:3], "net contact force on the object, world", "N")
         add("object_torque", wrench[3:6], "net contact torque on the object, object frame", "N m")
         if self.triple:
@@ -340,15 +336,21 @@ class Generated:
                 add(name, expr, *delta_D_doc(name))
         return L, ca.vertcat(*vals)
 
+    def lambda_by_label(self) -> dict[str, sp.Symbol]:
+        """The multipliers as SymPy symbols by row label (bound by with_lambda)."""
+        labels = finger_labels(self.model)
+        return dict(zip(labels, lambda_symbols(labels)))
+
+    def with_lambda(self) -> SympyToCasadi:
+        """The SymPy → CasADi walker with the λ symbols bound to the solved multipliers."""
+        syms = self.lambda_by_label().values()
+        return SympyToCasadi({**self.cv.memo, **{s: self.lam[k] for k, s in enumerate(syms)}})
+
     def delta_D(self) -> list[tuple[str, ca.SX]]:
         """ΔD∞ (42), (51) from derive/equilibrium.py, with λ bound to the solved multipliers."""
-        m = self.model
-        labels = finger_labels(m)
-        syms = lambda_symbols(labels)
-        cv = SympyToCasadi({**self.cv.memo, **{s: self.lam[k] for k, s in enumerate(syms)}})
-        lam = dict(zip(labels, syms))
-        return [(name, cv(e if isinstance(e, sp.MatrixBase) else e))
-                for name, e in delta_D(m.kins, m.contacts, m.s, m.P, lam)]
+        m, cv = self.model, self.with_lambda()
+        return [(name, cv(e)) for name, e in delta_D(m.kins, m.contacts, m.s, m.P,
+                                                    self.lambda_by_label())]
 
     def outputs(self) -> tuple[ca.Function, Layout]:
         L, y = self.output_layout()

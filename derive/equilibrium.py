@@ -15,9 +15,12 @@ the tahara controller they are the same definitions with n fingers (each finger'
 target is the centroid of all n tips); for the pair controller, whose springs pull each tip
 towards the other and carry no N̂_j, ΔD∞ is not defined and not reported.
 
+The net contact wrench on the object (net_wrench) is the object's part of the same balance.
 λ enters as the symbols `lambda_symbols`, which codegen binds to the solved multipliers.
 """
 from __future__ import annotations
+
+from typing import Any
 
 import sympy as sp
 
@@ -27,6 +30,17 @@ from .energy import centroid
 from .kinematics import FingerKinematics
 from .parameters import Parameters
 from .state import State
+
+
+def net_wrench(model: Any, lam: dict[str, sp.Symbol]) -> sp.Matrix:
+    """The net contact wrench on the object (force in world axes, torque in object axes): the
+    object rows of the generalized force F − Aᵀλ of (29)–(30) without its velocity term w × I w.
+
+    `model` is an equations.Model (A, F, bias in v's order; the object's 6 rows last)."""
+    n_q = model.A.shape[1] - 6
+    lam_vec = sp.Matrix(list(lam.values()))
+    obj = model.F[n_q:, 0] - model.A[:, n_q:].T * lam_vec
+    return obj + sp.Matrix([0, 0, 0, *model.bias[n_q + 3:n_q + 6, 0]])
 
 
 def lambda_symbols(labels: list[str]) -> list[sp.Symbol]:
@@ -75,4 +89,4 @@ def delta_D(kins: list[FingerKinematics], contacts: list[Contact], s: State, P: 
     return out
 
 
-__all__ = ["delta_D", "lambda_symbols"]
+__all__ = ["delta_D", "lambda_symbols", "net_wrench"]
