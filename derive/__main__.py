@@ -1,4 +1,4 @@
-"""`python -m derive`: regenerate generated/ (what `make derive` runs)."""
+"""`python -m derive`: regenerate generated/ from every hands/*.toml (what `make derive` runs)."""
 import sys
 
 from .codegen import main
