@@ -210,7 +210,8 @@ ROW_NOTES = {
 }
 
 
-def document(hand: hd.Hand = hd.THREE_FINGERS) -> str:
+def document(hand: hd.Hand | None = None) -> str:
+    hand = hand or hd.shipped("three_finger")
     fs = [finger_symbols(f) for f in hand.fingers]
     parts = [
         "# The equations, as SymPy prints them",

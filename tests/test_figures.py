@@ -79,9 +79,10 @@ def test_fig6_draws_every_component_in_its_own_style(svg_run):
         assert len(lines) == n
         keys = {(ln.get_color(), ln.get_linestyle(), ln.get_linewidth()) for ln in lines}
         assert len(keys) == n, ax.get_title()
+        colors = figures.finger_colors(res.model)
         for ln in lines:
-            finger = next(f for f in figures.FINGER_COLORS if f in ln.get_label())
-            assert ln.get_color() == figures.FINGER_COLORS[finger]
+            finger = next(f for f in colors if f in ln.get_label())
+            assert ln.get_color() == colors[finger]
 
 
 @pytest.mark.parametrize("k", [0, -1])

@@ -30,7 +30,7 @@ from matplotlib.patches import Polygon
 from scipy.spatial import ConvexHull
 
 from .errors import ConfigError
-from .figures import FINGER_COLORS, FigureOutput
+from .figures import FigureOutput, finger_colors
 from .results import atomic_write
 
 GIF = "fig5_animation.gif"
@@ -38,8 +38,7 @@ MP4 = "fig5_animation.mp4"
 STILL_STEM = "fig5_poses"
 STILL = STILL_STEM + ".png"
 MAX_FRAMES = 100
-COLORS = FINGER_COLORS
-TIP_COLORS = {"index": "#6fa0f0", "middle": "#70d688", "thumb": "#f07a6e"}
+# Finger colours by the face the finger touches (the paper's index +X, middle +Y, thumb −Y).
 BOX_COLOR = "#e0b060"
 BOX_EDGE = "#6b4a10"
 SIZE_PX = (480, 560)
@@ -167,19 +166,22 @@ def poses(res: Any, indices: list[int]) -> list[Pose]:
 class Scene:
     """One axes drawing poses from a fixed camera; `draw(pose)` updates its artists."""
 
-    def __init__(self, ax: Axes, camera: Camera, fingers: list[str], limits: tuple,
+    def __init__(self, ax: Axes, camera: Camera, model: Any, limits: tuple,
                  label: str = "") -> None:
-        self.ax, self.camera, self.fingers = ax, camera, fingers
+        """The model's fingers, coloured by the face each touches (figures.finger_colors)."""
+        fingers = finger_colors(model)
+        tips = finger_colors(model, tips=True)
+        self.ax, self.camera, self.fingers = ax, camera, list(fingers)
         ax.set_aspect("equal")
         ax.set_xlim(limits[0], limits[1])
         ax.set_ylim(limits[2], limits[3])
         ax.set_axis_off()
         self.faces = [ax.add_patch(Polygon(np.zeros((4, 2)), closed=True, fc=BOX_COLOR,
                                            ec=BOX_EDGE, lw=1.2)) for _ in FACES]
-        self.links = {f: ax.plot([], [], "-o", color=COLORS[f], lw=4, ms=4,
-                                 solid_capstyle="round", label=f)[0] for f in fingers}
-        self.tips = {f: ax.add_patch(Polygon(np.zeros((3, 2)), closed=True, fc=TIP_COLORS[f],
-                                             ec=COLORS[f], lw=1.0)) for f in fingers}
+        self.links = {f: ax.plot([], [], "-o", color=c, lw=4, ms=4,
+                                 solid_capstyle="round", label=f)[0] for f, c in fingers.items()}
+        self.tips = {f: ax.add_patch(Polygon(np.zeros((3, 2)), closed=True, fc=tips[f],
+                                             ec=c, lw=1.0)) for f, c in fingers.items()}
         self.patches = {f: ax.add_patch(Polygon(np.zeros((3, 2)), closed=True, fill=False,
                                                 ec="black", lw=1.3, zorder=40))
                         for f in fingers}
@@ -254,7 +256,7 @@ def render_frames(res: Any, indices: list[int], camera: Camera | None = None
     camera = camera or Camera()
     ps = poses(res, indices)
     fig = _figure()
-    scene = Scene(fig.add_subplot(1, 1, 1), camera, res.model.fingers, limits(ps, camera))
+    scene = Scene(fig.add_subplot(1, 1, 1), camera, res.model, limits(ps, camera))
     frames = []
     for pose in ps:
         scene.draw(pose)
@@ -307,7 +309,7 @@ def still(res: Any, path: str | Path, camera: Camera | None = None,
     fig.subplots_adjust(left=0.07, right=0.99, bottom=0.07, top=0.92, wspace=0.12)
     scenes = []
     for i, (pose, label) in enumerate(zip(ps, ("initial  ", "final  "))):
-        sc = Scene(fig.add_subplot(1, 2, i + 1), camera, res.model.fingers, lim, label)
+        sc = Scene(fig.add_subplot(1, 2, i + 1), camera, res.model, lim, label)
         sc.draw(pose)
         annotate(sc, pose)
         scenes.append(sc)

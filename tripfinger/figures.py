@@ -16,7 +16,24 @@ from .errors import ConfigError
 FORMATS = ("png", "pdf", "svg")
 DEFAULT_DPI = 150
 MAX_DPI = 1200
-FINGER_COLORS = {"index": "#1f5fbf", "middle": "#1e9e3a", "thumb": "#c8281e"}
+# A finger's colour follows the face it touches (the paper's index +X, middle +Y, thumb -Y),
+# so every figure draws a finger in the same colour whatever the hand.
+FACE_COLORS = {"+X": "#1f5fbf", "+Y": "#1e9e3a", "-Y": "#c8281e", "-X": "#8a3fb0"}
+TIP_COLORS = {"+X": "#6fa0f0", "+Y": "#70d688", "-Y": "#f07a6e", "-X": "#c79be0"}
+SPARE_COLORS = ("#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf")
+
+
+def face_keys(model: Any) -> dict[str, str]:
+    """Each finger's face as "+X", "-Y", ... (the manifest's finger records), in model order."""
+    return {f["name"]: ("+" if f["face"]["sign"] > 0 else "-") + f["face"]["normal"]
+            for f in model.manifest["fingers"]}
+
+
+def finger_colors(model: Any, tips: bool = False) -> dict[str, str]:
+    """Finger name -> colour (of the links, or of the fingertips with `tips`)."""
+    table = TIP_COLORS if tips else FACE_COLORS
+    return {f: table.get(k, SPARE_COLORS[i % len(SPARE_COLORS)])
+            for i, (f, k) in enumerate(face_keys(model).items())}
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from .figures import FINGER_COLORS, FigureOutput
+from .figures import FigureOutput, finger_colors
 
 LINESTYLES = ("-", "--", ":", "-.")
 # one style per joint (up to the thumb's five) or per constraint row, the colour per finger
@@ -64,9 +64,9 @@ def _panel(ax: Axes, t: np.ndarray, series: list[tuple], title: str, ylabel: str
     ax.legend(fontsize=6, ncol=2 if n > 6 else 1, loc="best")
 
 
-def _style(finger: str, k: int) -> dict:
+def _style(colors: dict[str, str], finger: str, k: int) -> dict:
     """A finger's colour, and the line style of its k-th component (joint or row)."""
-    return {"color": FINGER_COLORS[finger], **COMPONENT_STYLES[k % len(COMPONENT_STYLES)]}
+    return {"color": colors[finger], **COMPONENT_STYLES[k % len(COMPONENT_STYLES)]}
 
 
 def delta_D(res: Any) -> Figure | None:
@@ -78,15 +78,16 @@ def delta_D(res: Any) -> Figure | None:
     if "Delta_f_" + model.fingers[0] not in model.outputs:
         return None
     t = res.t
+    colors = finger_colors(model)
     groups = [
-        ("Δf_j [N]", [(f"Δf {f}", res.output(f"Delta_f_{f}"), _style(f, 0))
+        ("Δf_j [N]", [(f"Δf {f}", res.output(f"Delta_f_{f}"), _style(colors, f, 0))
                       for f in model.fingers]),
-        ("Δλ [N]", [(f"Δλ_{c.split('_')[0]} {f}", res.output(f"Delta_lambda_{c}"), _style(f, k))
+        ("Δλ [N]", [(f"Δλ_{c.split('_')[0]} {f}", res.output(f"Delta_lambda_{c}"), _style(colors, f, k))
                     for f in model.fingers
                     for k, c in enumerate(c for c in model.manifest["constraints"]
                                           if c.endswith("_" + f))]),
         ("ΔN_j [m]", [(f"ΔN {f} joint {k + 1}", _columns(res.output(f"Delta_N_{f}"))[:, k],
-                       _style(f, k)) for f in model.fingers
+                       _style(colors, f, k)) for f in model.fingers
                       for k in range(_columns(res.output(f"Delta_N_{f}")).shape[1])]),
     ]
     fig = _figure(12, 6.5)
@@ -107,8 +108,9 @@ def velocities(res: Any) -> Figure:
     panels = [(f"q̇_{f} [rad/s]", [(f"q̇_{f}", res.state(f"{f}.qd"))]) for f in model.fingers]
     panels += [("ẋ [m/s]", [("ẋ", res.state("object.xd"))]),
                ("w [rad/s] (object frame)", [("w", res.state("object.w"))])]
-    fig = _figure(12, 6.5)
-    axes = fig.subplots(2, 3).ravel()
+    rows = -(-(len(panels) + 1) // 3)  # one panel per finger, ẋ, w and |v|: 2 rows for 3 fingers
+    fig = _figure(12, 3.25 * rows)
+    axes = fig.subplots(rows, 3).ravel()
     for ax, (ylabel, series) in zip(axes, panels):
         _panel(ax, t, series, ylabel.split(" [")[0], ylabel)
     _panel(axes[len(panels)], t, [("|v|", res.output("speed"))], "|v|, log axis (Fig. 7)",
