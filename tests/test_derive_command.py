@@ -19,7 +19,7 @@ def test_derive_then_simulate_by_folder(tmp_path, capsys):
     model = tmp_path / "pair"
     assert cli.main(["derive", "--hand", str(ROOT / "hands" / "two_finger.toml"),
                      "--out", str(model), "-q"]) == 0
-    for f in ("model.c", "rhs_jac.c", "tf_status.h", "table1.toml"):
+    for f in ("model.c", "rhs.casadi", "tf_status.h", "table1.toml"):
         assert (model / f).read_bytes() == (ROOT / "generated" / "two_finger" / f).read_bytes(), f
     out = tmp_path / "run"
     assert cli.main(["simulate", "--model", str(model), "--t-end", "0.2", "--out", str(out),
