@@ -58,7 +58,7 @@ def _substitutions(model, prm, x, p):
                  pr.X_M: M(sum(kin[f"x0_{f}"] for f in model.fingers) / 3)})
     subs.update(dict(zip(pr.OMEGA, x[model.state["object.w"].slice])))
     fingers = {}
-    for f in hd.THREE_FINGERS.fingers:
+    for f in hd.shipped("three_finger").fingers:
         s = pr.finger_symbols(f)
         fp = prm.finger(f.name)
         dr = float(y[model.outputs[f"delta_r_{f.name}"].slice][0])
@@ -82,7 +82,7 @@ def test_printed_rows_are_the_generated_constraint_matrix(model3, states):
     for prm, x, p in states:
         subs, fingers, kin, _ = _substitutions(model3, prm, x, p)
         col, k = 0, 0
-        for f in hd.THREE_FINGERS.fingers:
+        for f in hd.shipped("three_finger").fingers:
             n = f.dof
             for row in pr.rolling_rows(f, fingers[f.name]):
                 printed = np.zeros(nv)

@@ -25,6 +25,19 @@ MODEL_SECTIONS = re.compile(r"model\.md((?:\s*(?:§\d+|[,–-]|and))+)")
 BARE_SECTION = re.compile(r"§(\d+)")
 
 
+# Where the wheel maps source folders into the package (pyproject.toml's package-dir).
+INSTALLED = {"tripfinger/_derive/": "derive/", "tripfinger/_generated/": "generated/",
+             "tripfinger/hands/": "hands/"}
+
+
+def installed_source(path: str) -> str:
+    """A path inside the installed package, as the source checkout names it."""
+    for inside, source in INSTALLED.items():
+        if path.startswith(inside):
+            return source + path[len(inside):]
+    return path
+
+
 def tracked_files() -> list[str]:
     """The repository's tracked files (git), or every file under ROOT outside build folders."""
     try:
@@ -64,7 +77,8 @@ def problems(name: str, text: str, files: set[str], basenames: set[str], section
             out.append(f"{how} {target}, which does not exist")
 
     def exists(target: str) -> bool:
-        return (ROOT / target).exists() or (here / target).exists()
+        source = installed_source(target)
+        return (ROOT / source).exists() or (here / source).exists()
 
     for m in NOTE_CITATION.finditer(text):
         out.append(f"cites {m.group(0)!r}, which is not in the repository (cite {MODEL_MD} §N)")
