@@ -19,7 +19,7 @@ import casadi as ca
 import sympy as sp
 
 from . import hand as hd
-from .contact import face_bounds
+from .contact import edge_margins, face_bounds
 from .equations import Model, build
 from .equilibrium import delta_D, lambda_symbols
 from .kinematics import christoffel_coriolis
@@ -371,6 +371,10 @@ class Generated:
             n = c.finger.name
             check(f"delta_r_{n}>0", n, "delta_r", "lower", "contact_lost", c.delta_r)
             check(f"delta_r_{n}<r", n, "delta_r", "upper", "penetration_limit", c.r - c.delta_r)
+            if isinstance(c.finger.face, hd.PolyFace):
+                for k, margin in enumerate(edge_margins(c, m.P)):
+                    check(f"edge{k}_{n}>0", n, f"edge{k}", "upper", "left_face", margin)
+                continue
             for a, co, (lo, hi) in zip(c.finger.face.tangents, c.coords, face_bounds(c, m.P)):
                 check(f"{a}_{n}>min", n, a, "lower", "left_face", co - lo)
                 check(f"{a}_{n}<max", n, a, "upper", "left_face", hi - co)
@@ -454,6 +458,16 @@ def table1_toml(model: Model) -> str:
     return "\n".join(lines)
 
 
+def face_record(face: hd.Face | hd.PolyFace) -> dict:
+    """The manifest's description of a finger's face (a box face by axis, or a polyhedral
+    face whose geometry is the finger's face_* parameters)."""
+    if isinstance(face, hd.PolyFace):
+        return {"kind": "polyhedron", "default": face.name, "max_edges": face.max_edges,
+                "tangents": list(face.tangents)}
+    return {"normal": face.normal, "sign": face.sign, "distance": face.distance,
+            "tangents": list(face.tangents)}
+
+
 def generate(hand: hd.Hand, target: Path) -> dict:
     """Derive `hand`, write its C sources, headers and manifest into the folder `target`."""
     model = build(hand)
@@ -492,9 +506,9 @@ def generate(hand: hd.Hand, target: Path) -> dict:
         "controller": hand.controller,
         "fingers": [{"name": f.name, "dof": f.dof, "links": f.n_links,
                      "joints": [list(g) for g in f.joints], "link_axis": f.link_axis,
-                     "face": {"normal": f.face.normal, "sign": f.face.sign,
-                              "distance": f.face.distance, "tangents": list(f.face.tangents)}}
+                     "face": face_record(f.face)}
                     for f in hand.fingers],
+        "object": hand.object,
         "state": {"size": gen.nx, "layout": gen.state_layout.entries,
                   "orientation": "unit quaternion (w, x, y, z); R = R(quat/|quat|) maps object "
                                  "to world; w is the angular velocity in the object frame"},

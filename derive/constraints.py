@@ -5,30 +5,30 @@ and subtracting the rolling velocity of the fingertip's contact centre (8)–(10
 
     d/dt c_a − (r − Δr_j) r_aᵀ (s (−ṙ_n + Ω_j × r_n)) = 0,  ṙ_n = R[w×] e_n,
 
-for each tangent axis a of the face (normal r_n, outward sign s). The row's coefficients
-are the gradient of that (linear) expression with respect to v.
+for each tangent axis a of the face (normal r_n, outward sign s). On a polyhedral face
+(object-frame normal n, tangents t_a) the same with s r_n → R n, s ṙ_n → R[w×] n and
+r_a → R t_a. The row's coefficients are the gradient of that (linear) expression with
+respect to v.
 """
 from __future__ import annotations
 
 import sympy as sp
 
-from .contact import AXIS, Contact, axis_vector
+from .contact import Contact
 from .kinematics import FingerKinematics
 from .state import State, skew, time_derivative
 
 
 def rolling_rows(kin: FingerKinematics, contact: Contact, s: State) -> list[sp.Expr]:
     """The two constraint expressions (linear in v) of one finger, in face.tangents order."""
-    face = kin.finger.face
-    r_n = axis_vector(s.R, face.normal)
-    e_n = sp.zeros(3, 1)
-    e_n[AXIS[face.normal]] = 1
-    r_n_dot = s.R * skew(s.w) * e_n
+    frame = contact.frame
+    n_world = s.R * frame.normal
+    n_dot = s.R * skew(s.w) * frame.normal
     Omega = kin.J_Omega * s.fingers[kin.finger.name].qd
-    rolling = face.sign * (-r_n_dot + Omega.cross(r_n))
+    rolling = -n_dot + Omega.cross(n_world)
     rows = []
-    for a, c in zip(face.tangents, contact.coords):
-        r_a = axis_vector(s.R, a)
+    for t, c in zip(frame.tangents, contact.coords):
+        r_a = s.R * t
         rows.append(time_derivative(c, s) - (contact.r - contact.delta_r) * (r_a.T * rolling)[0, 0])
     return rows
 

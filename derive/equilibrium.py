@@ -10,7 +10,9 @@ object axes) and finger j's face of outward normal s_j r_n and tangents (a, b):
     N_j   = −((r_j − Δr_j)/r_j) s_j r_n × R D_j    (41), the printed N_t's sign corrected
     ΔN_j  = J_Ωjᵀ (N̂_j − N_j)
 
-For the paper's hand these are exactly docs/model.md §8's components. For another hand with
+On a polyhedral face (object-frame normal n, tangents t_a) D_j[n] → s_j... is n·D_j, D_j[a]
+→ t_a·D_j and s_j r_n → R n. For the paper's hand these are exactly docs/model.md §8's
+components. For another hand with
 the tahara controller they are the same definitions with n fingers (each finger's spring
 target is the centroid of all n tips); for the pair controller, whose springs pull each tip
 towards the other and carry no N̂_j, ΔD∞ is not defined and not reported.
@@ -22,6 +24,7 @@ from __future__ import annotations
 import sympy as sp
 
 from .contact import AXIS, Contact
+from .hand import PolyFace
 from .controller import spring_share
 from .energy import centroid
 from .kinematics import FingerKinematics
@@ -56,17 +59,33 @@ def delta_D(kins: list[FingerKinematics], contacts: list[Contact], s: State, P: 
     Q = spring_share(contacts, P)
     D = {k.finger.name: n * s.R.T * (k.x_0 - x_M) for k in kins}
     out: list[tuple[str, sp.Expr | sp.Matrix]] = []
+    poly = {c.finger.name: isinstance(c.finger.face, PolyFace) for c in contacts}
+
+    def along(c: Contact, k: int) -> sp.Expr:
+        """Q times D_j's component along the face's outward normal (k = -1) or tangent k."""
+        name, face = c.finger.name, c.finger.face
+        if poly[name]:
+            e = c.frame.normal if k < 0 else c.frame.tangents[k]
+            return Q * (e.T * D[name])[0, 0]
+        if k < 0:
+            return Q * face.sign * D[name][AXIS[face.normal]]
+        return Q * D[name][AXIS[face.tangents[k]]]
+
+    for c in contacts:
+        out.append((f"Delta_f_{c.finger.name}", c.f - along(c, -1)))
     for c in contacts:
         face, name = c.finger.face, c.finger.name
-        out.append((f"Delta_f_{name}", c.f - Q * face.sign * D[name][AXIS[face.normal]]))
-    for c in contacts:
-        face, name = c.finger.face, c.finger.name
-        for a in face.tangents:
-            out.append((f"Delta_lambda_{a}_{name}", lam[f"{a}_{name}"] + Q * D[name][AXIS[a]]))
+        for k, a in enumerate(face.tangents):
+            out.append((f"Delta_lambda_{a}_{name}", lam[f"{a}_{name}"] + along(c, k)))
     N = {}
     for c in contacts:
         face, name = c.finger.face, c.finger.name
-        N[name] = -face.sign * (c.r - c.delta_r) / c.r * _normal_cross(s, face.normal, D[name])
+        if poly[name]:
+            cross = c.n.cross(s.R * D[name])
+            N[name] = -(c.r - c.delta_r) / c.r * cross
+        else:
+            N[name] = -face.sign * (c.r - c.delta_r) / c.r * _normal_cross(s, face.normal,
+                                                                            D[name])
     for k in kins:
         name = k.finger.name
         out.append((f"Delta_N_{name}", k.J_Omega.T * (s.fingers[name].N_hat - N[name])))

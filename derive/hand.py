@@ -49,6 +49,26 @@ BOX_FACES = {
 
 
 @dataclass(frozen=True)
+class PolyFace:
+    """A face of the convex polyhedral object (docs/README-objects.md) whose geometry is a
+    run-time parameter of the finger: the object-frame outward unit normal n, two tangents
+    (t_u, t_v) completing an orthonormal frame, the offset c of the face's plane from the
+    centre of mass (n·p = c on the face) and the face polygon as `max_edges` half-planes
+    a_k u + b_k v <= c_k in the face's tangent coordinates (u, v) (unused rows padded with the
+    always-true 0·u + 0·v <= 1). Only `max_edges` is structural: one compiled model serves
+    every convex polyhedron whose touched faces have at most that many edges. `name` is the
+    face of the hand file's default object the finger touches (the runtime reassigns it).
+    """
+
+    name: str
+    max_edges: int
+    tangents: tuple[str, str] = ("u", "v")
+
+
+OBJECTS = ("box", "polyhedron")
+
+
+@dataclass(frozen=True)
 class Finger:
     """One serial finger.
 
@@ -62,7 +82,7 @@ class Finger:
     name: str
     joints: tuple[tuple[str, ...], ...]
     link_axis: str
-    face: Face
+    face: Face | PolyFace
     root: tuple[float, float, float]
     q0: tuple[float, ...]
     defaults: dict[str, Any] = field(default_factory=dict, compare=False)
@@ -89,12 +109,18 @@ class Hand:
     fingers: tuple[Finger, ...]
     controller: str
     defaults: dict[str, dict[str, Any]] = field(default_factory=dict, compare=False)
+    object: str = "box"
     source: bytes = field(default=b"", compare=False, repr=False)
 
     @property
     def adaptive(self) -> bool:
         """Whether the controller carries the adaptive estimates N̂_j (33)."""
         return self.controller == "tahara"
+
+    @property
+    def polyhedral(self) -> bool:
+        """Whether the object is the run-time polyhedron (faces as parameters), not the box."""
+        return self.object == "polyhedron"
 
     @property
     def source_sha256(self) -> str:
@@ -119,7 +145,7 @@ def _numbers(where: str, v: Any, n: int | None = None) -> tuple[float, ...]:
     return tuple(float(x) for x in v)
 
 
-def _finger(where: str, t: dict, shared: dict) -> Finger:
+def _finger(where: str, t: dict, shared: dict, max_edges: int | None) -> Finger:
     name = _need(where, t, "name", str)
     if not name.isidentifier():
         raise HandError(f"{where}.name = {name!r}: must be an identifier (letters, digits, _)")
@@ -133,23 +159,58 @@ def _finger(where: str, t: dict, shared: dict) -> Finger:
     if link_axis not in AXES:
         raise HandError(f"{where}.link_axis = {link_axis!r}: must be one of x, y, z")
     face = _need(where, t, "face", str)
-    if face not in BOX_FACES:
+    if max_edges is None and face not in BOX_FACES:
         raise HandError(f"{where}.face = {face!r}: must be one of {', '.join(BOX_FACES)}")
     dof = sum(len(g) for g in joints)
     q0 = _numbers(f"{where}.q0", _need(where, t, "q0", list), dof)
     defaults = {**shared, **{k: v for k, v in t.items()
                              if k not in ("name", "joints", "link_axis", "face", "root", "q0")}}
     return Finger(name=name, joints=tuple(tuple(g) for g in joints), link_axis=link_axis,
-                  face=BOX_FACES[face], root=_numbers(f"{where}.root", _need(where, t, "root", list), 3),  # type: ignore[arg-type]
+                  face=BOX_FACES[face] if max_edges is None else PolyFace(face, max_edges),
+                  root=_numbers(f"{where}.root", _need(where, t, "root", list), 3),  # type: ignore[arg-type]
                   q0=q0, defaults=defaults)
 
 
-def parse_hand(text: str, where: str = "hand") -> Hand:
-    """A Hand from a hand file's text; every problem is one HandError line."""
+def _merge(base: dict, over: dict) -> dict:
+    """A hand file over the one it extends: tables merged key by key, fingers by name."""
+    out = {**base}
+    for k, v in over.items():
+        if k == "finger" and isinstance(v, list) and isinstance(base.get(k), list):
+            mine = {t.get("name"): t for t in v if isinstance(t, dict)}
+            out[k] = [{**t, **mine.pop(t.get("name"), {})} for t in base[k]] + list(mine.values())
+        elif isinstance(v, dict) and isinstance(base.get(k), dict):
+            out[k] = {**base[k], **v}
+        else:
+            out[k] = v
+    return out
+
+
+def _read(text: str, where: str, folder: Path | None, depth: int = 0) -> tuple[dict, bytes]:
+    """A hand file's data with `extends = "other.toml"` (a file beside it) resolved, and the
+    bytes of every file it was read from (hashed into the manifest)."""
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise HandError(f"{where}: TOML syntax error: {exc}") from None
+    parent = data.pop("extends", None)
+    if parent is None:
+        return data, text.encode()
+    if not isinstance(parent, str) or folder is None or depth > 4:
+        raise HandError(f"{where}: extends = {parent!r}: expected the name of a hand file "
+                        "beside this one")
+    p = folder / parent
+    try:
+        base_text = p.read_text()
+    except OSError as exc:
+        raise HandError(f"{where}: extends = {parent!r}: cannot be read ({exc.strerror})") from None
+    base, base_bytes = _read(base_text, f"hand file {p.name!r}", p.parent, depth + 1)
+    return _merge(base, data), base_bytes + b"\0" + text.encode()
+
+
+def parse_hand(text: str, where: str = "hand", folder: Path | None = None) -> Hand:
+    """A Hand from a hand file's text; every problem is one HandError line. `folder` is where
+    a file named by `extends` is looked for."""
+    data, source = _read(text, where, folder)
     fmt = data.get("format")
     if fmt != FORMAT:
         raise HandError(f"{where}: format = {fmt!r}; this derive reads hand files of format "
@@ -161,9 +222,18 @@ def parse_hand(text: str, where: str = "hand") -> Hand:
     if controller not in CONTROLLERS:
         raise HandError(f"{where}: controller = {controller!r}: must be one of "
                         f"{', '.join(CONTROLLERS)}")
+    obj = data.get("object_shape", "box")
+    if obj not in OBJECTS:
+        raise HandError(f"{where}: object_shape = {obj!r}: must be one of {', '.join(OBJECTS)}")
+    max_edges = None
+    if obj == "polyhedron":
+        max_edges = _need(where, data, "max_edges", int)
+        if max_edges < 3:
+            raise HandError(f"{where}: max_edges = {max_edges!r}: a face has at least 3 edges")
     shared = data.get("finger_defaults", {})
     tables = _need(where, data, "finger", list)
-    fingers = tuple(_finger(f"{where}: finger[{i}]", t, shared) for i, t in enumerate(tables))
+    fingers = tuple(_finger(f"{where}: finger[{i}]", t, shared, max_edges)
+                    for i, t in enumerate(tables))
     names = [f.name for f in fingers]
     if len(set(names)) != len(names):
         raise HandError(f"{where}: finger names {names} repeat")
@@ -173,7 +243,7 @@ def parse_hand(text: str, where: str = "hand") -> Hand:
         raise HandError(f"{where}: a grasp needs at least 2 fingers, got {len(fingers)}")
     defaults = {sec: dict(data.get(sec, {})) for sec in ("object", "control", "model")}
     return Hand(name=name, fingers=fingers, controller=controller, defaults=defaults,
-                source=text.encode())
+                source=source, object=obj)
 
 
 def load_hand(path: str | Path) -> Hand:
@@ -183,7 +253,7 @@ def load_hand(path: str | Path) -> Hand:
         text = p.read_text()
     except OSError as exc:
         raise HandError(f"hand file {str(p)!r}: cannot be read ({exc.strerror})") from None
-    return parse_hand(text, f"hand file {p.name!r}")
+    return parse_hand(text, f"hand file {p.name!r}", p.parent)
 
 
 def shipped_hands() -> dict[str, Path]:

@@ -108,10 +108,30 @@ CONSTRAINTS = {
     "spd": "symmetric positive definite",
     "psd": "symmetric positive semi-definite",
     "inertia": "symmetric positive definite, principal moments obeying the triangle inequality",
+    "unit": "a unit vector (|n| = 1 to 1e-9)",
+    "tangent": "a unit vector orthogonal to the finger's face_normal (and face_u) to 1e-9",
 }
 
 
-def finger_blocks(n_joints: int, n_links: int, adaptive: bool) -> list[Block]:
+def face_blocks(max_edges: int) -> list[Block]:
+    """A polyhedral face's run-time geometry (hand.PolyFace), in the object frame whose origin
+    is the centre of mass; tripfinger/polyhedron.py fills them from the object's faces."""
+    return [
+        Block("face_normal", (3,), "1", "outward unit normal n of the finger's face, object frame",
+              "unit"),
+        Block("face_u", (3,), "1", "tangent t_u of the face (n, t_u, t_v orthonormal)", "tangent"),
+        Block("face_v", (3,), "1", "tangent t_v of the face (n, t_u, t_v orthonormal)", "tangent"),
+        Block("face_offset", (), "m", "offset c of the face's plane n·p = c from the centre of "
+              "mass", "finite"),
+        Block("face_a", (max_edges,), "1", "edge half-planes a_k u + b_k v <= c_k: a_k", "finite"),
+        Block("face_b", (max_edges,), "1", "edge half-planes a_k u + b_k v <= c_k: b_k", "finite"),
+        Block("face_c", (max_edges,), "m", "edge half-planes a_k u + b_k v <= c_k: c_k (an unused "
+              "row is 0, 0, 1)", "finite"),
+    ]
+
+
+def finger_blocks(n_joints: int, n_links: int, adaptive: bool,
+                  max_edges: int | None = None) -> list[Block]:
     """Every per-finger parameter block, declared once (units from docs/model.md §3)."""
     blocks = [
         Block("root", (3,), "m", "root of the finger's first joint, world frame", "finite"),
@@ -130,15 +150,20 @@ def finger_blocks(n_joints: int, n_links: int, adaptive: bool) -> list[Block]:
     ]
     if adaptive:
         blocks.append(Block("Gamma_N", (3, 3), "N/m", "adaptive gain Gamma_Nj of (33)", "spd"))
+    if max_edges is not None:
+        blocks += face_blocks(max_edges)
     return blocks
 
 
-OBJECT_BLOCKS = [
+# The box's size (its four side faces at these distances); absent from a polyhedral model.
+BOX_BLOCKS = [
     Block("object.D_i", (), "m", "centre to the +X (index) face", "positive"),
     Block("object.d", (), "m", "centre to the -X face", "positive"),
     Block("object.W_m", (), "m", "centre to the +Y (middle) face", "positive"),
     Block("object.W_t", (), "m", "centre to the -Y (thumb) face", "positive"),
     Block("object.h", (), "m", "height along r_Z (centre at mid-height)", "positive"),
+]
+OBJECT_BLOCKS = [
     Block("object.m", (), "kg", "object mass", "positive"),
     Block("object.I", (3, 3), "kg m^2", "object inertia in the object frame", "inertia"),
     Block("control.f_d", (), "N", "nominal desired grasping force f_d", "nonnegative"),
@@ -169,11 +194,12 @@ def hand_parameters(hand: hd.Hand) -> Parameters:
     P = Parameters()
     for f in hand.fingers:
         values = {**f.defaults, "root": list(f.root)}
-        for b in finger_blocks(f.dof, f.n_links, hand.adaptive):
+        max_edges = f.face.max_edges if isinstance(f.face, hd.PolyFace) else None
+        for b in finger_blocks(f.dof, f.n_links, hand.adaptive, max_edges):
             name = f"{f.name}.{b.key}"
             P.add(name, b.shape, b.unit, b.doc, _default(name, b.shape, values.get(b.key)),
                   b.constraint)
-    for b in OBJECT_BLOCKS:
+    for b in ([] if hand.polyhedral else BOX_BLOCKS) + OBJECT_BLOCKS:
         sec, key = b.key.split(".")
         P.add(b.key, b.shape, b.unit, b.doc,
               _default(b.key, b.shape, hand.defaults.get(sec, {}).get(key)), b.constraint)
