@@ -27,7 +27,7 @@ import numpy as np
 from .errors import CompileError
 
 PACKAGE_DIR = Path(__file__).resolve().parent
-MODELS = ("three_finger", "two_finger")
+MODELS = ("three_finger", "two_finger", "three_finger_polyhedron")
 # The model-folder format this runtime reads (derive/codegen.py MANIFEST_FORMAT).
 MANIFEST_FORMAT = 2
 BASE_CFLAGS = ("-O2", "-fPIC", "-shared", "-fno-fast-math")

@@ -131,6 +131,16 @@ class FingerParams:
     q0: Vec
     qd0: Vec
     N_hat0: Vec | None
+    # The finger's face on a polyhedral object (tripfinger/polyhedron.py), object frame at the
+    # centre of mass: outward unit normal, tangents, plane offset [m] and the polygon's edge
+    # half-planes face_a u + face_b v <= face_c [m]. None on the box models.
+    face_normal: Vec | None = None
+    face_u: Vec | None = None
+    face_v: Vec | None = None
+    face_offset: float | None = None
+    face_a: Vec | None = None
+    face_b: Vec | None = None
+    face_c: Vec | None = None
 
     def __post_init__(self) -> None:
         n, p = len(self.C), self.name
@@ -140,21 +150,22 @@ class FingerParams:
 
 @dataclass(frozen=True)
 class ObjectParams:
-    """The box: D_i, d, W_m, W_t (centre-to-face distances) [m], h [m], m [kg], I [kg m²],
-    and its initial pose and velocity: x0 [m], R0 (object→world), xd0 [m/s], w0 [rad/s, object
-    frame]."""
+    """The object: m [kg], I [kg m²], its initial pose and velocity: x0 [m], R0 (object→world),
+    xd0 [m/s], w0 [rad/s, object frame]; and the box's D_i, d, W_m, W_t (centre-to-face
+    distances) [m], h [m] (None on a polyhedral model, whose faces are its fingers' face_*
+    parameters, tripfinger/polyhedron.py)."""
 
-    D_i: float
-    d: float
-    W_m: float
-    W_t: float
-    h: float
     m: float
     I: Mat
     x0: Vec
     R0: Mat
     xd0: Vec
     w0: Vec
+    D_i: float | None = None
+    d: float | None = None
+    W_m: float | None = None
+    W_t: float | None = None
+    h: float | None = None
 
     def __post_init__(self) -> None:
         R = np.array(self.R0)
@@ -276,7 +287,8 @@ class Params:
         for f in self.hand:
             out[f.name] = {k.name: _plain(getattr(f, k.name)) for k in fields(f)
                            if k.name != "name" and getattr(f, k.name) is not None}
-        out["object"] = {k.name: _plain(getattr(self.object, k.name)) for k in fields(self.object)}
+        out["object"] = {k.name: _plain(getattr(self.object, k.name)) for k in fields(self.object)
+                         if getattr(self.object, k.name) is not None}
         out["control"] = {"f_d": self.f_d}
         out["model"] = {"name": self.model, "alpha": self.alpha, "gravity": list(self.gravity)}
         out["integrator"] = {k.name: getattr(self.integrator, k.name)
@@ -351,6 +363,9 @@ def schema(ref: str = DEFAULT_MODEL) -> Schema:
     for f in fingers:
         sections[f] += INITIAL_KEYS["finger"] + (["N_hat0"] if f"{f}.N_hat" in state else [])
     sections["object"] += INITIAL_KEYS["object"]
+    if m.get("object") == "polyhedron":
+        from .polyhedron import KEYS
+        sections["object"] += KEYS
     sections["integrator"] = list(_INTEGRATOR_KEYS)
     # --- initial grasp (issue 7): [grasp] keys, resolved by ik.resolve_grasp ---------------
     sections["grasp"] = GRASP_POSE_KEYS[:3] + list(fingers) + GRASP_POSE_KEYS[3:]
@@ -473,9 +488,23 @@ def check_constraint(key: str, value: Any, constraint: str, finger: dict[str, An
         _spd(key, value, semi=constraint == "psd")
     elif constraint == "inertia":
         _inertia(key, value)
+    elif constraint in ("unit", "tangent"):
+        sec = key.rsplit(".", 1)[0]
+        if constraint == "unit":
+            _unit_vector(key, value)
+        elif key.endswith("face_v"):
+            from .polyhedron import check_frame
+            check_frame(f"{sec}.face_normal, face_u, face_v", finger[f"{sec}.face_normal"],
+                        finger[f"{sec}.face_u"], value)
     else:
         raise ConfigError(f"{key}: the model's manifest names an unknown constraint "
                           f"{constraint!r}; update tripfinger")
+
+
+def _unit_vector(key: str, v: Vec) -> None:
+    norm = float(np.linalg.norm(v))
+    if abs(norm - 1) > 1e-9:
+        raise ConfigError(f"{key} = {_fmt(v)}: must be a unit vector (|v| = {norm:.12g})")
 
 
 def _fingers_word(n: int) -> str:
@@ -507,7 +536,14 @@ def from_dict(data: dict | None = None, overrides: dict[str, Any] | None = None)
                      + ", ".join(sorted(ignored)))
     values = {**_raw_flatten(sch.defaults(), sections), **user}
     obj_geometry = {"object.D_i", "object.d", "object.W_m", "object.W_t", "object.h", "object.m"}
-    if obj_geometry & set(user) and "object.I" not in user:
+    polyhedral = sch.manifest.get("object") == "polyhedron"
+    if polyhedral:
+        from . import polyhedron
+        shape = polyhedron.resolve(values, sch.manifest)
+        if shape is not None:
+            values.update(shape.values)
+            notes += shape.notes
+    elif obj_geometry & set(user) and "object.I" not in user:
         values["object.I"] = box_inertia(
             _number("object.m", values["object.m"]),
             _number("object.D_i", values["object.D_i"]) + _number("object.d", values["object.d"]),
