@@ -7,7 +7,9 @@ penetration Δr_j. Inverting (6) and (11) gives the fingertip centre each finger
 
 with the face's outward normal axis and sign s_j, its distance a from the centre and its
 tangential axes, all read from the manifest's fingers (the paper's index: +r_X, a = D_i, tangents
-Y, Z). The fingers are redundant (4 or 5 joints for a 3-D target), so the joint angles
+Y, Z). On a polyhedral face (outward unit normal n, tangents t_u, t_v, plane offset c, the
+finger's face_* parameters) the same inversion reads x_0j = x + R (n (c + r_j − Δr_j) + u t_u
++ v t_v). The fingers are redundant (4 or 5 joints for a 3-D target), so the joint angles
 solve
 
     min |q_j − q_ref,j|²  subject to  x_0j(q_j) = target_j,
@@ -48,11 +50,24 @@ class Face:
     sign: float
     distance: str
     tangents: tuple[int, int]
+    polyhedral: tuple[str, str] | None = None   # a polyhedral face: its tangents' names
 
     @property
     def coord_names(self) -> tuple[str, str]:
         """Output names of the contact coordinates (11), e.g. ("Y_index", "Z_index")."""
+        if self.polyhedral is not None:
+            return tuple(f"{a}_{self.finger}" for a in self.polyhedral)  # type: ignore
         return tuple(f"{'XYZ'[a]}_{self.finger}" for a in self.tangents)  # type: ignore
+
+    def geometry(self, params: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        """(n, t_u, t_v, c) in the object frame: outward normal, tangents, plane offset."""
+        if self.polyhedral is not None:
+            f = params.finger(self.finger)
+            return (np.array(f.face_normal), np.array(f.face_u), np.array(f.face_v),
+                    float(f.face_offset))
+        eye = np.eye(3)
+        return (self.sign * eye[self.normal], eye[self.tangents[0]], eye[self.tangents[1]],
+                float(getattr(params.object, self.distance)))
 
 
 def faces(model: Model) -> dict[str, Face]:
@@ -60,6 +75,9 @@ def faces(model: Model) -> dict[str, Face]:
     out = {}
     for f in model.manifest["fingers"]:
         face = f["face"]
+        if face.get("kind") == "polyhedron":
+            out[f["name"]] = Face(f["name"], -1, 1.0, "", (0, 1), tuple(face["tangents"]))
+            continue
         out[f["name"]] = Face(f["name"], "XYZ".index(face["normal"]), float(face["sign"]),
                               face["distance"], tuple("XYZ".index(a) for a in face["tangents"]))
     return out
@@ -67,10 +85,18 @@ def faces(model: Model) -> dict[str, Face]:
 
 def tip_target(face: Face, x: np.ndarray, R: np.ndarray, distance: float, r: float,
                coords: np.ndarray, delta_r: float) -> np.ndarray:
-    """The fingertip centre x_0j that realises a contact: (6) and (11) solved for x_0j."""
-    local = np.zeros(3)
-    local[face.normal] = face.sign * (distance + r - delta_r)
-    local[list(face.tangents)] = coords
+    """The fingertip centre x_0j that realises a contact on a box face: (6) and (11) solved
+    for x_0j."""
+    eye = np.eye(3)
+    return target_on((face.sign * eye[face.normal], eye[face.tangents[0]], eye[face.tangents[1]],
+                      distance), x, R, r, coords, delta_r)
+
+
+def target_on(geometry: tuple[np.ndarray, np.ndarray, np.ndarray, float], x: np.ndarray,
+              R: np.ndarray, r: float, coords: np.ndarray, delta_r: float) -> np.ndarray:
+    """x_0j = x + R (n (c + r − Δr) + u t_u + v t_v) on the face (n, t_u, t_v, c)."""
+    n, t_u, t_v, c = geometry
+    local = n * (c + r - delta_r) + coords[0] * t_u + coords[1] * t_v
     return np.asarray(x, float) + np.asarray(R, float) @ local
 
 
@@ -281,9 +307,8 @@ def resolve_grasp(params: Any, user: dict[str, Any]) -> Any:
     model = load(params.model_name)
     p = pack(params, model.manifest)
     face = faces(model)
-    targets = {f.name: tip_target(face[f.name], g["x"], g["R"],
-                                  getattr(params.object, face[f.name].distance), f.r,
-                                  g[f.name], g["delta_r"][f.name]) for f in params.hand}
+    targets = {f.name: target_on(face[f.name].geometry(params), g["x"], g["R"], f.r,
+                                 g[f.name], g["delta_r"][f.name]) for f in params.hand}
     q_ref = {f.name: np.array(f.q0) for f in params.hand}
     sol = solve(model, p, targets, q_ref)
     R = tuple(tuple(float(v) for v in row) for row in g["R"])
@@ -321,5 +346,5 @@ def grasp_state(params: Any, **grasp: Any) -> np.ndarray:
     return initial_state(load(P.model_name), P).x
 
 
-__all__ = ["faces", "Face", "IKSolution", "current_grasp", "grasp_params", "grasp_state",
+__all__ = ["faces", "Face", "target_on", "IKSolution", "current_grasp", "grasp_params", "grasp_state",
            "resolve_grasp", "solve", "tip_target"]
