@@ -374,3 +374,21 @@ def test_raw_face_parameters_checked():
         tp.from_dict({"model": {"name": POLY}}, {"index.face_normal": [1.0, 0.1, 0.0]})
     with pytest.raises(ConfigError, match="not orthonormal"):
         tp.from_dict({"model": {"name": POLY}}, {"index.face_v": [0.0, 0.6, 0.8]})
+
+
+def test_object_frame_at_the_centre_of_mass(poly):
+    """The model's faces are the given ones moved to the uniform solid's centre of mass: every
+    vertex is the given one minus the centre (wedge: 1.8 mm off the box's centre), and the
+    moved solid's own centre of mass is its origin."""
+    values = tp._raw_flatten(example("wedge"), {"object"})
+    given = polyhedron.faces_of(values)
+    res = polyhedron.resolve(values, poly.manifest)
+    com = res.mass.com
+    assert com[0] > 1e-3
+    for a, b in zip(given, res.faces):
+        np.testing.assert_allclose(b.points(), a.points() - com, rtol=0, atol=1e-16)
+    np.testing.assert_allclose(polyhedron.mass_properties(res.faces, 0.05).com, 0, atol=1e-17)
+    P = example_params("wedge")
+    plus_x = next(f for f in res.faces if f.name == "+X")
+    assert P.finger("index").face_offset == plus_x.offset
+    assert abs(plus_x.offset - (0.0175 - com[0])) <= 1e-17

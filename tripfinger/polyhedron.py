@@ -214,13 +214,14 @@ def prism(section: np.ndarray, h: float, names: list[str] | None = None) -> list
 
 def wedge_section(angle_deg: float, D_i: float, d: float, W: float) -> np.ndarray:
     """The wedge's cross-section: the box's [−d, D_i] × [−W, W] with its ±Y sides turned by
-    angle/2 each about their mid-points (x = 0) so that they close in towards −X; vertex order
-    makes side0..3 the +X, +Y, −X, −Y faces."""
+    angle/2 each about their mid-points (x = 0) so that they close in towards −X (a negative
+    angle: towards +X); vertex order makes side0..3 the +X, +Y, −X, −Y faces."""
     t = math.tan(math.radians(angle_deg) / 2)
-    if not 0 <= angle_deg < 180 or W - d * t <= 0:
-        raise ConfigError(f"object.wedge.angle = {angle_deg!r}: must lie in [0, "
+    if not -180 < angle_deg < 180 or W - d * t <= 0 or W + D_i * t <= 0:
+        raise ConfigError(f"object.wedge.angle = {angle_deg!r}: must lie in "
+                          f"({-2 * math.degrees(math.atan(W / D_i)):.4g}, "
                           f"{2 * math.degrees(math.atan(W / d)):.4g}) degrees for this box "
-                          "(the -X face would vanish)")
+                          "(the -X or +X face would vanish)")
     return np.array([[D_i, -(W + D_i * t)], [D_i, W + D_i * t], [-d, W - d * t],
                      [-d, -(W - d * t)]])
 
