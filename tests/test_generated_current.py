@@ -30,6 +30,7 @@ def test_generated_is_current(tmp_path):
             problems.append("\n".join(list(diff)[:40]))
     for p in checked_in.rglob("*"):
         rel = p.relative_to(checked_in)
-        if p.is_file() and rel.parts[0] in {"three_finger", "two_finger"} and rel not in new_files:
+        shipped = {h.stem for h in (ROOT / "hands").glob("*.toml")}
+        if p.is_file() and rel.parts[0] in shipped and rel not in new_files:
             problems.append(f"stale file in generated/: {rel}")
     assert not problems, "generated/ is out of date; run `make derive`\n" + "\n".join(problems)

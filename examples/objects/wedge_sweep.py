@@ -109,21 +109,27 @@ def plot_examples(rows: list[dict]) -> Path:
 
 
 def plot_sweep(rows: list[dict]) -> Path:
-    fig = Figure(figsize=(10, 3.6))
-    ax1, ax2 = fig.subplots(1, 2)
+    fig = Figure(figsize=(12, 3.6))
+    ax0, ax1, ax2 = fig.subplots(1, 3)
     ran = [r for r in rows if "status" in r]
     ang = [r["angle"] for r in ran]
-    ax1.plot(ang, [r["settle"] if r["settle"] is not None else np.nan for r in ran], "o-")
+    colour = {"converged": "tab:green", "not_settled": "tab:orange"}
+    ax0.scatter(ang, [r["speed"] for r in ran], c=[colour.get(r["class"], "tab:red")
+                                                   for r in ran], zorder=3)
+    ax0.set_yscale("log")
+    ax0.axhline(THRESHOLD, color="grey", lw=0.8, ls=":")
     for r in rows:
-        if r["class"] != "converged":
-            ax1.axvline(r["angle"], color="tab:red", alpha=0.3)
-            ax1.text(r["angle"], ax1.get_ylim()[1] if ran else 1, r["class"], rotation=90,
-                     fontsize=7, va="top", color="tab:red")
+        if "status" not in r:
+            ax0.axvspan(r["angle"] - 2.5, r["angle"] + 2.5, color="tab:red", alpha=0.15, lw=0)
+    ax0.set(xlabel="wedge angle [deg]", ylabel=f"|v| at {T_END:g} s",
+            title="green converged, orange not settled,\nred band: initial grasp off the face")
+    ax1.plot(ang, [r["settle"] if r["settle"] is not None else np.nan for r in ran], "o-")
     ax1.set(xlabel="wedge angle [deg]", ylabel="settling time [s]",
             title=f"|v| < {THRESHOLD:g} until {T_END:g} s")
     for k, f in enumerate(FINGERS):
         ax2.plot(ang, [r["forces"][k] for r in ran], "o-", label=f)
-    ax2.set(xlabel="wedge angle [deg]", ylabel="final f_j [N]", title="final normal forces")
+    ax2.set(xlabel="wedge angle [deg]", ylabel=f"f_j at {T_END:g} s [N]",
+            title="final normal forces")
     ax2.legend(fontsize=8)
     fig.tight_layout()
     path = IMG / "objects_wedge_sweep.png"
