@@ -392,3 +392,30 @@ def test_object_frame_at_the_centre_of_mass(poly):
     plus_x = next(f for f in res.faces if f.name == "+X")
     assert P.finger("index").face_offset == plus_x.offset
     assert abs(plus_x.offset - (0.0175 - com[0])) <= 1e-17
+
+
+@pytest.mark.parametrize("name", ["wedge", "hexagonal_prism"])
+def test_static_finger_equations_close_on_tilted_faces(name, wedge_run, hex_run, poly):
+    """At the end of the run each finger's equation in ΔD∞'s terms (derive/equilibrium.py on a
+    polyhedral face: normal n, tangents t_u, t_v), −J_0ᵀ(R n) Δf + (rows_q)ᵀ Δλ + r Q ΔN
+    = −C q̇ (the joint damping of a grasp that still creeps), closes to 1e-7 of its largest
+    term: what remains are H q̈ and the Coriolis terms, O(|v|²) ≈ 1e-9 of it at |v| ≈ 1e-3."""
+    r = wedge_run if name == "wedge" else hex_run
+    P, x, y = r.params, r.x[-1], r.y[-1]
+    p = tp.pack(P, poly.manifest)
+    kin = poly.kinematics(x, p)
+    R = R_from_quat(x[poly.state["object.quat"].slice])
+    col = 0
+    for j, f in enumerate(poly.fingers):
+        n, fp = poly.dof[f], P.finger(f)
+        n_out, _ = face_frame(P, f, R)
+        rows = kin["A"][2 * j:2 * j + 2, col:col + n]
+        dl = np.array([_g(poly, y, f"Delta_lambda_{a}_{f}")[0] for a in "uv"])
+        lam = np.array([_g(poly, y, f"lambda_{a}_{f}")[0] for a in "uv"])
+        res = (-kin[f"J0_{f}"].T @ n_out * _g(poly, y, f"Delta_f_{f}")[0] + rows.T @ dl
+               + fp.r * _g(poly, y, "Q")[0] * _g(poly, y, f"Delta_N_{f}"))
+        damping = np.array(fp.C) @ x[poly.state[f"{f}.qd"].slice]
+        largest = max(np.abs(kin[f"J0_{f}"].T @ n_out * _g(poly, y, f"f_{f}")[0]).max(),
+                      np.abs(rows.T @ lam).max())
+        assert np.abs(res + damping).max() <= 1e-7 * largest, f
+        col += n
