@@ -395,27 +395,41 @@ def test_object_frame_at_the_centre_of_mass(poly):
 
 
 @pytest.mark.parametrize("name", ["wedge", "hexagonal_prism"])
-def test_static_finger_equations_close_on_tilted_faces(name, wedge_run, hex_run, poly):
-    """At the end of the run each finger's equation in ΔD∞'s terms (derive/equilibrium.py on a
-    polyhedral face: normal n, tangents t_u, t_v), −J_0ᵀ(R n) Δf + (rows_q)ᵀ Δλ + r Q ΔN
-    = −C q̇ (the joint damping of a grasp that still creeps), closes to 1e-7 of its largest
-    term: what remains are H q̈ and the Coriolis terms, O(|v|²) ≈ 1e-9 of it at |v| ≈ 1e-3."""
+def test_finger_equations_in_delta_D_terms_on_tilted_faces(name, wedge_run, hex_run, poly):
+    """Each finger's equation of motion written in ΔD∞'s terms (derive/equilibrium.py on a
+    polyhedral face: normal n, tangents t_u, t_v):
+
+        −J_0ᵀ(R n) Δf + (rows_q)ᵀ Δλ + r Q ΔN + C q̇ + H q̈ + (Ḣ q̇ − ½∂_q q̇ᵀHq̇)
+            − 2 η_j (R n)ᵀ(R w − Ω) J_Ωᵀ(R n) = 0,
+
+    at the run's last state (q̈ from the right-hand side, H and the velocity terms from the
+    compiled terms, the twist damping (22) typed here). At rest it is the static balance of
+    docs/model.md §8; here it holds at any state, so to rounding: 1e-12 of the largest term."""
     r = wedge_run if name == "wedge" else hex_run
     P, x, y = r.params, r.x[-1], r.y[-1]
     p = tp.pack(P, poly.manifest)
     kin = poly.kinematics(x, p)
+    terms = {k: np.asarray(v) for k, v in poly.function("terms").call({"x": x, "p": p}).items()}
+    xdot = poly.c_rhs(x, p)
     R = R_from_quat(x[poly.state["object.quat"].slice])
+    w = R @ x[poly.state["object.w"].slice]
     col = 0
     for j, f in enumerate(poly.fingers):
         n, fp = poly.dof[f], P.finger(f)
         n_out, _ = face_frame(P, f, R)
+        qd, qdd = x[poly.state[f"{f}.qd"].slice], xdot[poly.state[f"{f}.qd"].slice]
         rows = kin["A"][2 * j:2 * j + 2, col:col + n]
         dl = np.array([_g(poly, y, f"Delta_lambda_{a}_{f}")[0] for a in "uv"])
         lam = np.array([_g(poly, y, f"lambda_{a}_{f}")[0] for a in "uv"])
+        J_Om = kin[f"JOmega_{f}"]
+        dr = _g(poly, y, f"delta_r_{f}")[0]
+        eta = fp.eta * np.pi * (2 * fp.r * dr - dr**2)
+        twist = -2 * eta * (n_out @ (w - J_Om @ qd)) * (J_Om.T @ n_out)
         res = (-kin[f"J0_{f}"].T @ n_out * _g(poly, y, f"Delta_f_{f}")[0] + rows.T @ dl
-               + fp.r * _g(poly, y, "Q")[0] * _g(poly, y, f"Delta_N_{f}"))
-        damping = np.array(fp.C) @ x[poly.state[f"{f}.qd"].slice]
+               + fp.r * _g(poly, y, "Q")[0] * _g(poly, y, f"Delta_N_{f}")
+               + np.array(fp.C) @ qd + terms[f"H_{f}"] @ qdd
+               + terms["bias"].ravel()[col:col + n] + twist)
         largest = max(np.abs(kin[f"J0_{f}"].T @ n_out * _g(poly, y, f"f_{f}")[0]).max(),
                       np.abs(rows.T @ lam).max())
-        assert np.abs(res + damping).max() <= 1e-7 * largest, f
+        assert np.abs(res).max() <= 1e-12 * largest, f
         col += n
