@@ -277,6 +277,11 @@ def test_mass_properties_of_box_and_hexagonal_prism():
     np.testing.assert_allclose(np.diag(mp.inertia), [0.05 * (5 * s**2 / 24 + 0.035**2 / 12)] * 2
                                + [5 / 12 * 0.05 * s**2], rtol=1e-12)
     assert np.abs(mp.inertia - np.diag(np.diag(mp.inertia))).max() <= 1e-20
+    # and a configuration without object.I gets it (not the model's default, Table I's box's)
+    np.testing.assert_allclose(example_params("hexagonal_prism").object.I, mp.inertia,
+                               rtol=0, atol=1e-20)
+    assert "object.I of the uniform solid (no inertia given)" in \
+        example_params("hexagonal_prism").notes
 
 
 def test_wedge_centre_of_mass():
@@ -382,7 +387,7 @@ def test_object_frame_at_the_centre_of_mass(poly):
     moved solid's own centre of mass is its origin."""
     values = tp._raw_flatten(example("wedge"), {"object"})
     given = polyhedron.faces_of(values)
-    res = polyhedron.resolve(values, poly.manifest)
+    res = polyhedron.resolve(values, poly.manifest, set(values))
     com = res.mass.com
     assert com[0] > 1e-3
     for a, b in zip(given, res.faces):

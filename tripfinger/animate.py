@@ -277,6 +277,9 @@ def animate(folder: str | Path, fps: float = 20.0, every: int | None = None,
         raise ConfigError(f"--every = {every!r}: must be >= 1")
     folder = Path(folder)
     res = load(folder)
+    if res.params.object.D_i is None:
+        raise ConfigError(f"{str(folder)!r}: animate draws the box only; this result's object "
+                          f"is a polyhedron (model {res.params.model!r})")
     if len(res.t) == 0:
         raise ConfigError(f"{str(folder)!r}: the trajectory has no samples to draw")
     camera = camera or Camera()

@@ -541,7 +541,7 @@ def from_dict(data: dict | None = None, overrides: dict[str, Any] | None = None)
     polyhedral = sch.manifest.get("object") == "polyhedron"
     if polyhedral:
         from . import polyhedron
-        shape = polyhedron.resolve(values, sch.manifest)
+        shape = polyhedron.resolve(values, sch.manifest, set(user))
         if shape is not None:
             values.update(shape.values)
             notes += shape.notes

@@ -354,9 +354,11 @@ def contacts_of(value: Any, fingers: list[str], defaults: dict[str, str],
     return out
 
 
-def resolve(values: dict[str, Any], manifest: dict) -> Resolved | None:
+def resolve(values: dict[str, Any], manifest: dict, given: set[str]) -> Resolved | None:
     """The face parameters of a polyhedral model from the configuration's object, or None if
-    the configuration gives no polyhedron (the model's defaults then stand)."""
+    the configuration gives no polyhedron (the model's defaults then stand). `values` are the
+    configuration over the model's defaults, `given` the keys the user set (an object.I of
+    the defaults is Table I's box's, not this solid's)."""
     faces = faces_of(values)
     if faces is None:
         return None
@@ -369,7 +371,7 @@ def resolve(values: dict[str, Any], manifest: dict) -> Resolved | None:
     m = _number("object.m", values["object.m"])
     mass = mass_properties(faces, m)
     notes = []
-    if "object.com" in values:
+    if "object.com" in given:
         com = _vec("object.com", values["object.com"], 3)
     else:
         com = mass.com
@@ -377,7 +379,7 @@ def resolve(values: dict[str, Any], manifest: dict) -> Resolved | None:
                      f"{np.round(com * 1e3, 4).tolist()} mm (frame of the faces)")
     moved = [f.moved(com) for f in faces]
     out: dict[str, Any] = {}
-    if "object.I" not in values:
+    if "object.I" not in given:
         out["object.I"] = tuple(tuple(float(x) for x in row) for row in mass.inertia)
         notes.append("object.I of the uniform solid (no inertia given)")
     by_name = {f.name: f for f in moved}
