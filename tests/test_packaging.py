@@ -20,11 +20,11 @@ def test_wheel_contains_generated_and_runs(tmp_path):
                     "-q", "-w", str(wheels), str(ROOT)], check=True, capture_output=True)
     (whl,) = wheels.glob("tripfinger-*.whl")
     names = set(zipfile.ZipFile(whl).namelist())
-    for model in ("three_finger", "two_finger"):
+    for model in ("three_finger", "two_finger", "three_finger_polyhedron"):
         for f in ("model.c", "model.h", "rhs_jac.c", "manifest.json", "table1.toml"):
             assert f"tripfinger/_generated/{model}/{f}" in names
     assert "tripfinger/csrc/integrator.c" in names
-    for model in ("three_finger", "two_finger"):
+    for model in ("three_finger", "two_finger", "three_finger_polyhedron"):
         assert f"tripfinger/_generated/{model}/tf_status.h" in names
         assert f"tripfinger/hands/{model}.toml" in names
     assert "tripfinger/_derive/codegen.py" in names and "tripfinger/derive_command.py" in names

@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from .errors import ConfigError
+from .params import _number, _positive, _vector
 
 # Geometric tolerance relative to the object's size (unit normals and orthonormal tangents are
 # checked to UNIT_TOL absolutely).
@@ -81,7 +82,6 @@ class MassProperties:
 
 
 def _vec(key: str, v: Any, n: int) -> np.ndarray:
-    from .params import _vector
     return np.array(_vector(key, v, n))
 
 
@@ -157,7 +157,6 @@ def parse_faces(value: Any) -> list[Face]:
     for i, t in enumerate(raw):
         where = f"object.faces[{i}] ({t['name']!r})"
         n = _unit(f"{where}.normal", _vec(f"{where}.normal", t["normal"], 3))
-        from .params import _number
         offset = _number(f"{where}.offset", t["offset"])
         if "tangents" in t:
             tv = t["tangents"]
@@ -244,7 +243,6 @@ def _table(key: str, v: Any, keys: set[str]) -> dict:
 
 def faces_of(values: dict[str, Any]) -> list[Face] | None:
     """The polyhedron a configuration gives (object.faces, .prism or .wedge), or None."""
-    from .params import _number
     given = [k for k in ("faces", "prism", "wedge") if f"object.{k}" in values]
     if not given:
         return None
@@ -268,7 +266,6 @@ def faces_of(values: dict[str, Any]) -> list[Face] | None:
 
 
 def _positive_number(key: str, v: Any) -> float:
-    from .params import _number, _positive
     return _positive(key, _number(key, v))
 
 
@@ -362,7 +359,6 @@ def resolve(values: dict[str, Any], manifest: dict, given: set[str]) -> Resolved
     faces = faces_of(values)
     if faces is None:
         return None
-    from .params import _number
     check_closed(faces)
     fingers = [f["name"] for f in manifest["fingers"]]
     defaults = {f["name"]: f["face"]["default"] for f in manifest["fingers"]}
