@@ -2,7 +2,8 @@
 every angle from 0° (the box) in steps of 5° up to where the -X face vanishes, plus the
 box, wedge and hexagonal prism examples for 5 s side by side.
 
-    .venv/bin/python examples/objects/wedge_sweep.py      # ~1 min on one core
+    .venv/bin/python examples/objects/wedge_sweep.py              # ~1 min on one core
+    .venv/bin/python examples/objects/wedge_sweep.py --slow-mode  # the 30° wedge for 1,500 s
 
 Prints the table of docs/README-objects.md and writes docs/img/objects_*.png. A small API loop
 rather than `tripfinger sweep`: the angle is a key of the [object.wedge] table, not a
@@ -137,7 +138,44 @@ def plot_sweep(rows: list[dict]) -> Path:
     return path
 
 
+def slow_mode(angle: float = 30.0, t_end: float = 1500.0) -> None:
+    """The slow final phase of a wedge that is not settled at T_END: |v|, contact coordinates
+    and E along a long run, and at 60 s what moves and what dissipates."""
+    from tripfinger.state import R_from_quat
+    data = copy.deepcopy(config("wedge"))
+    data["object"]["wedge"]["angle"] = angle
+    data["integrator"] = {"dt_out": 0.1}
+    P = tp.from_dict(data)
+    r = simulate(P, t_end=t_end)
+    print(f"{angle:g}° wedge for {t_end:g} s: {r.status}, certificate "
+          f"{'passed' if r.certificate.passed else 'FAILED'}")
+    coords = [f"{a}_{f}" for f in FINGERS for a in "uv"]
+    print("| t [s] | \\|v\\| | E [J] | " + " | ".join(f"{c} [mm]" for c in coords) + " |")
+    for t in (10, 60, 100, 200, 400, 700, 1000, 1500):
+        i = min(int(np.searchsorted(r.t, t)), len(r.t) - 1)
+        print(f"| {r.t[i]:g} | {r['speed'][i]:.3g} | {r['E'][i]:.10f} | "
+              + " | ".join(f"{r[c][i] * 1e3:.3f}" for c in coords) + " |")
+    m = r.model
+    i = int(np.searchsorted(r.t, 60.0))
+    x = r.x[i]
+    p = tp.pack(P, m.manifest)
+    kin = m.kinematics(x, p)
+    R = R_from_quat(x[m.state["object.quat"].slice])
+    print(f"at t = {r.t[i]:g} s: dissipation {r['dissipation'][i]:.3g} W; object velocity "
+          f"{np.array2string(x[m.state['object.xd'].slice], precision=3)} m/s, angular "
+          f"{np.array2string(R @ x[m.state['object.w'].slice], precision=3)} rad/s (world)")
+    for f in FINGERS:
+        qd = x[m.state[f"{f}.qd"].slice]
+        print(f"  {f}: fingertip-centre velocity "
+              f"{np.array2string(kin[f'J0_{f}'] @ qd, precision=3)} m/s, |Ω| "
+              f"{np.linalg.norm(kin[f'JOmega_{f}'] @ qd):.2g} rad/s, joint damping "
+              f"{qd @ np.array(P.finger(f).C) @ qd:.3g} W")
+
+
 def main() -> int:
+    if "--slow-mode" in sys.argv[1:]:
+        slow_mode()
+        return 0
     IMG.mkdir(parents=True, exist_ok=True)
     examples = [row(n, config(n), T_END) for n in ("box", "wedge", "hexagonal_prism")]
     print(f"Examples, {T_END:g} s:\n" + HEADER)
