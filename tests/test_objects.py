@@ -438,3 +438,10 @@ def test_finger_equations_in_delta_D_terms_on_tilted_faces(name, wedge_run, hex_
                       np.abs(rows.T @ lam).max())
         assert np.abs(res).max() <= 1e-12 * largest, f
         col += n
+
+
+def test_polyhedron_on_the_box_model_refused():
+    """A polyhedron given to the box model is an error, not a note (the box would run)."""
+    data = {k: v for k, v in example("box").items() if k != "model"}
+    with pytest.raises(ConfigError, match="polyhedral model.*three_finger_polyhedron"):
+        tp.from_dict(data)

@@ -502,6 +502,13 @@ def check_constraint(key: str, value: Any, constraint: str, finger: dict[str, An
                           f"{constraint!r}; update tripfinger")
 
 
+def _polyhedral_only(key: str) -> bool:
+    """A key only a polyhedral model has (tripfinger/polyhedron.py's object keys, face_*)."""
+    from .polyhedron import KEYS
+    sec, _, name = key.partition(".")
+    return (sec == "object" and name in KEYS) or name.startswith("face_")
+
+
 def _unit_vector(key: str, v: Vec) -> None:
     norm = float(np.linalg.norm(v))
     if abs(norm - 1) > 1e-9:
@@ -527,6 +534,10 @@ def from_dict(data: dict | None = None, overrides: dict[str, Any] | None = None)
     for k in list(user):
         if k in known:
             continue
+        if k in other and _polyhedral_only(k):
+            shapes = [n for n in MODELS if schema(n).manifest.get("object") == "polyhedron"]
+            raise ConfigError(f"{k}: the model {sch.ref!r} grasps the box; a polyhedral object "
+                              f"needs a polyhedral model (model.name = {shapes[0]!r})")
         if k in other:
             ignored.append(k)
             del user[k]
