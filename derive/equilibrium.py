@@ -10,8 +10,8 @@ object axes) and finger j's face of outward normal s_j r_n and tangents (a, b):
     N_j   = −((r_j − Δr_j)/r_j) s_j r_n × R D_j    (41), the printed N_t's sign corrected
     ΔN_j  = J_Ωjᵀ (N̂_j − N_j)
 
-On a polyhedral face (object-frame normal n, tangents t_a) D_j[n] → s_j... is n·D_j, D_j[a]
-→ t_a·D_j and s_j r_n → R n. For the paper's hand these are exactly docs/model.md §8's
+On a polyhedral face (object-frame outward normal n, tangents t_a) s_j D_j[n] becomes n·D_j,
+D_j[a] becomes t_a·D_j and s_j r_n becomes R n. For the paper's hand these are exactly docs/model.md §8's
 components. For another hand with
 the tahara controller they are the same definitions with n fingers (each finger's spring
 target is the centroid of all n tips); for the pair controller, whose springs pull each tip

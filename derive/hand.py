@@ -3,6 +3,9 @@
 A hand file (hands/three_finger.toml, hands/two_finger.toml, or a user's) names each finger,
 its root, joint-axis sequence, link axis and the object face it touches, the controller
 ("tahara" or "pair") and the default value of every run-time parameter (docs/model.md §1–§2).
+`object_shape = "polyhedron"` with `max_edges` makes each finger's face a run-time parameter
+(PolyFace; docs/README-objects.md); `extends = "other.toml"` starts from another hand file
+beside this one (tables merged key by key, fingers by name).
 Nothing here is symbolic: the derivation (kinematics, contact, equations) reads these
 descriptions, so every hand is the same code run with another `Hand`.
 """

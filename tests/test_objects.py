@@ -445,3 +445,23 @@ def test_polyhedron_on_the_box_model_refused():
     data = {k: v for k, v in example("box").items() if k != "model"}
     with pytest.raises(ConfigError, match="polyhedral model.*three_finger_polyhedron"):
         tp.from_dict(data)
+
+
+def test_polyhedral_hand_file():
+    """hands/three_finger_polyhedron.toml extends three_finger.toml: the same fingers and
+    defaults, each face a run-time PolyFace; bad shape keys are one HandError line."""
+    from derive import hand as hd
+    poly, box = hd.shipped("three_finger_polyhedron"), hd.shipped("three_finger")
+    assert poly.polyhedral and not box.polyhedral
+    assert [f.name for f in poly.fingers] == [f.name for f in box.fingers]
+    assert [f.joints for f in poly.fingers] == [f.joints for f in box.fingers]
+    assert all(isinstance(f.face, hd.PolyFace) and f.face.max_edges == 6 for f in poly.fingers)
+    assert poly.fingers[0].defaults["C"] == box.fingers[0].defaults["C"]
+    assert box.source in poly.source           # the manifest's hash covers both files
+    text = (ROOT / "hands" / "three_finger_polyhedron.toml").read_text()
+    for bad, words in ((text.replace('"polyhedron"', '"sphere"'), "object_shape"),
+                       (text.replace("max_edges = 6", "max_edges = 2"), "at least 3 edges"),
+                       (text.replace('"three_finger.toml"', '"nowhere.toml"'), "cannot be read")):
+        with pytest.raises(hd.HandError, match=words) as exc:
+            hd.parse_hand(bad, "hand", ROOT / "hands")
+        assert "\n" not in str(exc.value)
