@@ -465,3 +465,34 @@ def test_polyhedral_hand_file():
         with pytest.raises(hd.HandError, match=words) as exc:
             hd.parse_hand(bad, "hand", ROOT / "hands")
         assert "\n" not in str(exc.value)
+
+
+def test_validity_is_the_face_polygon(poly):
+    """The compiled validity function at random states of random wedges equals, check by
+    check, Δr_j, r_j − Δr_j and the contact centre's distance inside each edge of its face
+    polygon, computed here from the polygon's vertices (counter-clockwise in (u, v): the
+    cross product of the edge with the point), to 1e-15 m; padded rows are 1. So `left_face`
+    fires exactly when the contact centre leaves its face's polygon."""
+    rng = np.random.default_rng(154)
+    for _ in range(10):
+        data = example("wedge")
+        data["object"]["wedge"]["angle"] = float(rng.uniform(-20, 55))
+        P = tp.from_dict(data)
+        faces = polyhedron.resolve({**tp._raw_flatten(data, {"object"}), "object.m": 0.05},
+                                   poly.manifest, set()).faces
+        x, p = random_state(poly, P, rng, consistent=False)
+        g = np.asarray(poly.function("validity")(x, p)).ravel()
+        y = poly.outputs_of(x, p)
+        expected = []
+        for f, rec in zip(poly.fingers, poly.manifest["fingers"]):
+            dr = _g(poly, y, f"delta_r_{f}")[0]
+            uv = np.array([_g(poly, y, f"{a}_{f}")[0] for a in "uv"])
+            poly_uv = next(fc for fc in faces if fc.name == data["object"]["contacts"][f]).polygon
+            inside = []
+            for k in range(len(poly_uv)):
+                d = poly_uv[(k + 1) % len(poly_uv)] - poly_uv[k]
+                w = uv - poly_uv[k]
+                inside.append((d[0] * w[1] - d[1] * w[0]) / np.hypot(*d))
+            inside += [1.0] * (rec["face"]["max_edges"] - len(inside))
+            expected += [dr, P.finger(f).r - dr] + inside
+        np.testing.assert_allclose(g, expected, rtol=0, atol=1e-15)
