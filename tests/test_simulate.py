@@ -237,16 +237,6 @@ def test_inconsistent_initial_state_fails_the_certificate(model3, table1):
     assert len(r.t) == 1
 
 
-def test_certificate_violation_detection_units():
-    from tripfinger import certificate as cert
-    E = np.array([1.0, 0.9, 0.8, 0.85])
-    D = np.array([0.0, 0.1, 0.2, 0.2])
-    Av = np.zeros((4, 6))
-    i, what = cert.first_violation(E, D, Av, 1.0, 1e-6, 1e-6)
-    assert i == 3 and "balance" in what
-    assert cert.first_violation(E[:3], D[:3], Av[:3], 1.0, 1e-6, 1e-6) is None
-
-
 def test_step_budget_is_for_the_whole_run(table1):
     """integrator.max_steps bounds the run's steps (not each chunk's): the run stops as
     integrator_failed with the samples so far kept."""

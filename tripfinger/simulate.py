@@ -212,14 +212,10 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
     T = np.concatenate(ts) if ts else np.empty(0)
     X = np.concatenate(xs) if xs else np.empty((0, nx))
     Y = np.concatenate(ys) if ys else np.empty((0, ny))
-    if len(T):
-        v_max = float(Y[:, slot_speed].max())
-        bal_tol, drift_tol = cert.tolerances(opts.rtol, opts.atol, v_max)
-        certificate = cert.certify(Y[:, slot_E][:, 0], Y[:, model.outputs["dE_dt"].offset],
-                                   X[:, i_diss], Y[:, slot_Av], bal_tol, drift_tol)
-    else:
-        certificate = cert.certify(np.array([np.nan]), np.array([np.nan]), np.array([0.0]),
-                                   np.zeros((1, 1)), 0.0, 0.0)
+    # the after-the-fact check of the kept samples: the same rules as the monitor's
+    certificate = cert.certify(Y[:, slot_E][:, 0], Y[:, model.outputs["dE_dt"].offset],
+                               X[:, i_diss], Y[:, slot_Av], Y[:, slot_speed][:, 0],
+                               opts.rtol, opts.atol)
     if status == "success" and check_certificate and not certificate.passed:
         status, message = "certificate_failed", "certificate failed at the end of the run"
     if status == "success":
