@@ -31,11 +31,42 @@ def table1_run():
     return simulate(tf_params.table1(), t_end=10.0)
 
 
-def random_params(rng: np.random.Generator, fingers: int = 3, spread: float = 0.2):
-    """Table I with every scalar parameter scaled by a random factor in [1 − spread, 1 + spread].
+def random_rotation(rng: np.random.Generator) -> np.ndarray:
+    """A uniformly random proper rotation (QR of a Gaussian matrix, signs fixed)."""
+    Q, Rr = np.linalg.qr(rng.normal(size=(3, 3)))
+    Q = Q * np.sign(np.diag(Rr))
+    return Q if np.linalg.det(Q) > 0 else -Q
 
-    Geometry that fixes the initial contacts (roots, link lengths, face distances) is scaled
-    less, so the random configurations below stay near a valid grasp.
+
+def random_inertia(rng: np.random.Generator, I: np.ndarray, spread: float) -> list:
+    """A full, non-axisymmetric inertia near I's principal moments, in random axes.
+
+    Built from a second-moment matrix S (I = tr(S)·1 − S), so it is a rigid body's inertia
+    (positive definite, triangle inequality) whatever the random factors."""
+    a, b, c = np.diag(np.asarray(I, float))
+    s = np.array([b + c - a, a + c - b, a + b - c]) / 2 * (1 + spread * rng.uniform(-1, 1, 3))
+    Q = random_rotation(rng)
+    principal = np.array([s[1] + s[2], s[0] + s[2], s[0] + s[1]])
+    M = Q @ np.diag(principal) @ Q.T
+    return ((M + M.T) / 2).tolist()
+
+
+def random_spd(rng: np.random.Generator, diag: np.ndarray, spread: float) -> list:
+    """A full SPD matrix with eigenvalues near `diag` in random (orthonormal) directions."""
+    n = len(diag)
+    Q, _ = np.linalg.qr(rng.normal(size=(n, n)))
+    M = Q @ np.diag(np.asarray(diag) * (1 + spread * rng.uniform(-1, 1, n))) @ Q.T
+    return ((M + M.T) / 2).tolist()
+
+
+def random_params(rng: np.random.Generator, fingers: int = 3, spread: float = 0.2):
+    """Table I with every symmetry broken: each scalar scaled by its own random factor in
+    [1 − spread, 1 + spread], and every link inertia, the object's inertia, C_j and Γ_Nj
+    replaced by full (non-diagonal, non-axisymmetric) SPD matrices in random axes.
+
+    Geometry that fixes the initial contacts (link lengths, radii) is scaled by at most 2 %
+    and roots and face distances are left alone, so the random configurations below stay
+    near a grasp; the fingers still differ from each other in every parameter.
     """
     base = tf_params.from_dict({"fingers": fingers})
     d = base.to_dict()
@@ -45,14 +76,17 @@ def random_params(rng: np.random.Generator, fingers: int = 3, spread: float = 0.
         fd = d[f.name]
         for k in ("lg", "m", "k", "xi", "eta"):
             fd[k] = jiggle(fd[k], spread)
+        fd["l"] = jiggle(fd["l"], 0.02)
+        fd["r"] = jiggle(fd["r"], 0.02)
         for k in ("I1", "I2", "I3"):
-            fd[k] = (np.asarray(fd[k]) * (1 + spread * rng.uniform(-1, 1))).tolist()
-        fd["C"] = (np.diag(jiggle(np.diag(fd["C"]), spread))).tolist()
+            fd[k] = random_inertia(rng, np.asarray(fd[k]), spread)
+        fd["C"] = random_spd(rng, np.diag(fd["C"]), spread)
         if fingers == 3:
-            fd["Gamma_N"] = (np.diag(jiggle(np.diag(fd["Gamma_N"]), spread))).tolist()
+            fd["Gamma_N"] = random_spd(rng, np.diag(fd["Gamma_N"]), spread)
     d["object"]["m"] = jiggle(d["object"]["m"], spread)
-    d["object"]["I"] = np.diag(jiggle(np.diag(d["object"]["I"]), 0.1)).tolist()
+    d["object"]["I"] = random_inertia(rng, np.asarray(d["object"]["I"]), 0.1)
     d["control"]["f_d"] = jiggle(d["control"]["f_d"], spread)
+    d["model"]["alpha"] = jiggle(d["model"]["alpha"], spread)
     d["model"]["gravity"] = rng.uniform(-10, 10, 3).tolist()
     return tf_params.from_dict(d)
 
@@ -78,3 +112,27 @@ def random_state(model, params, rng: np.random.Generator, consistent: bool = Tru
         v = tf_state.project_velocity(tf_state.mass_matrix(model, kin, params), kin["A"], v)
     x[iv] = v
     return x, p
+
+
+FACE_DISTANCE = {"index": "object.D_i", "middle": "object.W_m", "thumb": "object.W_t"}
+
+
+def valid_state(model, params, rng: np.random.Generator, q_spread: float = 0.05):
+    """A random consistent state where the model holds, 0 < Δr_j < r_j for every finger:
+    random_state's configuration, with each finger's face distance moved so that its
+    penetration is a random 10–90 % of r_j; velocities projected onto A v = 0 under those
+    parameters. Returns (params, x, p)."""
+    x, p = random_state(model, params, rng, consistent=False, q_spread=q_spread)
+    y = model.outputs_of(x, p)
+    moved = {}
+    for f in params.hand:
+        dr = float(y[model.outputs[f"delta_r_{f.name}"].offset])
+        key = FACE_DISTANCE[f.name]
+        current = getattr(params.object, key.split(".")[1])
+        moved[key] = current + rng.uniform(0.1, 0.9) * f.r - dr
+    params = params.with_values(**moved)
+    p = tf_params.pack(params, model.manifest)
+    iv = tf_state.velocity_indices(model)
+    kin = model.kinematics(x, p)
+    x[iv] = tf_state.project_velocity(tf_state.mass_matrix(model, kin, params), kin["A"], x[iv])
+    return params, x, p

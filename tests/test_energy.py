@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import random_params, random_state
+from conftest import random_params, random_state, valid_state
 from tripfinger.state import velocity_indices
 
 N = 20
@@ -15,24 +15,44 @@ def _y(model, y, name):
 
 
 @pytest.mark.parametrize("fingers", [3, 2])
-def test_dE_dt_is_minus_dissipation(fingers, model3, model2):
-    """dE/dt as E's gradient times the state derivative equals −dissipation (rel 1e-9) where
-    A v = 0; where A v ≠ 0 the multipliers do work −λᵀ A v, and the identity needs it."""
+def test_dE_dt_is_minus_dissipation_where_the_model_holds(fingers, model3, model2):
+    """At random consistent states with 0 < Δr_j < r_j (so ξ_j, η_j > 0 and the dissipation
+    D is positive, asserted first), dE/dt = ∇E·f equals −D to rounding: 1e-9·D, a bound that
+    cannot go negative because D > 0 is checked before it is used."""
     model = model3 if fingers == 3 else model2
     rng = np.random.default_rng(21 + fingers)
     for _ in range(N):
-        prm = random_params(rng, fingers=fingers)
-        x, p = random_state(model, prm, rng, consistent=True)
+        prm, x, p = valid_state(model, random_params(rng, fingers=fingers), rng)
         y = model.outputs_of(x, p)
+        for f in model.fingers:
+            assert 0 < _y(model, y, f"delta_r_{f}") < prm.finger(f).r
+        assert np.abs(model.kinematics(x, p)["A"] @ x[velocity_indices(model)]).max() < 1e-12
         dE, D = _y(model, y, "dE_dt"), _y(model, y, "dissipation")
         assert D > 0
         assert abs(dE + D) <= 1e-9 * D
-        # Inconsistent velocities: the identity holds only with the constraint power.
-        x_bad, _ = random_state(model, prm, rng, consistent=False)
-        y = model.outputs_of(x_bad, p)
-        dE, D, Pc = (_y(model, y, k) for k in ("dE_dt", "dissipation", "constraint_power"))
-        assert abs(dE + D - Pc) <= 1e-9 * (D + abs(Pc))
-        assert abs(dE + D) > 1e-6 * D, "constraint power should not vanish here"
+
+
+@pytest.mark.parametrize("fingers", [3, 2])
+def test_dE_dt_with_constraint_power_at_inconsistent_states(fingers, model3, model2):
+    """Where A v ≠ 0 the multipliers do work: dE/dt = −D − λᵀ A v, with λ and A v from the
+    KKT terms (not the generated constraint_power). The bound 1e-9·(|D| + |λᵀAv|) is a sum of
+    magnitudes, never negative; the λ term is checked to matter (≫ the bound)."""
+    model = model3 if fingers == 3 else model2
+    rng = np.random.default_rng(31 + fingers)
+    iv = velocity_indices(model)
+    terms = model.function("terms")
+    for _ in range(N):
+        prm, x, p = valid_state(model, random_params(rng, fingers=fingers), rng)
+        x[iv] = rng.normal(0, 0.5, len(iv))
+        t = {k: np.asarray(v).ravel() for k, v in terms.call({"x": x, "p": p}).items()
+             if k in ("lambda", "Av")}
+        y = model.outputs_of(x, p)
+        dE, D = _y(model, y, "dE_dt"), _y(model, y, "dissipation")
+        work = float(t["lambda"] @ t["Av"])
+        bound = 1e-9 * (abs(D) + abs(work))
+        assert abs(dE + D + work) <= bound
+        assert abs(dE + D) > 1e3 * bound, "constraint power should not vanish here"
+        assert _y(model, y, "constraint_power") == pytest.approx(-work, rel=1e-9)
 
 
 def test_accelerations_satisfy_differentiated_constraints(model3):
