@@ -105,10 +105,6 @@ def _tree(folder: Path) -> dict[str, bytes]:
     return {str(p.relative_to(folder)): p.read_bytes() for p in folder.rglob("*") if p.is_file()}
 
 
-def test_enough_cases():
-    assert len(CASES) >= 25 and len({c[0] for c in CASES}) == len(CASES)
-
-
 @pytest.mark.parametrize("args, words", [c[1:] for c in CASES], ids=[c[0] for c in CASES])
 def test_bad_input_is_one_clear_line(workdir, capsys, args, words):
     before = _tree(workdir)

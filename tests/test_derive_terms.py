@@ -23,18 +23,20 @@ def _close(a, b, scale=None, tol=TOL):
     assert err <= tol, f"relative difference {err:.3g} > {tol:g}"
 
 
-@pytest.fixture(scope="module")
-def samples(model3):
-    rng = np.random.default_rng(7)
+@pytest.fixture(scope="module", params=["three_finger", "two_finger"])
+def model_samples(request, model3, model2):
+    """(model, samples) for each shipped model: random parameters and states."""
+    model = model3 if request.param == "three_finger" else model2
+    rng = np.random.default_rng(7 if model.triple else 8)
     out = []
     for _ in range(N_CONFIGS):
-        prm = random_params(rng)
-        x, p = random_state(model3, prm, rng, consistent=False)
-        kin = model3.kinematics(x, p)
-        terms = {k: np.asarray(v) for k, v in model3.function("terms").call({"x": x, "p": p}).items()}
-        y = model3.outputs_of(x, p)
+        prm = random_params(rng, fingers=len(model.fingers))
+        x, p = random_state(model, prm, rng, consistent=False)
+        kin = model.kinematics(x, p)
+        terms = {k: np.asarray(v) for k, v in model.function("terms").call({"x": x, "p": p}).items()}
+        y = model.outputs_of(x, p)
         out.append((prm, x, p, kin, terms, y))
-    return out
+    return model, out
 
 
 def _out(model, y, name):
@@ -55,17 +57,17 @@ def hand_rows(model, prm, x, kin, y):
         col += model.dof[f]
     g = lambda n: float(_out(model, y, n)[0])  # noqa: E731
     spec = {
-        "index": [(-1, rZ, rY, -rY, (g("Z_index"), 0, -o.D_i)),
-                  (+1, rY, rZ, -rZ, (-g("Y_index"), o.D_i, 0))],
-        "middle": [(+1, rZ, rX, -rX, (0, -g("Z_middle"), o.W_m)),
-                   (-1, rX, rZ, -rZ, (-o.W_m, g("X_middle"), 0))],
-        "thumb": [(-1, rZ, rX, -rX, (0, -g("Z_thumb"), -o.W_t)),
-                  (+1, rX, rZ, -rZ, (o.W_t, g("X_thumb"), 0))],
+        "index": lambda: [(-1, rZ, rY, -rY, (g("Z_index"), 0, -o.D_i)),
+                          (+1, rY, rZ, -rZ, (-g("Y_index"), o.D_i, 0))],
+        "middle": lambda: [(+1, rZ, rX, -rX, (0, -g("Z_middle"), o.W_m)),
+                           (-1, rX, rZ, -rZ, (-o.W_m, g("X_middle"), 0))],
+        "thumb": lambda: [(-1, rZ, rX, -rX, (0, -g("Z_thumb"), -o.W_t)),
+                          (+1, rX, rZ, -rZ, (o.W_t, g("X_thumb"), 0))],
     }
     for f in model.fingers:
         r = prm.finger(f).r
         dr = g(f"delta_r_{f}")
-        for sign, a_Omega, a_0, row_x, row_w in spec[f]:
+        for sign, a_Omega, a_0, row_x, row_w in spec[f]():
             row = np.zeros(nv)
             row[cols[f]] = sign * (r - dr) * a_Omega @ kin[f"JOmega_{f}"] + a_0 @ kin[f"J0_{f}"]
             row[nv - 6:nv - 3] = row_x
@@ -74,16 +76,21 @@ def hand_rows(model, prm, x, kin, y):
     return np.array(rows)
 
 
-def test_pfaffian_rows_match_design(model3, samples):
+def test_pfaffian_rows_match_design(model_samples):
+    """Each rolling row of both models (three fingers: six; the pair: four)."""
+    model, samples = model_samples
     for prm, x, p, kin, terms, y in samples:
         A = kin["A"]
-        _close(A, hand_rows(model3, prm, x, kin, y), scale=np.abs(A).max())
+        hand = hand_rows(model, prm, x, kin, y)
+        for i, name in enumerate(model.manifest["constraints"]):
+            _close(A[i], hand[i], scale=np.abs(A).max())
 
 
-def test_rows_mean_no_slip(model3, samples):
+def test_rows_mean_no_slip(model_samples):
     """A·v = tangential velocity of the fingertip's material point at the contact centre minus
     the object's material point there, from rigid-body kinematics alone."""
     from tripfinger.state import velocity_indices
+    model3, samples = model_samples
     for prm, x, p, kin, terms, y in samples:
         R = R_from_quat(x[model3.state["object.quat"].slice])
         xo = x[model3.state["object.x"].slice]
@@ -130,18 +137,23 @@ def test_object_force_directions_and_moment_arms(model3):
         _close(gen[3:], torque, scale=np.abs(torque).max())
 
 
-def test_spring_potential_gradient(model3, samples):
-    """∂φ/∂q_j = (f_d/Σr) J_0jᵀ (x_0j − x_M), and the controller's (1) is its negative."""
+def test_spring_potential_gradient(model_samples):
+    """∂φ/∂q_j = (f_d/Σr) J_0jᵀ (x_0j − x_M) (three fingers; the pair: x_M → the other
+    fingertip's centre), and the controller's (1) is its negative."""
+    model3, samples = model_samples
     for prm, x, p, kin, terms, y in samples:
         x_M = sum(kin[f"x0_{f}"].ravel() for f in model3.fingers) / 3
         gain = prm.f_d / sum(prm.finger(f).r for f in model3.fingers)
         for f in model3.fingers:
+            if not model3.triple:
+                x_M = next(kin[f"x0_{g}"].ravel() for g in model3.fingers if g != f)
             hand = gain * kin[f"J0_{f}"].T @ (kin[f"x0_{f}"].ravel() - x_M)
             _close(terms[f"grad_phi_{f}"].ravel(), hand)
             _close(terms[f"u_spring_{f}"].ravel(), -hand)
 
 
-def test_inertia_matrices_spd(model3, samples):
+def test_inertia_matrices_spd(model_samples):
+    model3, samples = model_samples
     for prm, x, p, kin, terms, y in samples:
         for f in model3.fingers:
             H = kin[f"H_{f}"]
@@ -149,10 +161,10 @@ def test_inertia_matrices_spd(model3, samples):
             assert np.linalg.eigvalsh(H).min() > 0
 
 
-def test_coriolis_skew_symmetry(model3, samples):
+def test_coriolis_skew_symmetry(model_samples):
     """Ḣ_j − 2 Cor_j is skew-symmetric for the Christoffel-symbol Coriolis matrix, and
     Cor_j q̇_j is the generated bias force."""
-    nq = 0
+    model3, samples = model_samples
     for prm, x, p, kin, terms, y in samples:
         nq = 0
         for f in model3.fingers:
@@ -165,6 +177,7 @@ def test_coriolis_skew_symmetry(model3, samples):
             nq += n
 
 
+@pytest.mark.pin
 def test_table1_initial_contacts(model3, table1):
     """DESIGN.md §2: 0 < Δr_j < r with (0.205, 0.219, 0.188) mm and contact coordinates
     (−6.20, 2.32, −5.00, 5.95, −5.00, −0.26) mm (printed to 3 digits: compared to ±0.5 in

@@ -1,9 +1,8 @@
-"""Table I under gravity (0, 0, −9.81) m/s² (issue 6): the certificate with V_g in E, and the
-outcome docs/README-spin.md states (read from that file, compared with a fresh run)."""
+"""Table I under gravity (0, 0, −9.81) m/s² (issue 6): the certificate with V_g in E, V_g by
+an independent formula, and the outcome pinned (docs/README-spin.md states it in prose; the
+test used to parse that prose, which a test must not: issue 17 generates the docs from files,
+after which this pin should read the outcome from that file)."""
 from __future__ import annotations
-
-import re
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,25 +11,9 @@ from tripfinger import spin
 from tripfinger.errors import ConfigError
 from tripfinger.params import pack
 
-README = Path(__file__).resolve().parent.parent / "docs" / "README-spin.md"
-
-
 @pytest.fixture(scope="module")
 def grav():
     return spin.gravity_run()
-
-
-@pytest.fixture(scope="module")
-def stated():
-    """The gravity outcome as docs/README-spin.md states it."""
-    text = README.read_text()
-    section = text[text.index("### Gravity"):]
-    holds = re.search(r"\*\*the grasp (holds|does not hold)\*\*", section)
-    lost = re.search(r"the (\w+) fingertip loses contact at t = ([0-9.]+) s", section)
-    sag = re.search(r"sag at that moment: Δz = (-?[0-9.]+) mm", section)
-    assert holds and lost and sag, "docs/README-spin.md: gravity outcome lines not found"
-    return {"holds": holds.group(1) == "holds", "finger": lost.group(1),
-            "t": float(lost.group(2)), "sag_z_mm": float(sag.group(1))}
 
 
 def test_certificate_holds_with_gravity(grav):
@@ -43,10 +26,10 @@ def test_certificate_holds_with_gravity(grav):
 
 
 def test_energy_contains_gravity_potential(grav):
-    """E = K + P + V_g + φ + V_N, and V_g really moves: gravity's work is in the balance."""
+    """V_g really moves (gravity's work is in the balance) while E still never increases (each
+    part of E against its own formula: tests/test_physics_independent.py)."""
     r = grav.with_g
     E0 = r.output("E")[0]
-    assert np.abs(grav.energy_parts()).max() <= 1e-12 * E0
     Vg = r.output("V_g")
     assert Vg[0] - Vg[-1] > 0.1 * E0
     assert np.all(np.diff(r.output("E")) <= 1e-9 * E0)
@@ -71,17 +54,21 @@ def test_gravity_potential_independent(grav):
         assert V == pytest.approx(r.output("V_g")[i], rel=1e-12)
 
 
-def test_outcome_is_what_the_readme_states(grav, stated):
-    """Event time to one output step (1 ms) of the stated 3-digit value; the sag to the
-    0.1 mm the README rounds it to."""
+# Measured with `tripfinger.spin.gravity_run()` at rtol 1e-8 (docs/README-spin.md, "Gravity").
+GRAVITY_LOST = ("middle", 0.15605444706052263)
+GRAVITY_SAG_Z_MM = -36.55065330322894
+
+
+@pytest.mark.pin
+def test_gravity_outcome_pinned(grav):
+    """The middle fingertip loses contact; event time to 1e-6 s and the sag to 1e-4 mm, far
+    above the run's global error (< 1e-9 relative at rtol 1e-8), far below a model change."""
     r = grav.with_g
-    assert grav.holds == stated["holds"]
-    if not stated["holds"]:
-        assert r.status == "contact_lost", r.message
-        assert r.event["finger"] == stated["finger"]
-        assert r.event["t"] == pytest.approx(stated["t"], abs=1e-3)
-    sag_mm = 1e3 * grav.displacement[-1, 2]
-    assert sag_mm == pytest.approx(stated["sag_z_mm"], abs=0.05 + 1e-3)
+    assert not grav.holds
+    assert r.status == "contact_lost", r.message
+    assert r.event["finger"] == GRAVITY_LOST[0]
+    assert r.event["t"] == pytest.approx(GRAVITY_LOST[1], abs=1e-6)
+    assert 1e3 * grav.displacement[-1, 2] == pytest.approx(GRAVITY_SAG_Z_MM, abs=1e-4)
     assert grav.without_g.status == "success"
     assert grav.without_g.t[-1] == pytest.approx(r.t[-1])
 

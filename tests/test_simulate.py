@@ -166,6 +166,7 @@ FINAL_QUAT = [0.9836997014567417, 0.17753285924790496, 0.02808495586163982, -0.0
 FINAL_F = [0.6884609668333527, 0.6836196972511518, 0.5558977880342321]
 
 
+@pytest.mark.pin
 def test_regression_table1_final_pose_and_forces(table1_run):
     """Pinned to 100·rtol relative: far above the measured global error (< 1e-11) and the
     rounding differences between machines, far below any modelling change."""

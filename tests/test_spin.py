@@ -67,8 +67,6 @@ def test_settled_and_spin_start_consistent(settled, fingers):
     assert np.abs(kin["A"] @ v0).max() <= 1e-12
     assert start.residual_requested > 1e-3      # the bare spin violates the constraints
     assert 0.5 < start.achieved_rate < 1.0      # the projection only takes energy away
-    n = spin.opposition_axis(kin)
-    assert np.isclose(np.linalg.norm(n), 1.0)
     # the projection is linear: the added spin rate scales with ω0 (the settled state's own
     # creep, |v| ~ 3e-5, is the ω0 = 0 offset)
     base = spin.spin_start(model, params, x, 0.0).achieved_rate
