@@ -5,7 +5,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-$(shell sha256sum pyproject.toml | cut -c1-12)
 
-.PHONY: simulate test test-slow derive check-generated bench venv clean
+.PHONY: simulate test test-slow derive check-generated bench venv clean mutants
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -34,3 +34,7 @@ bench: $(STAMP)
 
 clean:
 	rm -rf $(VENV) build *.egg-info results
+
+# Curated mutants (mutants/mutants.toml), each applied to a scratch copy; not part of `make test`.
+mutants: $(STAMP)
+	$(BIN)/python mutants/run.py
