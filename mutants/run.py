@@ -59,6 +59,7 @@ class Outcome:
     full_suite: bool = False
     error: str = ""
     seconds: float = 0.0
+    phases: dict[str, float] = field(default_factory=dict)   # derive, relevant, full [s]
 
     @property
     def killed(self) -> bool:
@@ -160,12 +161,13 @@ def pin_tests(scratch: Path) -> set[str]:
             if "::" in line}
 
 
-def run_one(m: Mutant, pins: set[str], workdir: Path, keep: bool) -> Outcome:
+def run_one(m: Mutant, pins: set[str], base: Path, workdir: Path, keep: bool) -> Outcome:
+    """Apply one mutant to a copy of `base` (the snapshot of the repository taken at start)."""
     t0 = time.perf_counter()
     out = Outcome(m)
     scratch = Path(tempfile.mkdtemp(prefix=f"{m.id}-", dir=workdir))
     try:
-        shutil.copytree(ROOT, scratch, ignore=IGNORE, dirs_exist_ok=True)
+        shutil.copytree(base, scratch, ignore=IGNORE, dirs_exist_ok=True)
         why = stale(m, scratch)
         if why:
             out.error = why
@@ -173,6 +175,7 @@ def run_one(m: Mutant, pins: set[str], workdir: Path, keep: bool) -> Outcome:
         path = scratch / m.file
         path.write_text(path.read_text().replace(m.old, m.new))
         if m.derive:
+            t = time.perf_counter()
             before = _manifest_hashes(scratch / "generated")
             proc = _run([sys.executable, "-m", "derive", "--out", str(scratch / "generated")],
                         scratch)
@@ -182,14 +185,19 @@ def run_one(m: Mutant, pins: set[str], workdir: Path, keep: bool) -> Outcome:
             if _manifest_hashes(scratch / "generated") == before:
                 out.error = "no effect: the re-derived C is unchanged (an equivalent mutant)"
                 return out
+            out.phases["derive"] = time.perf_counter() - t
         wrong = _imports_from(scratch)
         if wrong:
             out.error = wrong
             return out
+        t = time.perf_counter()
         failed, _ = _pytest(scratch, m.tests, "relevant")
+        out.phases["relevant"] = time.perf_counter() - t
         if not failed:
             out.full_suite = True
+            t = time.perf_counter()
             failed, _ = _pytest(scratch, [], "full")
+            out.phases["full"] = time.perf_counter() - t
         out.killers = failed
         out.non_pin_killers = [t for t in failed if t not in pins]
         if failed and not out.non_pin_killers:
@@ -249,13 +257,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{len(mutants)} mutants, {len(pins)} pin tests, {args.jobs} at a time; "
               f"scratch copies in {workdir}", flush=True)
         with cf.ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-            futures = {pool.submit(run_one, m, pins, workdir, args.keep): m for m in mutants}
+            futures = {pool.submit(run_one, m, pins, base, workdir, args.keep): m for m in mutants}
             done = {}
             for fut in cf.as_completed(futures):
                 o = fut.result()
                 done[o.mutant.id] = o
+                ph = ", ".join(f"{k} {v:.0f} s" for k, v in o.phases.items())
                 print(f"  {o.mutant.id}: {'killed' if o.killed else 'SURVIVED'} "
-                      f"({o.seconds:.0f} s){' ' + o.error if o.error else ''}", flush=True)
+                      f"({o.seconds:.0f} s: {ph}){' ' + o.error if o.error else ''}", flush=True)
         outcomes = [done[m.id] for m in mutants]
     finally:
         if not args.keep:

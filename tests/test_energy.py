@@ -55,13 +55,15 @@ def test_dE_dt_with_constraint_power_at_inconsistent_states(fingers, model3, mod
         assert _y(model, y, "constraint_power") == pytest.approx(-work, rel=1e-9)
 
 
-def test_accelerations_satisfy_differentiated_constraints(model3):
+@pytest.mark.parametrize("fingers", [3, 2])
+def test_accelerations_satisfy_differentiated_constraints(fingers, model3, model2):
     """A v̇ + Ȧ v = −α A v, with Ȧ v checked by central differences of A·v along the flow."""
-    rng = np.random.default_rng(9)
+    model3 = model3 if fingers == 3 else model2
+    rng = np.random.default_rng(9 + fingers)
     terms = model3.function("terms")
     iv = velocity_indices(model3)
     for _ in range(N):
-        prm = random_params(rng)
+        prm = random_params(rng, fingers=fingers)
         x, p = random_state(model3, prm, rng, consistent=False)
         t = {k: np.asarray(v) for k, v in terms.call({"x": x, "p": p}).items()}
         A, v = t["A"], x[iv]

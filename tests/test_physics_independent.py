@@ -321,6 +321,11 @@ def test_equations_of_motion(points):
             damping += fp.xi * pt.patch(f) * (g_dr @ v) * g_dr
             damping += 2 * fp.eta * pt.patch(f) * pt.twist_rate(f) * pt.twist_rate_gradient(f)
         F = u - bias - grad_V - damping
+        T = {k: pt.terms[k].ravel() for k in ("bias", "damping", "potential_force", "F")}
+        close(T["bias"][-3:], bias[-3:], TOL, "object bias w × I w")
+        close(T["bias"][:nq], bias[:nq], FD_TOL, "finger bias")
+        close(T["damping"], damping, FD_TOL, "damping ξΔṙ∇Δṙ + 2ητ∇τ")
+        close(T["potential_force"][nq + 3:], grad_V[nq + 3:], FD_TOL, "potential torque")
         close(pt.terms["F"].ravel()[nq:nq + 3], F[nq:nq + 3], FD_TOL, "F on x")
         close(pt.terms["F"].ravel()[nq + 3:], F[nq + 3:], FD_TOL, "F on w")
         off = 0
