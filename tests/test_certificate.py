@@ -164,6 +164,8 @@ def test_non_finite_values_fail(where):
     {"E": E, "D": D, "Av": Av[:, 2]}[where][5] = np.nan
     first, c = both(E, D, Av, v)
     assert first is not None and first[0] == 5 and not c.passed
+    shown = c.max_constraint_residual if where == "Av" else c.balance_residual
+    assert np.isnan(shown)                  # the reported maximum shows the NaN
 
 
 def test_chunking_does_not_change_the_first_violation():

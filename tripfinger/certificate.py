@@ -107,15 +107,15 @@ class Monitor:
         return hit
 
     def _record(self, E, balance, increase, av, v_run, dE_dt, hit) -> None:
-        with np.errstate(invalid="ignore"):
-            self.finite &= bool(np.all(np.isfinite(E)))
-            self.max_balance = max(self.max_balance, float(np.nanmax(balance, initial=0.0)))
-            self.max_increase = max(self.max_increase, float(np.nanmax(increase, initial=0.0)))
-            self.max_av = max(self.max_av, float(np.nanmax(av, initial=0.0)))
-            if dE_dt is not None:
-                self.max_dE_dt = max(self.max_dE_dt, float(np.nanmax(dE_dt, initial=-np.inf)))
-            self.E_min = float(min(self.E_min, np.nanmin(E, initial=np.inf)))
-            self.v_max = float(np.nanmax(v_run, initial=self.v_max))
+        # the reported maxima propagate NaN (a NaN anywhere shows); E_min and v_max skip it
+        self.finite &= bool(np.all(np.isfinite(E)))
+        self.max_balance = float(np.maximum(self.max_balance, np.max(balance)))
+        self.max_increase = float(np.maximum(self.max_increase, np.max(increase)))
+        self.max_av = float(np.maximum(self.max_av, np.max(av)))
+        if dE_dt is not None:
+            self.max_dE_dt = float(np.maximum(self.max_dE_dt, np.max(dE_dt)))
+        self.E_min = float(np.nanmin(E, initial=self.E_min))
+        self.v_max = float(np.nanmax(v_run, initial=self.v_max))
         if hit is not None and self.first is None:
             self.first = (self.n + hit[0], hit[1])
         self.n += len(E)
