@@ -16,7 +16,6 @@ import shutil
 import subprocess
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -26,7 +25,10 @@ from matplotlib.patches import Polygon
 from scipy.spatial import ConvexHull
 
 from .errors import ConfigError
-from .results import atomic_write
+from .params import ObjectParams
+from .simulate import Result
+from .resultdir import add_file, locked
+from .results import load
 
 GIF = "fig5_animation.gif"
 MP4 = "fig5_animation.mp4"
@@ -66,7 +68,7 @@ class Camera:
         return np.stack([pts @ u, pts @ v], axis=1), pts @ d
 
 
-def box_corners(x: np.ndarray, R: np.ndarray, obj: Any) -> np.ndarray:
+def box_corners(x: np.ndarray, R: np.ndarray, obj: ObjectParams) -> np.ndarray:
     """The box's 8 corners in world coordinates (see FACES for their order)."""
     local = np.array([[obj.D_i if i & 1 else -obj.d, obj.W_m if i & 2 else -obj.W_t,
                        obj.h / 2 if i & 4 else -obj.h / 2] for i in range(8)])
@@ -103,7 +105,7 @@ class Pose:
     normals: dict[str, np.ndarray]            # finger → outward normal of its face (world)
 
 
-def poses(res: Any, indices: list[int]) -> list[Pose]:
+def poses(res: Result, indices: list[int]) -> list[Pose]:
     """The poses at the given sample indices, from the trajectory and the generated
     kinematics (`points_<finger>`)."""
     from .params import pack
@@ -203,7 +205,7 @@ def frame_indices(n: int, every: int | None = None, max_frames: int = MAX_FRAMES
     return idx
 
 
-def render_frames(res: Any, indices: list[int], camera: Camera | None = None
+def render_frames(res: Result, indices: list[int], camera: Camera | None = None
                   ) -> tuple[list[np.ndarray], "Scene", list[Pose]]:
     """RGB images (H × W × 3, uint8) of the given samples; also the scene and poses drawn."""
     camera = camera or Camera()
@@ -218,7 +220,7 @@ def render_frames(res: Any, indices: list[int], camera: Camera | None = None
     return frames, scene, ps
 
 
-def still(res: Any, path: str | Path, camera: Camera | None = None) -> tuple[Path, list]:
+def still(res: Result, path: str | Path, camera: Camera | None = None) -> tuple[Path, list]:
     """The initial and final poses side by side, one camera and one scale."""
     camera = camera or Camera()
     ps = poses(res, [0, len(res.t) - 1])
@@ -229,7 +231,7 @@ def still(res: Any, path: str | Path, camera: Camera | None = None) -> tuple[Pat
         sc = Scene(fig.add_subplot(1, 2, i + 1), camera, res.model.fingers, lim, label)
         sc.draw(pose)
         scenes.append(sc)
-    out = atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=DPI))
+    out = add_file(path, lambda tmp: fig.savefig(tmp, format="png", dpi=DPI))
     return out, scenes
 
 
@@ -239,7 +241,7 @@ def write_gif(frames: list[np.ndarray], path: str | Path, fps: float) -> Path:
     imgs = [Image.fromarray(f).quantize(colors=64, method=Image.Quantize.MEDIANCUT)
             for f in frames]
     duration = max(20, int(round(1000 / fps)))
-    return atomic_write(path, lambda tmp: imgs[0].save(
+    return add_file(path, lambda tmp: imgs[0].save(
         tmp, format="GIF", save_all=True, append_images=imgs[1:], duration=duration, loop=0))
 
 
@@ -255,23 +257,26 @@ def write_mp4(frames: list[np.ndarray], path: str | Path, fps: float, ffmpeg: st
                               capture_output=True)
         if proc.returncode != 0:
             raise RuntimeError(f"ffmpeg failed: {proc.stderr.decode(errors='replace')[:500]}")
-    return atomic_write(path, writer)
+    return add_file(path, writer)
 
 
 def animate(folder: str | Path, fps: float = 20.0, every: int | None = None,
             camera: Camera | None = None, mp4: bool | None = None) -> dict:
     """Write Fig. 5 for a result folder: GIF (+ MP4 if ffmpeg), and the still. Returns
     {"gif", "mp4" (or None), "mp4_error" (or None), "still", "frames", "indices"}."""
-    from .results import load
     if not fps > 0 or not math.isfinite(fps):
         raise ConfigError(f"--fps = {fps!r}: must be a positive number")
     if every is not None and every < 1:
         raise ConfigError(f"--every = {every!r}: must be >= 1")
     folder = Path(folder)
-    res = load(folder)
+    with locked(folder):  # the folder cannot be replaced while its figures are drawn
+        return _animate(load(folder), folder, fps, every, camera or Camera(), mp4)
+
+
+def _animate(res: Result, folder: Path, fps: float, every: int | None, camera: Camera,
+             mp4: bool | None) -> dict:
     if len(res.t) == 0:
         raise ConfigError(f"{str(folder)!r}: the trajectory has no samples to draw")
-    camera = camera or Camera()
     idx = frame_indices(len(res.t), every)
     frames, _, _ = render_frames(res, idx, camera)
     out = {"gif": write_gif(frames, folder / GIF, fps), "mp4": None, "frames": len(frames),

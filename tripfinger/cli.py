@@ -1,14 +1,7 @@
 """tripfinger: blind grasping with a triple robotic fingers hand (Tahara, Arimoto, Yoshida).
 
-Commands:
-  simulate   run the closed loop (Table I by default) and write a result folder
-  animate    draw Fig. 5 (animation and still) from a result folder
-  spin       two fingers against three: spin about the opposition axis; and gravity
-  sweep      stable-region maps: many closed loops on Dask, classified
-
-Bad input is reported as one line `tripfinger: error: ...` with exit code 2 and nothing
-written; a run that fails (contact lost, certificate violated, ...) writes what it has and
-exits 1; Ctrl-C writes what has been computed and exits 130. --debug shows tracebacks.
+Every command ends with one of the exit codes below; every non-zero exit
+prints one line on stderr, and --debug adds the traceback.
 """
 from __future__ import annotations
 
@@ -20,12 +13,15 @@ import traceback
 from pathlib import Path
 from typing import Any
 
-from .errors import ConfigError, TripfingerError
+from . import __version__
+from .errors import (CONTRACT, EXIT_BAD_INPUT, EXIT_FAILED_RUN, EXIT_INTERRUPTED, ConfigError,
+                     Interrupted, RunFailed, TripfingerError, exit_code, status_exit_code)
+from .phases import pause_point
+from .resultdir import check_replaceable, describe_oserror, locked
+from .params import Params
+from .simulate import Result
 
 PROG = "tripfinger"
-EXIT_FAILED_RUN = 1
-EXIT_BAD_INPUT = 2
-EXIT_INTERRUPTED = 130
 PLUGINS = ("tripfinger.sweep", "tripfinger.spin")
 DEFAULT_OUT = {3: Path("results") / "table1", 2: Path("results") / "two_finger"}
 
@@ -60,7 +56,7 @@ def parse_set(items: list[str]) -> dict[str, Any]:
 
 
 def build_params(config: str | None, sets: list[str], t_end: float | None,
-                 fingers: int | None) -> Any:
+                 fingers: int | None) -> Params:
     """Params from Table I < the config file < --set < --t-end / --fingers."""
     from .params import from_dict, load_toml
     data = load_toml(config) if config else None
@@ -74,21 +70,11 @@ def build_params(config: str | None, sets: list[str], t_end: float | None,
 
 def check_output(out: Path, overwrite: bool) -> None:
     """Refuse an output path that is a file, an existing non-empty folder (unless
-    `overwrite`), or a place that cannot be written — before anything is created."""
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"--out {str(out)!r}: is a file, not a folder")
-    if out.is_dir() and any(out.iterdir()) and not overwrite:
-        raise ConfigError(f"--out {str(out)!r}: the result folder exists; use --overwrite to "
-                          "replace it or --out to choose another")
+    `overwrite`, and then only one tripfinger wrote), or a place that cannot be written —
+    before anything is created."""
+    check_replaceable(out, overwrite)
     from .results import check_writable
     check_writable(out)
-
-
-def _make_dir(out: Path) -> None:
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ConfigError(f"--out {str(out)!r}: cannot be created ({exc.strerror})") from None
 
 
 class _Progress:
@@ -102,6 +88,7 @@ class _Progress:
                             bar_format="{desc} {n:.3f}/{total:.3f} s |{bar}| {elapsed}<{remaining}")
 
     def __call__(self, t: float, t_end: float) -> None:
+        pause_point("simulate.integrating")
         if self.bar is not None:
             self.bar.n = min(t, t_end)
             self.bar.refresh()
@@ -111,7 +98,7 @@ class _Progress:
             self.bar.close()
 
 
-def human_summary(res: Any, out: Path, files: list[Path]) -> str:
+def human_summary(res: Result, out: Path, files: list[Path]) -> str:
     """A few lines for the terminal: status, certificate, final state, files."""
     c = res.certificate
     lines = [f"{res.model_name}: {res.message}",
@@ -134,39 +121,37 @@ def human_summary(res: Any, out: Path, files: list[Path]) -> str:
     return "\n".join(lines)
 
 
-STALE = ("fig5_animation.gif", "fig5_animation.mp4", "fig5_poses.png")
-
-
 def cmd_simulate(args: argparse.Namespace) -> int:
     from . import results
     from .model import load as load_model
-    from .simulate import simulate
+    from .simulate import check_sample_count, simulate
     from .state import initial_state
 
     params = build_params(args.config, args.set or [], args.t_end, args.fingers)
+    check_sample_count(params.t_end, params.integrator.dt_out)
     initial_state(load_model(params.model_name), params)  # InitialStateError before any file
     out = Path(args.out) if args.out else DEFAULT_OUT[params.fingers]
     check_output(out, args.overwrite)
-    _make_dir(out)
-    bar = _Progress(params.t_end, sys.stderr.isatty() and not args.quiet)
-    try:
-        res = simulate(params, progress=bar)
-    finally:
-        bar.close()
-    files = results.write(res, out, command=results.command_line([PROG, *args.argv]))
-    for name in STALE:  # an older animation no longer matches this trajectory
-        (out / name).unlink(missing_ok=True)
+    with locked(out):  # a second writer to the same --out is refused at once
+        check_output(out, args.overwrite)
+        bar = _Progress(params.t_end, sys.stderr.isatty() and not args.quiet)
+        try:
+            res = simulate(params, progress=bar)
+        finally:
+            bar.close()
+        files = results.write(res, out, command=results.command_line([PROG, *args.argv]),
+                              overwrite=args.overwrite)
     if not args.quiet:
         print(human_summary(res, out, files))
-    if res.status == "interrupted":
-        print(f"{PROG}: interrupted: {res.message}; the samples so far are in {out}/",
-              file=sys.stderr)
-        return EXIT_INTERRUPTED
-    if res.status != "success":
-        print(f"{PROG}: run failed ({res.status}): {res.message}; the samples so far are in "
-              f"{out}/", file=sys.stderr)
-        return EXIT_FAILED_RUN
-    return 0
+    code = status_exit_code(res.status)
+    if code == EXIT_INTERRUPTED:
+        raise Interrupted(f"interrupted: {res.message}; the samples so far are in {out}/ "
+                          "(status interrupted)")
+    if code == EXIT_FAILED_RUN:
+        status = getattr(res.status, "value", res.status)
+        raise RunFailed(f"run failed ({status}): {res.message}; the samples so far are in "
+                        f"{out}/")
+    return code
 
 
 # ---------------------------------------------------------------------------------------------
@@ -201,6 +186,16 @@ def _positive_int(text: str) -> int:
     return v
 
 
+def contract_text() -> str:
+    """The exit codes, for --help (the README has the same table)."""
+    import textwrap
+    lines = ["exit codes:"]
+    for code, meaning in CONTRACT:
+        lines += textwrap.wrap(meaning, 88, initial_indent=f"  {code:<4} ",
+                               subsequent_indent="       ")
+    return "\n".join(lines)
+
+
 def build_parser() -> argparse.ArgumentParser:
     common = _Parser(add_help=False)
     # SUPPRESS: given before or after the command, a subparser's default cannot reset it
@@ -208,8 +203,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="show tracebacks on errors")
     common.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS,
                         help="no summary on stdout, no progress bar")
-    parser = _Parser(prog=PROG, description=__doc__,
+    parser = _Parser(prog=PROG, description=__doc__, epilog=contract_text(),
                      formatter_class=argparse.RawDescriptionHelpFormatter, parents=[common])
+    parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
 
@@ -267,35 +263,41 @@ def _register(name: str, sub: Any) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the `tripfinger` console script; returns the exit code."""
+    """Entry point of the `tripfinger` console script; returns the exit code. The exit-code
+    contract (errors.CONTRACT) is enforced here and only here."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    parser = build_parser()
+    debug = "--debug" in argv
     try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:  # --help (0) or a usage error (2, already printed)
-        return int(exc.code or 0)
-    args.argv = argv
-    args.debug = getattr(args, "debug", False)
-    args.quiet = getattr(args, "quiet", False)
-    debug = args.debug
-    try:
+        parser = build_parser()
+        try:
+            args = parser.parse_args(argv)
+        except SystemExit as exc:  # --help, --version (0) or a usage error (2, already printed)
+            return int(exc.code or 0)
+        args.argv = argv
+        args.debug = debug = getattr(args, "debug", False)
+        args.quiet = getattr(args, "quiet", False)
         return int(args.func(args))
-    except TripfingerError as exc:
+    except (Exception, KeyboardInterrupt) as exc:
         if debug:
             traceback.print_exc()
-        print(f"{PROG}: error: {_one_line(exc)}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        if debug:
-            traceback.print_exc()
-        print(f"{PROG}: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    except OSError as exc:
-        if debug:
-            traceback.print_exc()
-        where = f" {exc.filename!r}" if exc.filename else ""
-        print(f"{PROG}: error:{where} {exc.strerror or exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        print(f"{PROG}: {error_line(exc)}", file=sys.stderr)
+        return exit_code(exc)
+
+
+def error_line(exc: BaseException) -> str:
+    """The one stderr line for an exception that ends a command."""
+    if isinstance(exc, (RunFailed, Interrupted)):
+        return _one_line(exc)
+    if isinstance(exc, TripfingerError):
+        return f"error: {_one_line(exc)}"
+    if isinstance(exc, KeyboardInterrupt):
+        return "interrupted"
+    if isinstance(exc, OSError):
+        return f"error: I/O: {describe_oserror(exc)}"
+    if isinstance(exc, MemoryError):
+        return "error: out of memory"
+    return (f"internal error: {type(exc).__name__}: {_one_line(exc)} (a bug; --debug shows "
+            "the traceback)")
 
 
 def _one_line(exc: BaseException) -> str:

@@ -8,8 +8,11 @@ Units: SI throughout (m, kg, kg·m², s, rad, N).
 """
 from __future__ import annotations
 
+import ctypes
 import difflib
 import math
+import os
+import stat
 import tomllib
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
@@ -182,6 +185,8 @@ METHODS = ("dop853", "dopri5")
 # Default step budget: Table I needs ~1,600 DOP853 steps per simulated second; a run that
 # needs 100× that is stopped as integrator_failed rather than left running for hours.
 STEPS_PER_SECOND = 200_000
+MAX_C_LONG = 2 ** (8 * ctypes.sizeof(ctypes.c_long) - 1) - 1   # max_steps is a C long
+MAX_CONFIG_BYTES = 1 << 20   # a config or sweep file is a few kB; refuse anything over 1 MiB
 
 
 @dataclass(frozen=True)
@@ -204,8 +209,9 @@ class IntegratorOptions:
                 raise ConfigError(f"integrator.{k} = {x!r}: must lie in (0, 1)")
         _positive("integrator.dt_out", self.dt_out)
         _positive("integrator.h_max", self.h_max)
-        if self.max_steps is not None and self.max_steps < 1:
-            raise ConfigError(f"integrator.max_steps = {self.max_steps!r}: must be >= 1")
+        if self.max_steps is not None and not 1 <= self.max_steps <= MAX_C_LONG:
+            raise ConfigError(f"integrator.max_steps = {self.max_steps!r}: must be an integer "
+                              f"in [1, {MAX_C_LONG}] (a C long)")
         if self.method not in METHODS:
             raise ConfigError(f"integrator.method = {self.method!r}: must be one of "
                               f"{', '.join(METHODS)}")
@@ -448,16 +454,31 @@ def from_dict(data: dict | None = None, overrides: dict[str, Any] | None = None)
 
 
 def load_toml(path: str | Path) -> dict:
-    """Read a TOML file; syntax errors are reported with line and column."""
+    """Read a TOML file (a regular file of at most MAX_CONFIG_BYTES, UTF-8 with or without a
+    BOM); errors name the file: syntax errors with line and column."""
     p = Path(path)
+    where = f"config file {str(p)!r}"
     try:
-        text = p.read_text()
+        fd = os.open(p, os.O_RDONLY | os.O_NONBLOCK)  # a FIFO must not block the open
+        with open(fd, "rb") as f:
+            if not stat.S_ISREG(os.fstat(fd).st_mode):
+                raise ConfigError(f"{where}: not a regular file (a pipe, device or folder); "
+                                  "give the file itself")
+            data = f.read(MAX_CONFIG_BYTES + 1)
     except OSError as exc:
-        raise ConfigError(f"config file {str(p)!r}: cannot be read ({exc.strerror})") from None
+        raise ConfigError(f"{where}: cannot be read ({exc.strerror or exc})") from None
+    if len(data) > MAX_CONFIG_BYTES:
+        raise ConfigError(f"{where}: larger than {MAX_CONFIG_BYTES >> 10} KiB; a configuration "
+                          "is a few kB")
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{where}: not UTF-8 text (byte {exc.start}: "
+                          f"{data[exc.start:exc.start + 1]!r}); save it as UTF-8") from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"config file {str(p)!r}: TOML syntax error: {exc}") from None
+        raise ConfigError(f"{where}: TOML syntax error: {exc}") from None
 
 
 def table1() -> Params:

@@ -1,20 +1,19 @@
 """The paper's Figs. 6 and 7, the energy certificate (45) and the contact forces, as PNGs.
 
-Each function takes a `simulate.Result` or a `results.Loaded` (anything with `.t`,
-`.output(name)`, `.state(name)` and `.model`) and returns a matplotlib Figure built
+Each function takes a `simulate.Result` (fresh, or loaded by `results.load`) and returns a matplotlib Figure built
 without pyplot (Agg canvas), so importing this module never changes the user's backend.
 """
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from .results import atomic_write
+from .resultdir import atomic_write
+from .simulate import Result
 
 DPI = 80
 LINESTYLES = ("-", "--", ":", "-.")
@@ -58,7 +57,7 @@ def _panel(ax: Axes, t: np.ndarray, series: list[tuple[str, np.ndarray]], title:
     ax.legend(fontsize=6, ncol=2 if n > 6 else 1, loc="best")
 
 
-def delta_D(res: Any) -> Figure | None:
+def delta_D(res: Result) -> Figure | None:
     """Fig. 6: the components of ΔD∞ (42), (51) against time — Δf_j, Δλ_j and ΔN_j — on a
     linear axis (top) and as magnitudes on a log axis (bottom). None for two fingers (ΔD∞
     is defined for the triple-finger controller only)."""
@@ -82,7 +81,7 @@ def delta_D(res: Any) -> Figure | None:
     return fig
 
 
-def velocities(res: Any) -> Figure:
+def velocities(res: Result) -> Figure:
     """Fig. 7: every velocity — each finger's q̇_j, the object's ẋ and w (object frame) — and
     |v| of v = (q̇, ẋ, w) on a log axis."""
     model = res.model
@@ -102,7 +101,7 @@ def velocities(res: Any) -> Figure:
     return fig
 
 
-def energy(res: Any) -> Figure:
+def energy(res: Result) -> Figure:
     """The certificate (45): E(t) beside E(0) − ∫₀ᵗ dissipation (left), and their relative
     difference, the balance residual, on a log axis with the run's tolerance (right)."""
     t = res.t
@@ -133,13 +132,11 @@ def energy(res: Any) -> Figure:
     return fig
 
 
-def _certificate_value(res: Any, key: str) -> float | None:
-    c = res.certificate
-    d = c if isinstance(c, dict) else c.to_dict()
-    return d.get(key)
+def _certificate_value(res: Result, key: str) -> float | None:
+    return res.certificate.to_dict().get(key)
 
 
-def contact_forces(res: Any) -> Figure:
+def contact_forces(res: Result) -> Figure:
     """Normal forces f_j (21) and rolling-constraint forces λ against time."""
     model = res.model
     t = res.t
@@ -156,7 +153,7 @@ def save(fig: Figure, path: str | Path) -> Path:
     return atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=DPI))
 
 
-def write_all(res: Any, folder: str | Path) -> list[Path]:
+def write_all(res: Result, folder: str | Path) -> list[Path]:
     """Every plot of a run into `folder`; returns the paths written."""
     folder = Path(folder)
     out = []

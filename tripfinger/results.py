@@ -1,34 +1,35 @@
 """A result folder: trajectory.h5, summary.json and the plots, written atomically; read back.
 
-`write(result, folder)` stores a `simulate.Result`; `load(folder)` returns a `Loaded` with
-the same accessors (`.t`, `r["f_index"]`, `.state(...)`, `.output(...)`, `.names()`, `.x`,
-`.y`, `.params`) and the summary, bit-for-bit what was written.
+`write(result, folder)` stores a `simulate.Result`; `load(folder)` returns a `simulate.Result`
+again (the same class, with a real `Certificate`, plus `.folder`, `.summary` and `.attrs`),
+bit-for-bit what was written; every file read is checked first.
 
 trajectory.h5 holds one dataset per state block and per output block, named as in the
 model's manifest (`index.q`, `object.x`, `E`, `f_index`, `Delta_N_thumb`, ...), each with
 attributes `kind` ("state" | "output"), `offset` and `size` (its columns in x or y), plus `t`.
 File attributes: `params` (JSON of `Params.to_dict()`), `notes`, `versions` (JSON), `manifest_hash`,
 `model`, `command`, `status`, `message`, `event`, `certificate`, `stats` (JSON).
-Every file lands by `atomic_write`: a temporary file in the same folder, then `os.replace`,
-so an interrupted write never leaves a truncated file behind.
+The folder is written as a unit (`resultdir`): under a lock, built in a sibling, renamed into
+place; summary.json is its marker and lists its files.
 """
 from __future__ import annotations
 
 import json
 import math
-import os
 import platform
 import sys
 import tempfile
-from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from . import __version__
+from .certificate import Certificate
 from .errors import ConfigError
+from .phases import pause_point
+from .resultdir import (atomic_write, building, check_replaceable, locked, write_bytes_fully)
+from .simulate import Result
 
 TRAJECTORY = "trajectory.h5"
 SUMMARY = "summary.json"
@@ -53,30 +54,12 @@ def check_writable(out: Path) -> None:
                           f"{str(base)!r} failed: {exc.strerror or exc})") from None
 
 
-def atomic_write(path: str | Path, writer: Callable[[Path], Any]) -> Path:
-    """Write `path` by calling `writer(tmp)` on a temporary path in the same folder, then
-    renaming it over `path`. If `writer` raises (KeyboardInterrupt included) the temporary
-    file is removed, `path` is left as it was, and the exception propagates."""
-    path = Path(path)
-    fd, tmp_name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    tmp = Path(tmp_name)
-    try:
-        writer(tmp)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path
-
-
 def atomic_write_text(path: str | Path, text: str) -> Path:
-    return atomic_write(path, lambda tmp: tmp.write_text(text))
+    return atomic_write(path, lambda tmp: write_bytes_fully(tmp, text.encode()))
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
-    return atomic_write(path, lambda tmp: tmp.write_bytes(data))
+    return atomic_write(path, lambda tmp: write_bytes_fully(tmp, data))
 
 
 def versions(manifest: dict | None = None) -> dict[str, str]:
@@ -125,9 +108,9 @@ def command_line(argv: list[str] | None = None) -> str:
 # Summary
 
 
-def final_values(res: Any) -> dict | None:
+def final_values(res: Result) -> dict | None:
     """The last sample: object pose, contact forces, constraint forces, penetrations, contact
-    coordinates on the faces and |v|. `res` is a Result or a Loaded result."""
+    coordinates on the faces and |v|. """
     if len(res.t) == 0:
         return None
     model = res.model
@@ -145,11 +128,11 @@ def final_values(res: Any) -> dict | None:
     }
 
 
-def summary(res: Any, command: str | None = None) -> dict:
+def summary(res: Result, command: str | None = None) -> dict:
     """summary.json's content for a Result."""
     return {
         "format": FORMAT,
-        "status": res.status,
+        "status": str(getattr(res.status, "value", res.status)),
         "message": res.message,
         "model": res.model_name,
         "fingers": res.params.fingers,
@@ -173,8 +156,11 @@ def summary(res: Any, command: str | None = None) -> dict:
 # Writing
 
 
-def write_trajectory(res: Any, path: str | Path, command: str | None = None) -> Path:
-    """trajectory.h5 (see the module docstring), atomically."""
+def trajectory_bytes(res: Result, command: str | None = None) -> bytes:
+    """trajectory.h5 (see the module docstring) built in memory: writing it to disk is then
+    one plain write, so a full disk is an OSError, never a crash inside the HDF5 library."""
+    import io
+
     import h5py
     model = res.model
     attrs = {
@@ -185,7 +171,7 @@ def write_trajectory(res: Any, path: str | Path, command: str | None = None) -> 
         "manifest_hash": res.manifest_hash,
         "model": res.model_name,
         "command": command if command is not None else command_line(),
-        "status": res.status,
+        "status": str(getattr(res.status, "value", res.status)),
         "message": res.message,
         "event": json.dumps(_jsonable(res.event)),
         "certificate": json.dumps(_jsonable(res.certificate.to_dict())),
@@ -193,168 +179,224 @@ def write_trajectory(res: Any, path: str | Path, command: str | None = None) -> 
         "initial": res.initial,
         "wall_time_s": float(res.wall_time),
     }
-
-    def writer(tmp: Path) -> None:
-        with h5py.File(tmp, "w", track_order=True) as h5:
-            for k, v in attrs.items():
-                h5.attrs[k] = v
-            h5.create_dataset("t", data=np.asarray(res.t, dtype=float))
-            for kind, slots, arr in (("state", model.state, res.x), ("output", model.outputs,
-                                                                     res.y)):
-                for name, s in slots.items():
-                    block = np.asarray(arr[:, s.slice], dtype=float)
-                    ds = h5.create_dataset(name, data=block[:, 0] if s.size == 1 else block,
-                                           **(_COMPRESSION if len(res.t) else {}))
-                    ds.attrs["kind"] = kind
-                    ds.attrs["offset"] = s.offset
-                    ds.attrs["size"] = s.size
-
-    return atomic_write(path, writer)
+    buf = io.BytesIO()
+    with h5py.File(buf, "w", track_order=True) as h5:
+        for k, v in attrs.items():
+            h5.attrs[k] = v
+        h5.create_dataset("t", data=np.asarray(res.t, dtype=float))
+        for kind, slots, arr in (("state", model.state, res.x), ("output", model.outputs, res.y)):
+            for name, s in slots.items():
+                block = np.asarray(arr[:, s.slice], dtype=float)
+                ds = h5.create_dataset(name, data=block[:, 0] if s.size == 1 else block,
+                                       **(_COMPRESSION if len(res.t) else {}))
+                ds.attrs["kind"] = kind
+                ds.attrs["offset"] = s.offset
+                ds.attrs["size"] = s.size
+    return buf.getvalue()
 
 
-def write(res: Any, folder: str | Path, command: str | None = None, plots: bool = True) -> list[Path]:
-    """Write a run's result folder (created if needed): trajectory.h5, summary.json and, if
-    `plots`, the PNGs of `plots.write_all`. Returns the paths written."""
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    written = [write_trajectory(res, folder / TRAJECTORY, command),
-               atomic_write_text(folder / SUMMARY, dumps(summary(res, command)))]
+def write_trajectory(res: Result, path: str | Path, command: str | None = None) -> Path:
+    """trajectory.h5, atomically."""
+    data = trajectory_bytes(res, command)
+    return atomic_write(path, lambda tmp: write_bytes_fully(tmp, data))
+
+
+def write_files(res: Result, folder: Path, command: str | None = None,
+                plots: bool = True) -> list[str]:
+    """The files of a result into an existing (staged) folder; returns their names.
+    summary.json, the folder's marker listing every file, comes last."""
+    names = [write_trajectory(res, folder / TRAJECTORY, command).name]
+    pause_point("write.staged")
     if plots and len(res.t):
         from . import plots as tf_plots
-        written += tf_plots.write_all(res, folder)
-    return written
+        names += [p.name for p in tf_plots.write_all(res, folder)]
+    names.append(SUMMARY)
+    summ = summary(res, command)
+    summ["files"] = names
+    atomic_write_text(folder / SUMMARY, dumps(summ))
+    pause_point("write.plots")
+    return names
+
+
+def write(res: Result, folder: str | Path, command: str | None = None, plots: bool = True,
+          overwrite: bool = False) -> list[Path]:
+    """Write a run's result folder as one unit: under the folder's lock, built in a sibling
+    and renamed into place (see `resultdir`). An existing folder is replaced only with
+    `overwrite` and only if tripfinger wrote it. Returns the paths written."""
+    folder = Path(folder)
+    with locked(folder):
+        check_replaceable(folder, overwrite)
+        with building(folder) as staged:
+            names = write_files(res, staged, command, plots)
+    return [folder / n for n in names]
 
 
 # ---------------------------------------------------------------------------------------------
 # Reading
 
-
-@dataclass
-class Loaded:
-    """A result folder read back: the same accessors as `simulate.Result`."""
-
-    folder: Path
-    t: np.ndarray
-    arrays: dict[str, np.ndarray]
-    kinds: dict[str, tuple[str, int, int]]
-    attrs: dict[str, Any]
-    summary: dict | None
-    params_dict: dict
-    _params: Any = field(default=None, repr=False)
-    _model: Any = field(default=None, repr=False)
-
-    @property
-    def model_name(self) -> str:
-        return str(self.attrs["model"])
-
-    @property
-    def status(self) -> str:
-        return str(self.attrs["status"])
-
-    @property
-    def message(self) -> str:
-        return str(self.attrs["message"])
-
-    @property
-    def manifest_hash(self) -> str:
-        return str(self.attrs["manifest_hash"])
-
-    @property
-    def event(self) -> dict | None:
-        return json.loads(self.attrs["event"])
-
-    @property
-    def certificate(self) -> dict:
-        return json.loads(self.attrs["certificate"])
-
-    @property
-    def params(self) -> Any:
-        """The Params that were run (rebuilt from the stored JSON)."""
-        if self._params is None:
-            from dataclasses import replace
-
-            from .params import from_dict
-            notes = tuple(json.loads(self.attrs.get("notes", "[]")))
-            self._params = replace(from_dict(self.params_dict), notes=notes)
-        return self._params
-
-    @property
-    def model(self) -> Any:
-        if self._model is None:
-            from .model import load as load_model
-            self._model = load_model(self.model_name)
-        return self._model
-
-    def names(self) -> list[str]:
-        return list(self.arrays)
-
-    def _matrix(self, kind: str) -> np.ndarray:
-        blocks = [(off, size, name) for name, (k, off, size) in self.kinds.items() if k == kind]
-        n = max((off + size for off, size, _ in blocks), default=0)
-        out = np.empty((len(self.t), n))
-        for off, size, name in blocks:
-            a = self.arrays[name]
-            out[:, off:off + size] = a[:, None] if a.ndim == 1 else a
-        return out
-
-    @property
-    def x(self) -> np.ndarray:
-        return self._matrix("state")
-
-    @property
-    def y(self) -> np.ndarray:
-        return self._matrix("output")
-
-    def state(self, name: str) -> np.ndarray:
-        a = self.arrays[name]
-        return a[:, None] if a.ndim == 1 else a
-
-    def output(self, name: str) -> np.ndarray:
-        return self.arrays[name]
-
-    def __getitem__(self, name: str) -> np.ndarray:
-        if name not in self.arrays:
-            raise KeyError(f"{name!r} is not in {self.folder / TRAJECTORY}")
-        if self.kinds[name][0] == "state":
-            return self.state(name)
-        return self.arrays[name]
-
-    @property
-    def speed(self) -> np.ndarray:
-        return self.arrays["speed"]
-
-    @property
-    def velocity(self) -> np.ndarray:
-        from .state import velocity_indices
-        return self.x[:, velocity_indices(self.model)]
-
-    def rotation(self) -> np.ndarray:
-        from .state import R_from_quat
-        return np.array([R_from_quat(q) for q in self.state("object.quat")])
+MAX_SUMMARY_BYTES = 64 << 20
+MAX_TRAJECTORY_BYTES = 4 << 30
+_CERT_FIELDS = ("max_dE_dt", "balance_residual", "max_energy_increase",
+                "max_constraint_residual", "balance_tolerance", "drift_tolerance", "passed", "E0")
 
 
-def load(folder: str | Path) -> Loaded:
-    """Read a result folder written by `write` (trajectory.h5, and summary.json if present)."""
+class _Bad(Exception):
+    """A problem with one input file (turned into a ConfigError naming the file)."""
+
+
+def read_json(path: Path, max_bytes: int = MAX_SUMMARY_BYTES) -> Any:
+    """A JSON file, bounded in size, UTF-8 (a BOM allowed); ConfigError naming the file."""
+    try:
+        with open(path, "rb") as f:
+            data = f.read(max_bytes + 1)
+    except OSError as exc:
+        raise ConfigError(f"{str(path)!r}: cannot be read ({exc.strerror or exc})") from None
+    if len(data) > max_bytes:
+        raise ConfigError(f"{str(path)!r}: larger than {max_bytes >> 20} MiB; not a tripfinger "
+                          "file")
+    try:
+        return json.loads(data.decode("utf-8-sig"))
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{str(path)!r}: not UTF-8 text (byte {exc.start})") from None
+    except ValueError as exc:
+        raise ConfigError(f"{str(path)!r}: not valid JSON ({exc})") from None
+
+
+def certificate_from_dict(d: Any) -> Certificate:
+    """A Certificate from its stored JSON (non-finite numbers were stored as null)."""
+    if not isinstance(d, dict) or set(d) != set(_CERT_FIELDS):
+        raise _Bad(f"certificate: expected the fields {', '.join(_CERT_FIELDS)}")
+    vals: dict[str, Any] = {}
+    for k in _CERT_FIELDS:
+        v = d[k]
+        if k == "passed":
+            if not isinstance(v, bool):
+                raise _Bad(f"certificate.passed = {v!r}: expected true or false")
+            vals[k] = v
+        elif v is None:
+            vals[k] = math.nan
+        elif isinstance(v, (int, float)) and not isinstance(v, bool):
+            vals[k] = float(v)
+        else:
+            raise _Bad(f"certificate.{k} = {v!r}: expected a number")
+    return Certificate(**vals)
+
+
+def _json_attr(attrs: dict, key: str, types: tuple) -> Any:
+    if key not in attrs:
+        raise _Bad(f"attribute {key!r} missing")
+    try:
+        v = json.loads(attrs[key])
+    except (TypeError, ValueError) as exc:
+        raise _Bad(f"attribute {key!r} is not JSON ({exc})") from None
+    if not isinstance(v, types):
+        raise _Bad(f"attribute {key!r}: expected {' or '.join(t.__name__ for t in types)}")
+    return v
+
+
+def _str_attr(attrs: dict, key: str) -> str:
+    v = attrs.get(key)
+    if not isinstance(v, str):
+        raise _Bad(f"attribute {key!r} missing or not a string")
+    return v
+
+
+def _read_h5(path: Path) -> tuple[dict, np.ndarray, dict[str, np.ndarray], dict]:
     import h5py
+    try:
+        size = path.stat().st_size
+    except OSError as exc:
+        raise _Bad(f"cannot be read ({exc.strerror})") from None
+    if size > MAX_TRAJECTORY_BYTES:
+        raise _Bad(f"larger than {MAX_TRAJECTORY_BYTES >> 30} GiB")
+    try:
+        h5 = h5py.File(path, "r")
+    except OSError as exc:
+        raise _Bad(f"not an HDF5 file ({' '.join(str(exc).split())})") from None
+    with h5:
+        attrs = {k: (v.decode("utf-8", "replace") if isinstance(v, bytes) else v)
+                 for k, v in h5.attrs.items()}
+        if attrs.get("format") != FORMAT:
+            raise _Bad(f"not written by tripfinger (no attribute format = {FORMAT!r})")
+        if "t" not in h5 or not isinstance(h5["t"], h5py.Dataset) or h5["t"].ndim != 1:
+            raise _Bad("no 1-D dataset 't'")
+        n = h5["t"].shape[0]
+        from .simulate import MAX_SAMPLES
+        if n > MAX_SAMPLES:
+            raise _Bad(f"{n} samples, more than {MAX_SAMPLES}")
+        arrays, meta = {}, {}
+        for name, ds in h5.items():
+            if not isinstance(ds, h5py.Dataset) or ds.dtype.kind != "f":
+                raise _Bad(f"{name!r} is not a dataset of floats")
+            if ds.shape[:1] != (n,) or ds.ndim > 2:
+                raise _Bad(f"dataset {name!r} has shape {ds.shape}; expected ({n},) or ({n}, k)")
+            meta[name] = {k: ds.attrs.get(k) for k in ("kind", "offset", "size")}
+            arrays[name] = np.asarray(ds[()], dtype=float)
+    return attrs, arrays.pop("t"), arrays, meta
+
+
+def _matrix(model: Any, kind: str, n: int, arrays: dict, meta: dict) -> np.ndarray:
+    slots, width = (model.state, model.nx) if kind == "state" else (model.outputs, model.ny)
+    out = np.empty((n, width))
+    for name, s in slots.items():
+        if name not in arrays:
+            raise _Bad(f"dataset {name!r} missing (written by another model version?)")
+        m = meta[name]
+        if (str(m["kind"]), m["offset"], m["size"]) != (kind, s.offset, s.size):
+            raise _Bad(f"dataset {name!r}: kind/offset/size {m['kind']}/{m['offset']}/"
+                       f"{m['size']} differ from the model's {kind}/{s.offset}/{s.size}")
+        a = arrays[name]
+        cols = 1 if a.ndim == 1 else a.shape[1]
+        if cols != s.size:
+            raise _Bad(f"dataset {name!r} has {cols} columns; the model's has {s.size}")
+        out[:, s.slice] = a[:, None] if a.ndim == 1 else a
+    return out
+
+
+def load(folder: str | Path) -> Result:
+    """Read a result folder written by `write` back into a `simulate.Result` (the same class
+    as a fresh run, with its Certificate), with `.folder`, `.summary` and `.attrs` set.
+    Every file is checked: a malformed one is a ConfigError naming it and the problem."""
+    from dataclasses import replace
+
+    from .model import MODELS
+    from .model import load as load_model
+    from .params import from_dict
     folder = Path(folder)
     path = folder / TRAJECTORY
     if not path.is_file():
         raise ConfigError(f"{str(folder)!r}: not a result folder (no {TRAJECTORY})")
     try:
-        with h5py.File(path, "r") as h5:
-            attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in h5.attrs.items()}
-            t = h5["t"][()]
-            arrays, kinds = {}, {}
-            for name, ds in h5.items():
-                if name == "t":
-                    continue
-                arrays[name] = ds[()]
-                kinds[name] = (str(ds.attrs["kind"]), int(ds.attrs["offset"]),
-                               int(ds.attrs["size"]))
-    except (OSError, KeyError) as exc:
-        raise ConfigError(f"{str(path)!r}: not a readable tripfinger trajectory ({exc})") from None
-    summ = None
+        attrs, t, arrays, meta = _read_h5(path)
+        name = _str_attr(attrs, "model")
+        if name not in MODELS:
+            raise _Bad(f"model {name!r} is not one of {', '.join(MODELS)}")
+        model = load_model(name)
+        x = _matrix(model, "state", len(t), arrays, meta)
+        y = _matrix(model, "output", len(t), arrays, meta)
+        try:
+            params = from_dict(_json_attr(attrs, "params", (dict,)))
+        except ConfigError as exc:
+            raise _Bad(f"attribute 'params': {exc}") from None
+        params = replace(params, notes=tuple(str(n) for n in _json_attr(attrs, "notes", (list,))))
+        if params.model_name != name:
+            raise _Bad(f"params are for {params.model_name}, the datasets for {name}")
+        res = Result(model_name=name, params=params, t=t, x=x, y=y,
+                     status=_str_attr(attrs, "status"), message=_str_attr(attrs, "message"),
+                     certificate=certificate_from_dict(_json_attr(attrs, "certificate",
+                                                                  (dict,))),
+                     wall_time=float(attrs.get("wall_time_s", math.nan)),
+                     stats=_json_attr(attrs, "stats", (dict,)),
+                     initial=str(attrs.get("initial", "")),
+                     event=_json_attr(attrs, "event", (dict, type(None))),
+                     manifest_hash=_str_attr(attrs, "manifest_hash"), _model=model,
+                     folder=folder, attrs=attrs)
+    except _Bad as exc:
+        raise ConfigError(f"{str(path)!r}: {exc}") from None
     if (folder / SUMMARY).is_file():
-        summ = json.loads((folder / SUMMARY).read_text())
-    return Loaded(folder=folder, t=t, arrays=arrays, kinds=kinds, attrs=attrs, summary=summ,
-                  params_dict=json.loads(attrs["params"]))
+        summ = read_json(folder / SUMMARY)
+        if not isinstance(summ, dict) or summ.get("format") != FORMAT:
+            raise ConfigError(f"{str(folder / SUMMARY)!r}: not a tripfinger summary (no "
+                              f"\"format\": {FORMAT!r})")
+        res.summary = summ
+    return res

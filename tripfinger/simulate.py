@@ -8,15 +8,18 @@ and honour Ctrl-C.
 from __future__ import annotations
 
 import ctypes
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 
 import numpy as np
 
 from . import certificate as cert
+from .errors import ConfigError
 from .model import Model, load
-from .params import STEPS_PER_SECOND, Params, pack, table1
+from .params import MAX_C_LONG, STEPS_PER_SECOND, Params, pack, table1
 from .state import InitialState, initial_state, parse_check
 
 STATUSES = ("success", "contact_lost", "left_face", "penetration_limit", "nonfinite",
@@ -37,9 +40,26 @@ HINTS = {
 }
 
 
+# Output samples per run, bounded before anything is allocated: a sample is 1 + nx + ny
+# doubles (122 for three fingers, about 1 kB), so 10⁶ samples hold about 1 GB (README).
+MAX_SAMPLES = 1_000_000
+
+
+def check_sample_count(t_end: float, dt_out: float) -> int:
+    """The number of output samples of a run, refused (ConfigError) above MAX_SAMPLES."""
+    n = t_end / dt_out
+    if not math.isfinite(n) or n + 1 > MAX_SAMPLES:
+        raise ConfigError(f"t_end / integrator.dt_out = {t_end:g} / {dt_out:g}: "
+                          f"{n:.3g} output samples, more than the limit of {MAX_SAMPLES} (about 1 kB "
+                          "each in memory); raise dt_out or shorten t_end")
+    return int(n) + 1
+
+
 @dataclass
 class Result:
-    """One closed-loop run. Arrays are per output sample (rows) in the manifest's layouts."""
+    """One closed-loop run, fresh or loaded from a result folder (`results.load` sets
+    `folder`, `summary` and `attrs`). Arrays are per output sample (rows) in the manifest's
+    layouts."""
 
     model_name: str
     params: Params
@@ -55,6 +75,9 @@ class Result:
     event: dict | None = None
     manifest_hash: str = ""
     _model: Model | None = field(default=None, repr=False, compare=False)
+    folder: Path | None = None
+    summary: dict | None = field(default=None, repr=False)
+    attrs: dict = field(default_factory=dict, repr=False)
 
     @property
     def model(self) -> Model:
@@ -121,6 +144,7 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
                                                ("dt_out", dt_out)) if v is not None})
     t_end = params.t_end if t_end is None else t_end
     params = replace(params, integrator=opts, t_end=float(t_end))
+    check_sample_count(params.t_end, opts.dt_out)
     model = load(params.model_name)
     p = pack(params, model.manifest)
     if x0 is None:
@@ -149,7 +173,7 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
     dp = ctypes.POINTER(ctypes.c_double)
     status, message, event = "success", "", None
     monitor = cert.Monitor(opts.rtol, opts.atol)
-    max_steps = opts.max_steps or max(100_000, int(STEPS_PER_SECOND * t_end))
+    max_steps = opts.max_steps or min(MAX_C_LONG, max(100_000, int(STEPS_PER_SECOND * t_end)))
     integrate = model.integrators[opts.method]
     slot_E = model.outputs["E"].slice
     slot_Av = slice(model.outputs[f"Av_{model.manifest['constraints'][0]}"].offset,

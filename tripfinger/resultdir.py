@@ -1,0 +1,344 @@
+"""A result folder as a unit: one writer at a time, built aside and renamed into place.
+
+Every command that writes an output folder OUT does it under `locked(OUT)`: an `fcntl` lock
+on `.OUT.lock` beside it, taken without waiting (a second writer is refused at once). A new
+folder is built in the sibling `.OUT.new` (`stage`) and renamed into place by `commit`; an
+old folder is first renamed to `.OUT.old`, the new one renamed in, then the old one removed.
+The next writer (`recover`, run when the lock is taken) finishes or undoes whatever a killed
+process left: `.OUT.old` without OUT is renamed back (the old folder, intact), `.OUT.old`
+beside OUT is removed, a half-built `.OUT.new` is removed, and so are the temporary files of
+`atomic_write` inside OUT. `add_files` writes more files into an existing folder (animate's
+figures, a stability report), each atomically, under the same lock.
+
+`--overwrite` replaces only what tripfinger wrote (`check_replaceable`): a folder whose
+marker file (summary.json with `format: tripfinger-result/1`, or sweep.json with
+`format: tripfinger-sweep/1`) lists every entry in it, or a folder of known names only.
+"""
+from __future__ import annotations
+
+import errno
+import fcntl
+import json
+import os
+import re
+import shutil
+import signal
+import tempfile
+from collections.abc import Callable, Iterable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+from .errors import ConfigError, EnvironmentFailure, Interrupted
+from .phases import pause_point
+
+RESULT_FORMAT = "tripfinger-result/1"
+SWEEP_FORMAT = "tripfinger-sweep/1"
+MARKERS = {"summary.json": RESULT_FORMAT, "sweep.json": SWEEP_FORMAT}
+# Names each kind of folder held before the marker listed its files (older tripfinger).
+KNOWN = {
+    RESULT_FORMAT: {"trajectory.h5", "summary.json", "fig6_delta_D.png", "fig7_velocity.png",
+                    "energy.png", "contact_forces.png", "fig5_animation.gif",
+                    "fig5_animation.mp4", "fig5_poses.png"},
+    SWEEP_FORMAT: {"sweep.json", "parts", "runs.parquet", "summary.json", "map.png"},
+}
+_TEMP = re.compile(r"^\..+\.[a-z0-9_]{8}\.tmp$")   # atomic_write's temporaries
+_held: dict[Path, list[Any]] = {}                   # lock path -> [file, depth] (re-entrant)
+
+
+def _sibling(out: Path, what: str) -> Path:
+    out = out.absolute()
+    return out.parent / f".{out.name}.{what}"
+
+
+def lock_path(out: Path) -> Path:
+    return _sibling(Path(out), "lock")
+
+
+def stage_path(out: Path) -> Path:
+    return _sibling(Path(out), "new")
+
+
+def aside_path(out: Path) -> Path:
+    return _sibling(Path(out), "old")
+
+
+# ---------------------------------------------------------------------------------------------
+# Lock
+
+
+@contextmanager
+def locked(out: str | Path) -> Iterator[Path]:
+    """Hold the writer's lock of `out` (re-entrant within a process); refuse at once with a
+    ConfigError when another process holds it. Recovers a crashed writer's leftovers."""
+    out = Path(out)
+    path = lock_path(out)
+    if path in _held:
+        _held[path][1] += 1
+        try:
+            yield out
+        finally:
+            _held[path][1] -= 1
+        return
+    f = _acquire(out, path)
+    _held[path] = [f, 1]
+    try:
+        recover(out)
+        yield out
+    finally:
+        del _held[path]
+        try:
+            path.unlink(missing_ok=True)   # while still holding it: see _acquire
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+            f.close()
+
+
+def _acquire(out: Path, path: Path) -> Any:
+    """Open and lock `path`; retry if it was unlinked by its previous holder meanwhile."""
+    if not path.parent.is_dir():
+        path.parent.mkdir(parents=True, exist_ok=True)
+    while True:
+        try:
+            f = open(path, "a+")
+        except OSError as exc:
+            raise ConfigError(f"--out {str(out)!r}: cannot create its lock {str(path)!r} "
+                              f"({exc.strerror or exc})") from None
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            f.close()
+            raise ConfigError(f"--out {str(out)!r}: another tripfinger process is writing it "
+                              f"(lock {str(path)!r}); wait for it to finish or choose another "
+                              "--out") from None
+        try:
+            same = os.stat(path).st_ino == os.fstat(f.fileno()).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            return f
+        fcntl.flock(f, fcntl.LOCK_UN)
+        f.close()
+
+
+def recover(out: Path) -> None:
+    """Finish or undo what a killed writer left (call with the lock held)."""
+    out = Path(out)
+    aside, stage = aside_path(out), stage_path(out)
+    if aside.exists():
+        if out.exists():
+            shutil.rmtree(aside)        # killed after the new folder was renamed in
+        else:
+            os.rename(aside, out)       # killed between the renames: the old folder is back
+    if stage.exists():
+        shutil.rmtree(stage)            # killed while building: the new folder never was
+    if out.is_dir():
+        for d in (out, out / "parts"):
+            if d.is_dir():
+                for p in d.iterdir():
+                    if _TEMP.match(p.name) and p.is_file():
+                        p.unlink()
+
+
+# ---------------------------------------------------------------------------------------------
+# What may be replaced
+
+
+def marker(folder: Path) -> tuple[str, dict] | None:
+    """(format, marker data) of a folder tripfinger wrote, or None."""
+    for name, fmt in MARKERS.items():
+        p = Path(folder) / name
+        if p.is_file():
+            try:
+                data = json.loads(p.read_bytes()[:50_000_000])
+            except (OSError, ValueError):
+                continue
+            if isinstance(data, dict) and (data.get("format") == fmt or (
+                    fmt == SWEEP_FORMAT and {"digest", "points", "runs"} <= set(data))):
+                return fmt, data
+    return None
+
+
+def foreign_entries(folder: Path, known: Iterable[str] = ()) -> list[str]:
+    """Entries of `folder` that tripfinger did not write (by its marker, or `known`)."""
+    folder = Path(folder)
+    owned = set(known)
+    m = marker(folder)
+    if m is not None:
+        fmt, data = m
+        owned |= KNOWN[fmt] | {str(n) for n in data.get("files", []) if isinstance(n, str)}
+        if fmt == SWEEP_FORMAT:
+            owned |= {p.name for p in folder.glob("map-*.png")}
+    return sorted(p.name for p in folder.iterdir() if p.name not in owned)
+
+
+def check_replaceable(out: str | Path, overwrite: bool, known: Iterable[str] = ()) -> None:
+    """Refuse (ConfigError, before anything is written) an --out that is a file, an existing
+    non-empty folder without `overwrite`, or a folder holding anything tripfinger did not
+    write (named in the message): --overwrite deletes only tripfinger's own results."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out {str(out)!r}: is a file, not a folder")
+    if not out.is_dir() or not any(out.iterdir()):
+        return
+    if not overwrite:
+        raise ConfigError(f"--out {str(out)!r}: the result folder exists; use --overwrite to "
+                          "replace it or --out to choose another")
+    foreign = foreign_entries(out, known)
+    if foreign:
+        shown = ", ".join(foreign[:5]) + (f" and {len(foreign) - 5} more" if len(foreign) > 5
+                                          else "")
+        raise ConfigError(f"--out {str(out)!r}: holds files tripfinger did not write ({shown}); "
+                          "--overwrite replaces only tripfinger's results: move them or choose "
+                          "another --out")
+
+
+# ---------------------------------------------------------------------------------------------
+# Build aside, rename into place
+
+
+def stage(out: str | Path) -> Path:
+    """A fresh, empty folder beside `out` to build the new one in (lock held)."""
+    path = stage_path(Path(out))
+    if path.exists():
+        shutil.rmtree(path)
+    path.mkdir(parents=True)
+    return path
+
+
+def discard(staged: Path) -> None:
+    shutil.rmtree(staged, ignore_errors=True)
+
+
+def commit(staged: Path, out: str | Path) -> None:
+    """Rename `staged` into place as `out` (the old folder aside, then removed). Ctrl-C is
+    held back during the renames; a kill between them is undone by `recover`."""
+    out = Path(out)
+    aside = aside_path(out)
+    blocked = {signal.SIGINT, signal.SIGTERM}
+    old_mask = signal.pthread_sigmask(signal.SIG_BLOCK, blocked)
+    try:
+        had_old = out.exists()
+        if had_old:
+            os.rename(out, aside)
+            pause_point("commit.between")
+        os.rename(staged, out)
+        if had_old:
+            shutil.rmtree(aside)
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old_mask)
+
+
+@contextmanager
+def building(out: str | Path) -> Iterator[Path]:
+    """Stage a new folder for `out` (lock held by the caller), yield it, and commit it when
+    the block ends normally; on any exception the stage is removed, `out` is left as it was,
+    and the error says so (disk errors: EnvironmentFailure; Ctrl-C: Interrupted)."""
+    out = Path(out)
+    staged = stage(out)
+    try:
+        yield staged
+    except KeyboardInterrupt:
+        discard(staged)
+        raise Interrupted(f"interrupted while writing {out}/; nothing written, "
+                          f"{'the old folder is unchanged' if out.exists() else 'no folder made'}"
+                          ) from None
+    except OSError as exc:
+        discard(staged)
+        raise EnvironmentFailure(f"writing {out}/ failed ({describe_oserror(exc)}); nothing "
+                                 f"written, {'the old folder is unchanged' if out.exists() else 'no folder made'}"
+                                 ) from exc
+    except BaseException:
+        discard(staged)
+        raise
+    commit(staged, out)
+
+
+def describe_oserror(exc: OSError) -> str:
+    where = f"{exc.filename}: " if exc.filename else ""
+    what = exc.strerror or (os.strerror(exc.errno) if exc.errno else str(exc))
+    return f"{where}{what}"
+
+
+# ---------------------------------------------------------------------------------------------
+# Single files
+
+
+def atomic_write(path: str | Path, writer: Callable[[Path], Any]) -> Path:
+    """Write `path` by calling `writer(tmp)` on a temporary path in the same folder, then
+    renaming it over `path`. If `writer` raises (KeyboardInterrupt included) the temporary
+    file is removed, `path` is left as it was, and the exception propagates."""
+    path = Path(path)
+    fd, tmp_name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    tmp = Path(tmp_name)
+    try:
+        writer(tmp)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return path
+
+
+def write_bytes_fully(path: Path, data: bytes) -> None:
+    """Write `data` to `path`, fsync'd; a short write or a full disk raises OSError."""
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    try:
+        view = memoryview(data)
+        while view:
+            n = os.write(fd, view)
+            if n <= 0:
+                raise OSError(errno.EIO, os.strerror(errno.EIO), str(path))
+            view = view[n:]
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def add_files(folder: str | Path, writers: dict[str, Callable[[Path], Any]]) -> list[Path]:
+    """Add files to an existing result folder, under its lock, each written atomically
+    (`writers[name](tmp_path)` writes one); the folder's marker lists them, so --overwrite
+    may later replace them. Returns the paths written. A failure leaves every file either
+    as it was or complete (disk errors: EnvironmentFailure; Ctrl-C: Interrupted)."""
+    folder = Path(folder)
+    written: list[Path] = []
+    with locked(folder):
+        m = marker(folder)
+        if m is None:
+            raise ConfigError(f"{str(folder)!r}: not a tripfinger result folder (no "
+                              f"{' or '.join(MARKERS)} with its format marker)")
+        try:
+            for name, writer in writers.items():
+                written.append(atomic_write(folder / name, writer))
+                pause_point("add.written")
+        except KeyboardInterrupt:
+            raise Interrupted(f"interrupted while adding files to {folder}/; complete: "
+                              f"{', '.join(p.name for p in written) or 'none'}") from None
+        except OSError as exc:
+            raise EnvironmentFailure(
+                f"adding files to {folder}/ failed ({describe_oserror(exc)}); complete: "
+                f"{', '.join(p.name for p in written) or 'none'}, the others unchanged") from exc
+        finally:
+            if written:
+                _record(folder, [p.name for p in written])
+    return written
+
+
+def _record(folder: Path, names: list[str]) -> None:
+    m = marker(folder)
+    if m is None:
+        return
+    fmt, data = m
+    name = next(k for k, v in MARKERS.items() if v == fmt)
+    files = [n for n in data.get("files", []) if isinstance(n, str)]
+    data["files"] = files + [n for n in names if n not in files]
+    text = json.dumps(data, indent=2) + "\n"
+    atomic_write(folder / name, lambda tmp: write_bytes_fully(tmp, text.encode()))
+
+
+def add_file(path: str | Path, writer: Callable[[Path], Any]) -> Path:
+    """`add_files` for one file: `path` inside an existing result folder."""
+    path = Path(path)
+    return add_files(path.parent, {path.name: writer})[0]
