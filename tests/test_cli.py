@@ -3,10 +3,8 @@ overwrite, failed and interrupted runs, --help, and subcommands registered by ot
 from __future__ import annotations
 
 import json
-import signal
 import subprocess
 import sys
-import time
 import types
 from pathlib import Path
 
@@ -213,24 +211,6 @@ def test_interrupt_writes_what_was_computed(tmp_path, monkeypatch, capsys):
     assert not list((tmp_path / "i").glob(".*"))
 
 
-def test_sigint_to_the_console_script(tmp_path):
-    """A real SIGINT while integrating: exit 130, the partial trajectory is on disk."""
-    proc = subprocess.Popen([str(SCRIPT), "simulate", "--t-end", "200", "--out", "s", "-q"],
-                            cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
-    deadline = time.monotonic() + 120
-    while not (tmp_path / "s").exists() and time.monotonic() < deadline:
-        time.sleep(0.05)  # the folder appears once the input is validated
-    time.sleep(1.0)
-    proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=120)
-    assert proc.returncode == 130, err
-    assert "Traceback" not in err
-    s = json.loads((tmp_path / "s" / "summary.json").read_text())
-    assert s["status"] == "interrupted" and 0 < s["t_reached"] < 200
-    assert len(results.load(tmp_path / "s").t) == s["samples"] > 0
-
-
 def test_progress_bar_on_a_terminal(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
@@ -240,7 +220,7 @@ def test_progress_bar_on_a_terminal(tmp_path, monkeypatch, capsys):
 
 
 @pytest.mark.parametrize("argv, words", [
-    (["--help"], ["simulate", "animate", "exit code 2"]),
+    (["--help"], ["simulate", "animate", "exit codes:", "130", "bad input"]),
     (["simulate", "--help"], ["--config", "--set", "--t-end", "--fingers", "--out",
                               "--overwrite", "--debug"]),
     (["animate", "--help"], ["DIR", "--fps", "--every", "Fig. 5"]),

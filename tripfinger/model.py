@@ -2,9 +2,16 @@
 
 The cache key hashes the generated C, the runtime's integrator C, the CasADi version, the
 compiler's identity and the flags. A library is loaded only if the SHA-256 of its bytes
-matches the record written beside it when it was built; anything else (stale, truncated,
-foreign) is rebuilt. Builds take a file lock and land by atomic rename, so many processes
-starting at once compile once and never load a half-written file.
+matches the record written beside it when it was built, and both are regular files of this
+user that nobody else may write; anything else (stale, truncated, foreign) is rebuilt.
+Builds take a file lock and land by atomic rename, so many processes starting at once compile
+once and never load a half-written file.
+
+Trust model: the cache is as trusted as the user's home. A cache folder owned by someone else
+or writable by group or others is refused (exit 3, naming the folder and the fix); an existing
+folder's mode is never changed; a new one is made 0700. Whoever can write the cache folder can
+make this user run their code (as with ~/.bashrc): the checks above keep others out, and the
+hash catches damaged files, but no check can tell a library the user planted from one built.
 """
 from __future__ import annotations
 
@@ -16,6 +23,7 @@ import json
 import os
 import platform
 import shutil
+import stat
 import subprocess
 import tempfile
 from dataclasses import dataclass
@@ -24,7 +32,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from .errors import CompileError
+from .errors import CacheError, CompileError
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 MODELS = ("three_finger", "two_finger")
@@ -45,15 +53,57 @@ def generated_dir() -> Path:
 
 
 def cache_dir() -> Path:
-    """Per-user cache folder (mode 0700): $TRIPFINGER_CACHE or $XDG_CACHE_HOME/tripfinger."""
+    """Per-user cache folder: $TRIPFINGER_CACHE or $XDG_CACHE_HOME/tripfinger (read each
+    call). Created 0700 if missing; an existing one must be this user's folder, not writable
+    by group or others (CacheError otherwise; its mode is never changed)."""
     base = os.environ.get("TRIPFINGER_CACHE")
     if base:
-        path = Path(base)
+        path, how = Path(base), "TRIPFINGER_CACHE"
     else:
         path = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "tripfinger"
-    path.mkdir(parents=True, exist_ok=True, mode=0o700)
-    os.chmod(path, 0o700)
+        how = "TRIPFINGER_CACHE (or XDG_CACHE_HOME)"
+    fix = f"set {how} to a folder of your own, or remove {str(path)!r}"
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.mkdir(mode=0o700)
+        os.chmod(path, 0o700)  # the folder just made, whatever the umask
+    except FileExistsError:
+        pass
+    except OSError as exc:
+        raise CacheError(f"compile cache {str(path)!r}: cannot be created ({exc.strerror or exc}); "
+                         f"{fix}") from None
+    check_trusted_dir(path, fix)
     return path
+
+
+def check_trusted_dir(path: Path, fix: str) -> None:
+    """A cache folder must be a real folder of this user, writable by nobody else."""
+    try:
+        st = os.lstat(path)
+    except OSError as exc:
+        raise CacheError(f"compile cache {str(path)!r}: {exc.strerror or exc}; {fix}") from None
+    if stat.S_ISLNK(st.st_mode):
+        st = os.stat(path)
+    if not stat.S_ISDIR(st.st_mode):
+        raise CacheError(f"compile cache {str(path)!r}: is not a folder; {fix}")
+    if st.st_uid != os.getuid():
+        raise CacheError(f"compile cache {str(path)!r}: owned by uid {st.st_uid}, not by you "
+                         f"(uid {os.getuid()}); its libraries would run as you: {fix}")
+    if st.st_mode & 0o022:
+        raise CacheError(f"compile cache {str(path)!r}: writable by group or others (mode "
+                         f"{stat.S_IMODE(st.st_mode):o}); its libraries would run as you: "
+                         f"`chmod go-w {path}` or {fix}")
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise CacheError(f"compile cache {str(path)!r}: not writable by you; {fix}")
+
+
+def _trusted_file(path: Path) -> bool:
+    """A regular file (not a link) of this user that nobody else may write."""
+    try:
+        st = os.lstat(path)
+    except OSError:
+        return False
+    return stat.S_ISREG(st.st_mode) and st.st_uid == os.getuid() and not st.st_mode & 0o022
 
 
 def _cpu_flags() -> set[str]:
@@ -111,6 +161,8 @@ def build_key(sources: list[Path], flags: tuple[str, ...]) -> str:
 
 
 def _valid_record(lib: Path, record: Path, key: str) -> bool:
+    if not (_trusted_file(lib) and _trusted_file(record)):
+        return False
     try:
         rec = json.loads(record.read_text())
         return rec.get("key") == key and rec.get("sha256") == _sha256(lib)
@@ -127,7 +179,23 @@ def compile_cached(name: str, sources: list[Path], flags: tuple[str, ...],
     record = lib.with_suffix(".json")
     if lib.exists() and _valid_record(lib, record, key):
         return lib
-    with open(cdir / f"{name}.lock", "w") as lock:
+    try:
+        return _build(name, sources, flags, include, key, cdir, lib, record)
+    except CompileError:
+        raise
+    except OSError as exc:
+        raise CacheError(f"compile cache {str(cdir)!r}: {exc.strerror or exc}"
+                         f"{f' ({exc.filename})' if exc.filename else ''}; free space there or "
+                         "set TRIPFINGER_CACHE to another folder of your own") from None
+
+
+def _build(name: str, sources: list[Path], flags: tuple[str, ...], include: Path, key: str,
+           cdir: Path, lib: Path, record: Path) -> Path:
+    lock_path = cdir / f"{name}.lock"
+    if lock_path.exists() and not _trusted_file(lock_path):
+        raise CacheError(f"compile cache {str(cdir)!r}: {lock_path.name} is not a regular file "
+                         f"of yours; remove {str(lock_path)!r}")
+    with open(lock_path, "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
         try:
             if lib.exists() and _valid_record(lib, record, key):
@@ -135,15 +203,24 @@ def compile_cached(name: str, sources: list[Path], flags: tuple[str, ...],
             fd, tmp = tempfile.mkstemp(dir=cdir, prefix=f".{name}-", suffix=".so")
             os.close(fd)
             cmd = [compiler(), *flags, f"-I{include}", *map(str, sources), "-o", tmp, "-lm"]
-            proc = subprocess.run(cmd, capture_output=True, text=True)
+            try:
+                proc = subprocess.run(cmd, capture_output=True, text=True)
+            except BaseException:
+                os.unlink(tmp)
+                raise
             if proc.returncode != 0:
                 os.unlink(tmp)
                 raise CompileError(f"compiling {name} failed: {proc.stderr.strip()[:2000]}")
             rec_tmp = record.with_suffix(".json.tmp")
-            rec_tmp.write_text(json.dumps({"key": key, "sha256": _sha256(Path(tmp)),
-                                           "command": cmd[:len(flags) + 1]}))
-            os.replace(tmp, lib)
-            os.replace(rec_tmp, record)
+            try:
+                rec_tmp.write_text(json.dumps({"key": key, "sha256": _sha256(Path(tmp)),
+                                               "command": cmd[:len(flags) + 1]}))
+                os.replace(tmp, lib)
+                os.replace(rec_tmp, record)
+            except BaseException:
+                Path(tmp).unlink(missing_ok=True)
+                rec_tmp.unlink(missing_ok=True)
+                raise
             with open(cdir / "build.log", "a") as log:
                 log.write(f"{lib.name} pid={os.getpid()}\n")
         finally:
@@ -185,7 +262,11 @@ class Model:
         self.triple = m["controller"] == "triple"
         self.library = compile_cached(
             name, [self.dir / "model.c", PACKAGE_DIR / "csrc" / "integrator.c"], cflags(), self.dir)
-        self._c = ctypes.CDLL(str(self.library))
+        try:
+            self._c = ctypes.CDLL(str(self.library))
+        except OSError as exc:
+            raise CompileError(f"the compiled {name} library {str(self.library)!r} cannot be "
+                               f"loaded ({exc}); remove it to rebuild") from None
         self._declare()
         self._fns: dict[str, ca.Function] = {}
 

@@ -305,10 +305,10 @@ def add_files(folder: str | Path, writers: dict[str, Callable[[Path], Any]]) -> 
     folder = Path(folder)
     written: list[Path] = []
     with locked(folder):
-        m = marker(folder)
-        if m is None:
+        if marker(folder) is None and not (folder / "trajectory.h5").is_file():
             raise ConfigError(f"{str(folder)!r}: not a tripfinger result folder (no "
-                              f"{' or '.join(MARKERS)} with its format marker)")
+                              f"trajectory.h5, and no {' or '.join(MARKERS)} with its format "
+                              "marker)")
         try:
             for name, writer in writers.items():
                 written.append(atomic_write(folder / name, writer))

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
-from .errors import ConfigError, TripfingerError
+from .errors import ConfigError, RunFailed
 from .model import Model, load
 from .params import Params, from_dict, pack
 from .simulate import Result, simulate
@@ -49,7 +49,7 @@ COLUMNS = ("fingers", "twist_damping", "omega0", "achieved_rate", "peak_angle", 
            "certificate_passed", "balance_residual")
 
 
-class NotSettledError(TripfingerError):
+class NotSettledError(RunFailed):
     """The settling run ended with a status other than success or with |v| above threshold."""
 
 
@@ -478,22 +478,39 @@ def run_gravity(out_dir: str | Path, *, overwrite: bool = False) -> dict[str, An
 
 # ---------------------------------------------------------------- CLI
 
+def _check_folder(out: Path, overwrite: bool) -> None:
+    """The whole --out folder is replaced: it may hold only spin's own files."""
+    from .resultdir import check_replaceable
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out {out}: exists and is not a directory")
+    check_replaceable(out, overwrite, known=SPIN_FILES + GRAVITY_FILES)
+    _check_out(out, (), overwrite)
+
+
 def _cmd_spin(args) -> int:
+    from .resultdir import building, locked
     out = Path(args.out)
-    _check_out(out, SPIN_FILES + GRAVITY_FILES, args.overwrite)
+    _check_folder(out, args.overwrite)
 
     def progress(r: SpinRun) -> None:
         print(f"fingers {r.fingers}, twist damping {'on ' if r.twist_damping else 'off'}, "
               f"ω0 {r.omega0:g} rad/s: achieved {r.achieved_rate:.4g} rad/s, peak "
               f"{r.peak_angle:.4g} rad, θ(5 s) {r.final_angle:.4g} rad, {r.status}", flush=True)
 
-    table = run_spin_set(out, overwrite=True, progress=progress)
-    s = run_gravity(out, overwrite=True)
+    with locked(out):  # built beside --out, renamed into place when complete
+        _check_folder(out, args.overwrite)
+        with building(out) as staged:
+            table = run_spin_set(staged, overwrite=True, progress=progress)
+            s = run_gravity(staged, overwrite=True)
     print(f"gravity {tuple(s['gravity'])}: {s['message']}; sag Δz = {s['sag_z_end_mm']:.3g} mm "
           f"at t = {s['t_end']:.4g} s; certificate passed = {s['certificate']['passed']}")
     bad = [r for r in table.runs if r.status != "success"]
     print(f"wrote {', '.join(str(out / n) for n in SPIN_FILES + GRAVITY_FILES)}")
-    return 1 if bad else 0
+    if bad:
+        raise RunFailed(f"spin: {len(bad)} of {len(table.runs)} runs ended with a status other "
+                        f"than success ({', '.join(sorted({r.status for r in bad}))}); see "
+                        f"{out / 'spin.csv'}")
+    return 0
 
 
 def register(subparsers) -> None:

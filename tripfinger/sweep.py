@@ -39,7 +39,8 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ConfigError, InitialStateError, TripfingerError, UnreachableGraspError
+from .errors import (ConfigError, EnvironmentFailure, InitialStateError, Interrupted,
+                     RunFailed, UnreachableGraspError)
 
 # ---------------------------------------------------------------------------------------------
 # Defaults and names
@@ -47,6 +48,7 @@ from .errors import ConfigError, InitialStateError, TripfingerError, Unreachable
 T_END = 10.0           # s: Table I itself settles below 1e-3 only after ~5.6 s
 THRESHOLD = 1e-3       # |v| threshold of "settled" (DESIGN.md §9)
 MAX_RUNS = 1000
+HARD_MAX_RUNS = 200_000  # max_runs may be raised up to this (the points are held in memory)
 STEPS_PER_SECOND = 40_000  # integrator.max_steps per simulated second (Table I needs ~4000)
 RETRIES = 2
 SWEEP_KEYS = ("name", "base", "max_runs", "design", "samples", "seed", "t_end", "threshold",
@@ -209,7 +211,7 @@ def _flatten_axes(axes: dict, prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def _axis(name: str, spec: Any, design: str, seed: int) -> Axis:
+def _axis(name: str, spec: Any, design: str, seed: int, max_runs: int = MAX_RUNS) -> Axis:
     """One [axes] entry: a list, a range {start, stop, num | step}, seeded uniform samples
     {low, high, samples, seed}, or (Latin hypercube) bounds {start, stop} or {low, high}."""
     targets = tuple(_target(name, t) for t in name.split(","))
@@ -248,21 +250,33 @@ def _axis(name: str, spec: Any, design: str, seed: int) -> Axis:
             num = _int(f"{where}: num", spec["num"], low=0)
             if num == 0:
                 raise ConfigError(f"{where}: no values (num = 0)")
+            _bounded(where, "num", num, max_runs)
             vals = np.linspace(lo, hi, num) if num > 1 else np.array([lo])
         elif "step" in spec:
             step = _float(f"{where}: step", spec["step"], positive=True)
             if hi < lo:
                 raise ConfigError(f"{where}: no values (stop {hi:g} < start {lo:g})")
-            vals = lo + step * np.arange(int(math.floor((hi - lo) / step * (1 + 1e-12))) + 1)
+            count = (hi - lo) / step * (1 + 1e-12)
+            _bounded(where, "(stop - start) / step", count + 1 if math.isfinite(count)
+                     else math.inf, max_runs)
+            vals = lo + step * np.arange(int(math.floor(count)) + 1)
         else:
             raise ConfigError(f"{where}: a range needs num or step (or design = \"lhs\")")
     else:
         n = _int(f"{where}: samples", spec.get("samples", 0), low=0)
         if n == 0:
             raise ConfigError(f"{where}: no values (samples = 0)")
+        _bounded(where, "samples", n, max_runs)
         s = _int(f"{where}: seed", spec.get("seed", seed), low=0)
         vals = np.random.default_rng(s).uniform(lo, hi, n)
     return Axis(name, targets, tuple(float(v) for v in vals), relative=relative)
+
+
+def _bounded(where: str, what: str, n: float, max_runs: int) -> None:
+    """Refuse an axis longer than max_runs before its values are made."""
+    if n > max_runs:
+        raise ConfigError(f"{where}: {what} = {n:.6g} values, more than max_runs = {max_runs}; "
+                          "shrink the axis or raise max_runs")
 
 
 def _lhs(n: int, d: int, seed: int) -> np.ndarray:
@@ -337,11 +351,15 @@ def parse_sweep(data: dict, name: str = "sweep", base_dir: Path | None = None) -
             raise ConfigError("sweep file: design = \"lhs\" needs samples = N (the number of "
                               "Latin-hypercube points)")
         samples = _int("sweep file: samples", data["samples"])
+        _bounded("sweep file", "samples", samples, HARD_MAX_RUNS)
     elif "samples" in data:
         raise ConfigError("sweep file: samples is for design = \"lhs\"; a grid's size comes "
                           "from its axes")
     seed = _int("sweep file: seed", data.get("seed", 0), low=0)
     max_runs = _int("sweep file: max_runs", data.get("max_runs", MAX_RUNS))
+    if max_runs > HARD_MAX_RUNS:
+        raise ConfigError(f"sweep file: max_runs = {max_runs}: at most {HARD_MAX_RUNS} (every "
+                          "run's point is held in memory); split the sweep")
     t_end = _float("sweep file: t_end", data.get("t_end", base.get("t_end", T_END)),
                    positive=True)
     threshold = _float("sweep file: threshold", data.get("threshold", THRESHOLD), positive=True)
@@ -349,10 +367,19 @@ def parse_sweep(data: dict, name: str = "sweep", base_dir: Path | None = None) -
     batch = None if batch is None else _int("sweep file: batch_size", batch)
     sps = _float("sweep file: steps_per_second", data.get("steps_per_second", STEPS_PER_SECOND),
                  positive=True)
+    from .params import MAX_C_LONG
+    from .simulate import check_sample_count
+    if not sps * t_end < MAX_C_LONG:
+        raise ConfigError(f"sweep file: steps_per_second x t_end = {sps * t_end:.3g} steps is "
+                          f"more than a C long holds ({MAX_C_LONG})")
+    try:
+        check_sample_count(t_end, base_params.integrator.dt_out)
+    except ConfigError as exc:
+        raise ConfigError(f"sweep file: {exc}") from None
     raw_axes = data.get("axes")
     if not isinstance(raw_axes, dict) or not raw_axes:
         raise ConfigError("sweep file: no [axes] table (name at least one quantity to vary)")
-    axes = [_axis(k, v, design, seed) for k, v in _flatten_axes(raw_axes).items()]
+    axes = [_axis(k, v, design, seed, max_runs) for k, v in _flatten_axes(raw_axes).items()]
     if design == "lhs" and not any(a.bounds is not None for a in axes):
         raise ConfigError("sweep file: design = \"lhs\" needs at least one axis given as "
                           "bounds {low, high} or {start, stop}")
@@ -695,42 +722,54 @@ class Outcome:
 
 def check_out(out: Path, sw: Sweep, resume: bool, overwrite: bool) -> int:
     """Refuse an output folder before anything is written; returns the number of runs done
-    (with --resume)."""
+    (with --resume). --overwrite replaces only a folder tripfinger wrote."""
+    from .resultdir import check_replaceable
+    from .results import check_writable, read_json
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out {str(out)!r}: is a file, not a folder")
     if not out.exists() or not any(out.iterdir()):
-        from .results import check_writable
         check_writable(out)
         return 0
     man = out / MANIFEST
     if resume:
         if not man.is_file():
             raise ConfigError(f"--out {str(out)!r}: no {MANIFEST} here, nothing to resume")
-        try:
-            old = json.loads(man.read_text())
-        except (OSError, ValueError) as exc:
-            raise ConfigError(f"--out {str(out)!r}: {MANIFEST} unreadable ({exc})") from None
+        old = read_json(man)
+        if not isinstance(old, dict) or "digest" not in old:
+            raise ConfigError(f"{str(man)!r}: not a tripfinger sweep manifest (no digest)")
         if old.get("digest") != sw.digest():
             raise ConfigError(f"--out {str(out)!r}: holds a different sweep (its runs, base or "
                               "model differ); use another --out, or --overwrite")
         return len(_done_ids(out))
     if overwrite:
+        check_replaceable(out, overwrite=True)
         return 0
     raise ConfigError(f"--out {str(out)!r}: exists and is not empty; use --resume to continue "
                       "the sweep in it, --overwrite to replace it, or another --out")
-
-
 
 
 def _part_files(out: Path) -> list[Path]:
     return sorted((out / PARTS).glob("part-*.parquet"))
 
 
-def _done_ids(out: Path) -> set[int]:
+def _read_part(path: Path, columns: list[str] | None = None) -> Any:
+    """A part file as a pyarrow Table; a corrupt one is a ConfigError naming it."""
+    import pyarrow as pa
     import pyarrow.parquet as pq
+    try:
+        return pq.read_table(path, columns=columns)
+    except (OSError, ValueError, KeyError, pa.ArrowException) as exc:
+        raise ConfigError(f"part file {str(path)!r}: unreadable ({' '.join(str(exc).split())[:200]}); "
+                          "delete it and --resume to run its runs again") from None
+
+
+def _done_ids(out: Path) -> set[int]:
     done: set[int] = set()
     for p in _part_files(out):
-        done.update(pq.read_table(p, columns=["run"]).column("run").to_pylist())
+        ids = _read_part(p, ["run"]).column("run").to_pylist()
+        if not all(isinstance(i, int) for i in ids):
+            raise ConfigError(f"part file {str(p)!r}: its run column is not integers")
+        done.update(ids)
     return done
 
 
@@ -745,14 +784,18 @@ def _write_part(out: Path, df: Any) -> Path:
 def assemble(out: Path, sw: Sweep) -> Any:
     """The final table from the part files: one row per run, ordered by run number."""
     import pandas as pd
-    parts = [pd.read_parquet(p) for p in _part_files(out)]
+    parts = [_read_part(p).to_pandas() for p in _part_files(out)]
     df = pd.concat(parts, ignore_index=True) if parts else frame([], [a.name for a in sw.axes])
     dup = df["run"][df["run"].duplicated()].tolist()
     if dup:  # cannot happen by construction; never hand back a table with doubled runs
-        raise TripfingerError(f"{out}: runs {dup[:5]} appear in more than one part file")
+        raise ConfigError(f"{out / PARTS}: runs {dup[:5]} appear in more than one part file")
     missing = sorted(set(range(sw.n)) - set(df["run"]))
     if missing:
-        raise TripfingerError(f"{out}: runs {missing[:5]} are missing")
+        raise ConfigError(f"{out / PARTS}: runs {missing[:5]} are missing")
+    extra = sorted(set(df["run"]) - set(range(sw.n)))
+    if extra or list(df.columns) != list(frame([], [a.name for a in sw.axes]).columns):
+        raise ConfigError(f"{out / PARTS}: part files that do not belong to this sweep (runs "
+                          f"{extra[:5]} or other columns); use --overwrite")
     return df.sort_values("run", kind="stable").reset_index(drop=True)
 
 
@@ -766,14 +809,34 @@ def _batch_size(sw: Sweep, n_todo: int, workers: int) -> int:
     return max(1, min(16, math.ceil(n_todo / (4 * max(1, workers)))))
 
 
+def check_scheduler(address: str) -> None:
+    """Refuse a malformed --scheduler address (ConfigError) before anything is written."""
+    from distributed.comm import parse_address
+    from distributed.comm.addressing import parse_host_port
+    try:
+        scheme, loc = parse_address(address, strict=True)
+        if scheme in ("tcp", "tls"):
+            host, port = parse_host_port(loc)
+            if not host or not 0 < int(port) < 65536:
+                raise ValueError("host and port 1-65535 needed")
+        elif scheme not in ("inproc", "ucx", "ws", "wss"):
+            raise ValueError(f"unknown protocol {scheme!r}")
+    except (ValueError, TypeError) as exc:
+        raise ConfigError(f"--scheduler {address!r}: not a scheduler address ({exc}); write "
+                          "e.g. tcp://host:8786") from None
+
+
 def _client(scheduler: str | None, workers: int | None) -> tuple[Any, Any]:
     import logging
     from distributed import Client, LocalCluster
     if scheduler:
+        check_scheduler(scheduler)
         try:
             return Client(scheduler, timeout="20s"), None
-        except (OSError, TimeoutError) as exc:
-            raise ConfigError(f"--scheduler {scheduler!r}: cannot connect ({exc})") from None
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise EnvironmentFailure(f"--scheduler {scheduler!r}: cannot connect "
+                                     f"({' '.join(str(exc).split())[:200]}); nothing "
+                                     "written") from None
     n = workers or os.cpu_count() or 1
     # CRITICAL: a Ctrl-C reaches the workers too, and their nannies log the shutdown as errors
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
@@ -788,36 +851,65 @@ def run(sw: Sweep, out: str | Path, *, client: Any = None, scheduler: str | None
     """Run the sweep on Dask (a LocalCluster of `workers` processes, an existing `client`, or
     the cluster at `scheduler`), streaming each finished batch to OUT/parts; then assemble
     OUT/runs.parquet, OUT/summary.json and the maps. `on_part(client, path)` is called after
-    each part is written (tests use it to kill a worker)."""
+    each part is written (tests use it to kill a worker).
+
+    Under OUT's lock (`resultdir.locked`). A new sweep, or a resumed one, writes its parts
+    into OUT itself (the parts folder is the resumable unit); --overwrite builds the new
+    sweep beside OUT and renames it into place at the end, so the old one stays whole until
+    the new one is complete (an interrupted overwrite keeps the old sweep)."""
+    from .resultdir import building, locked
+    out = Path(out)
+    check_out(out, sw, resume, overwrite)  # before the lock: nothing written on bad input
+    with locked(out):
+        done_before = check_out(out, sw, resume, overwrite)
+        replacing = overwrite and not resume and out.is_dir() and any(out.iterdir())
+        if not replacing:
+            return _run_in(sw, out, out, client, scheduler, workers, resume, progress, maps,
+                           on_part, done_before)
+        try:
+            with building(out) as staged:
+                res = _run_in(sw, staged, out, client, scheduler, workers, False, progress,
+                              maps, on_part, 0)
+        except Interrupted as exc:
+            raise Interrupted(f"sweep interrupted; the old sweep in {out}/ is unchanged, the "
+                              "new one is discarded (run it again with --overwrite)") from exc
+    res.out = out
+    res.files = [out / p.name for p in res.files]
+    return res
+
+
+def _run_in(sw: Sweep, work: Path, out: Path, client: Any, scheduler: str | None,
+            workers: int | None, resume: bool, progress: bool, maps: bool,
+            on_part: Callable[[Any, Path], None] | None, done_before: int) -> Outcome:
+    """The sweep written into `work` (OUT itself, or its stage); `out` names it for users."""
     from tqdm import tqdm
     from distributed import as_completed
-    from .results import atomic_write_text, versions
-    out = Path(out)
-    done_before = check_out(out, sw, resume, overwrite)
-    if overwrite and not resume and out.is_dir():
-        shutil.rmtree(out)
-    (out / PARTS).mkdir(parents=True, exist_ok=True)
     from .model import load
-    atomic_write_text(out / MANIFEST, json.dumps({
-        "name": sw.name, "source": sw.source, "digest": sw.digest(), "runs": sw.n,
-        "design": sw.design,
-        "axes": [a.name for a in sw.axes], "base": sw.base_data, "threshold": sw.threshold,
-        "t_end": sw.t_end, "points": sw.points, "overrides": sw.overrides, "notes": sw.notes,
-        "versions": versions(load("three_finger").manifest)}, indent=1,
-        default=_json_default))
-    done = _done_ids(out) if resume else set()
+    from .phases import pause_point
+    from .resultdir import SWEEP_FORMAT
+    from .results import atomic_write_text, versions
+    done = _done_ids(work) if resume else set()
     todo = [i for i in range(sw.n) if i not in done]
     own = own_client = None
+    if todo and client is None:  # connect before anything is written
+        client, own = _client(scheduler, workers)
+        own_client = client
     t0 = time.perf_counter()
     ctx = sw.context()
     axes = [a.name for a in sw.axes]
-    bar = tqdm(total=sw.n, initial=len(done), unit="run", desc=f"sweep {sw.name}",
-               file=sys.stderr, disable=not progress, dynamic_ncols=True)
+    bar = None
     try:
+        (work / PARTS).mkdir(parents=True, exist_ok=True)
+        atomic_write_text(work / MANIFEST, json.dumps({
+            "format": SWEEP_FORMAT, "name": sw.name, "source": sw.source, "digest": sw.digest(),
+            "runs": sw.n, "design": sw.design,
+            "axes": [a.name for a in sw.axes], "base": sw.base_data, "threshold": sw.threshold,
+            "t_end": sw.t_end, "points": sw.points, "overrides": sw.overrides, "notes": sw.notes,
+            "versions": versions(load("three_finger").manifest)}, indent=1,
+            default=_json_default))
+        bar = tqdm(total=sw.n, initial=len(done), unit="run", desc=f"sweep {sw.name}",
+                   file=sys.stderr, disable=not progress, dynamic_ncols=True)
         if todo:
-            if client is None:
-                client, own = _client(scheduler, workers)
-                own_client = client
             n_workers = max(1, len(client.scheduler_info().get("workers", {})) or 1)
             size = _batch_size(sw, len(todo), n_workers)
             digest = sw.digest()[:12]
@@ -829,30 +921,51 @@ def run(sw: Sweep, out: str | Path, *, client: Any = None, scheduler: str | None
                 try:
                     rows = fut.result()
                 except Exception as exc:  # noqa: BLE001
-                    raise TripfingerError(f"a sweep task failed after {RETRIES} retries: "
-                                          f"{type(exc).__name__}: {exc}") from exc
-                path = _write_part(out, frame(rows, axes))
+                    n = len(_done_ids(work))
+                    raise EnvironmentFailure(
+                        f"a sweep task failed after {RETRIES} retries ({type(exc).__name__}: "
+                        f"{' '.join(str(exc).split())[:300]}); {n} of {sw.n} runs are stored in "
+                        f"{out / PARTS}, continue with --resume") from exc
+                path = _write_part(work, frame(rows, axes))
                 bar.update(len(rows))
+                pause_point("sweep.part")
                 if on_part is not None:
                     on_part(client, path)
+    except KeyboardInterrupt:
+        n = len(_done_ids(work)) if (work / PARTS).is_dir() else 0
+        raise Interrupted(f"sweep interrupted; {n} of {sw.n} runs are stored in {out / PARTS}, "
+                          "each part complete; continue with --resume") from None
     finally:
-        bar.close()
-        if own_client is not None:
-            own_client.close()
-        if own is not None:
-            own.close()
+        if bar is not None:
+            bar.close()
+        _close_quietly(own_client, own)
     wall = time.perf_counter() - t0
-    table = assemble(out, sw)
-    files = [atomic_write_bytes_parquet(out / TABLE, table)]
-    map_files = write_maps(table, sw, out) if maps else []
+    table = assemble(work, sw)
+    files = [atomic_write_bytes_parquet(work / TABLE, table)]
+    map_files = write_maps(table, sw, work) if maps else []
     summ = summarise(table, sw)
     summ.update({"wall_time_s": round(wall, 2), "resumed_runs": done_before,
                  "maps": [p.name for p in map_files],
                  "versions": versions(load("three_finger").manifest)})
-    files.append(atomic_write_text(out / SUMMARY, json.dumps(summ, indent=1,
-                                                             default=_json_default)))
-    return Outcome(out=out, table=table, summary=summ, files=files + map_files,
+    files.append(atomic_write_text(work / SUMMARY, json.dumps(summ, indent=1,
+                                                              default=_json_default)))
+    return Outcome(out=work, table=table, summary=summ, files=files + map_files,
                    resumed=done_before)
+
+
+def _close_quietly(client: Any, cluster: Any) -> None:
+    """Close our own client and cluster; after Ctrl-C their shutdown must not print."""
+    import contextlib
+    import io
+    import logging
+    logging.getLogger("distributed").setLevel(logging.CRITICAL)
+    with contextlib.redirect_stderr(io.StringIO()):
+        for thing in (client, cluster):
+            if thing is not None:
+                try:
+                    thing.close()
+                except Exception:  # noqa: BLE001 - already shutting down after an error
+                    pass
 
 
 def atomic_write_bytes_parquet(path: Path, df: Any) -> Path:
@@ -1026,17 +1139,17 @@ def write_maps(df: Any, sw: Sweep, out: Path, max_slices: int = 8) -> list[Path]
 def cmd_sweep(args: argparse.Namespace) -> int:
     sw = load_sweep(args.config)
     out = Path(args.out) if args.out else Path("results") / f"sweep-{sw.name}"
+    if args.scheduler:
+        check_scheduler(args.scheduler)
     quiet = getattr(args, "quiet", False)
-    try:
-        res = run(sw, out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
-                  overwrite=args.overwrite, progress=not quiet and sys.stderr.isatty())
-    except KeyboardInterrupt:
-        n = len(_done_ids(out)) if (out / PARTS).is_dir() else 0
-        print(f"tripfinger sweep: interrupted; {n} of {sw.n} runs are stored in "
-              f"{out / PARTS}; continue with --resume", file=sys.stderr)
-        return 130
+    res = run(sw, out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
+              overwrite=args.overwrite, progress=not quiet and sys.stderr.isatty())
     if not quiet:
         print(summary_text(res.summary, out))
+    errors = int((res.table["class"] == "error").sum())
+    if errors:
+        raise RunFailed(f"sweep {sw.name!r}: {errors} of {sw.n} runs failed with an unexpected "
+                        f"error (class \"error\" in {out / TABLE}); the table is complete")
     return 0
 
 
