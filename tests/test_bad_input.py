@@ -1,15 +1,18 @@
-"""Bad input through the CLI (issue 8): one line naming the key, the value and what is
-allowed; exit code 2; no traceback; nothing written. And atomic writes: an interrupted write
-leaves no partial file."""
+"""Bad input through the CLI (issues 8, 12): for every command and every input file type,
+one line naming the key or file, the value and what is allowed; exit code 2; no traceback;
+nothing written. And atomic writes: an interrupted write leaves no partial file."""
 from __future__ import annotations
 
 import json
+import os
+import shutil
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from tripfinger import cli, results
+from tripfinger import cli, params, results
 from tripfinger.errors import ConfigError, InitialStateError
 from tripfinger.params import from_dict
 
@@ -92,6 +95,311 @@ CASES = [
 ]
 
 
+# Every other command and input file type: (id, argv, words, setup). `setup(workdir, good)`
+# makes the files the case needs; `good` is a complete result folder (t_end 0.03, no plots).
+SWEEP_OK = '[axes]\n"control.f_d" = [0.5, 1.0]\n'
+
+
+def _bytes(name: str, data: bytes):
+    return lambda wd, good: (wd / name).write_bytes(data)
+
+
+def _fifo(name: str):
+    return lambda wd, good: os.mkfifo(wd / name)
+
+
+def _result(edit=None, summary=None, drop_summary: bool = False):
+    """A copy of the good result folder as `r`, its trajectory edited by `edit(h5)`."""
+    def setup(wd: Path, good: Path) -> None:
+        import h5py
+        shutil.copytree(good, wd / "r")
+        if edit is not None:
+            with h5py.File(wd / "r" / "trajectory.h5", "r+") as h5:
+                edit(h5)
+        if summary is not None:
+            (wd / "r" / "summary.json").write_bytes(summary)
+        if drop_summary:
+            (wd / "r" / "summary.json").unlink()
+    return setup
+
+
+def _attr(key: str, value):
+    def edit(h5):
+        if value is None:
+            del h5.attrs[key]
+        else:
+            h5.attrs[key] = value
+    return edit
+
+
+def _dataset(name: str, data=None, attrs: dict | None = None):
+    def edit(h5):
+        if data is not None:
+            del h5[name]
+            h5.create_dataset(name, data=data)
+            for k, v in (attrs or {}).items():
+                h5[name].attrs[k] = v
+        else:
+            for k, v in (attrs or {}).items():
+                h5[name].attrs[k] = v
+    return edit
+
+
+def _drop(name: str):
+    def edit(h5):
+        del h5[name]
+    return edit
+
+
+def _foreign_h5(wd: Path, good: Path) -> None:
+    import h5py
+    (wd / "r").mkdir()
+    with h5py.File(wd / "r" / "trajectory.h5", "w") as h5:
+        h5.create_dataset("temperature", data=np.arange(5.0))
+
+
+def _empty_run(wd: Path, good: Path) -> None:
+    from tripfinger.simulate import simulate
+    res = simulate(from_dict(), t_end=0.01)
+    empty = replace(res, t=res.t[:0], x=res.x[:0], y=res.y[:0])
+    results.write(empty, wd / "r", command="empty", plots=False)
+
+
+def _sweep_resume(sweep_json: bytes | None = None, part: bytes | None = None):
+    """A sweep folder `sw` for sweep.toml: its sweep.json (the real digest unless given)
+    and one part file."""
+    def setup(wd: Path, good: Path) -> None:
+        from tripfinger import sweep
+        (wd / "sweep.toml").write_text(SWEEP_OK)
+        (wd / "sw" / "parts").mkdir(parents=True)
+        man = sweep_json if sweep_json is not None else json.dumps(
+            {"format": "tripfinger-sweep/1", "digest": sweep.load_sweep(wd / "sweep.toml").digest(),
+             "points": [], "runs": 2}).encode()
+        (wd / "sw" / "sweep.json").write_bytes(man)
+        if part is not None:
+            (wd / "sw" / "parts" / "part-000000-000000-abc.parquet").write_bytes(part)
+    return setup
+
+
+def _user_folder(name: str, *files: str):
+    def setup(wd: Path, good: Path) -> None:
+        (wd / name / "sub").mkdir(parents=True)
+        for f in files:
+            (wd / name / f).write_text("mine\n")
+    return setup
+
+
+def _with_sweep(text: str):
+    return lambda wd, good: (wd / "sweep.toml").write_text(text)
+
+
+def _spin_files(wd: Path, good: Path) -> None:
+    (wd / "sp").mkdir()
+    (wd / "sp" / "spin.csv").write_text("old\n")
+
+
+SIM = ["simulate", "--t-end", "0.05"]
+SW = ["sweep", "--config", "sweep.toml", "--out", "sw"]
+MORE = [
+    # simulate: config files and bounds
+    ("config-not-utf8", [*SIM, "--config", "bin.toml"], ["bin.toml", "not UTF-8", "byte 0"],
+     _bytes("bin.toml", b"\xff\xfe[object]\n")),
+    ("config-latin1", [*SIM, "--config", "l1.toml"], ["l1.toml", "not UTF-8"],
+     _bytes("l1.toml", "# café\n[object]\nm = 0.05\n".encode("latin-1"))),
+    ("config-fifo", [*SIM, "--config", "pipe.toml"], ["pipe.toml", "not a regular file"],
+     _fifo("pipe.toml")),
+    ("config-folder", [*SIM, "--config", "."], ["'.'", "not a regular file"], None),
+    ("config-dev-null", [*SIM, "--config", "/dev/null"], ["/dev/null", "not a regular file"],
+     None),
+    ("config-huge", [*SIM, "--config", "big.toml"], ["big.toml", "larger than 1024 KiB"],
+     _bytes("big.toml", b"# " + b"x" * (2 << 20) + b"\n")),
+    ("config-utf16", [*SIM, "--config", "u16.toml"], ["u16.toml", "not UTF-8"],
+     _bytes("u16.toml", "[object]\nm = 0.05\n".encode("utf-16"))),
+    ("max-steps-beyond-c-long", [*SIM, "--set", "integrator.max_steps=99999999999999999999"],
+     ["integrator.max_steps", "C long"], None),
+    ("max-steps-float", [*SIM, "--set", "integrator.max_steps=1e30"],
+     ["integrator.max_steps", "expected an integer"], None),
+    ("max-steps-zero", [*SIM, "--set", "integrator.max_steps=0"],
+     ["integrator.max_steps", "[1, "], None),
+    ("max-steps-bool", [*SIM, "--set", "integrator.max_steps=true"],
+     ["integrator.max_steps", "expected an integer"], None),
+    ("dt-out-tiny", [*SIM, "--set", "integrator.dt_out=1e-12"],
+     ["dt_out", "output samples", "more than the limit"], None),
+    ("dt-out-negative", [*SIM, "--set", "integrator.dt_out=-1e-3"],
+     ["integrator.dt_out", "> 0"], None),
+    ("h-max-zero", [*SIM, "--set", "integrator.h_max=0"], ["integrator.h_max", "> 0"], None),
+    ("method-unknown", [*SIM, "--set", "integrator.method=rk4"],
+     ["integrator.method", "rk4", "dop853"], None),
+    ("t-end-huge", ["simulate", "--t-end", "1e9"], ["t_end", "more than the limit"], None),
+    ("t-end-1e300", ["simulate", "--t-end", "1e300"], ["t_end", "more than the limit"], None),
+    ("inertia-overflow", [*SIM, "--set", "object.I=[1e308, 1e308, 1e308]"],
+     ["object.I", "too large", "overflows"], None),
+    ("height-overflow", [*SIM, "--set", "object.h=1e200"], ["object.h", "too large"], None),
+    ("out-exists", [*SIM, "--out", "r"], ["'r'", "exists", "--overwrite"], _result()),
+    ("out-foreign-overwrite", [*SIM, "--out", "u", "--overwrite"],
+     ["'u'", "did not write", "notes.txt", "sub"], _user_folder("u", "notes.txt")),
+    ("out-result-plus-user-file", [*SIM, "--out", "r", "--overwrite"], ["did not write",
+                                                                      "mine.txt"],
+     lambda wd, good: (_result()(wd, good), (wd / "r" / "mine.txt").write_text("x"))),
+    # animate: every file of a result folder
+    ("animate-no-folder", ["animate", "nowhere"], ["nowhere", "no such result folder"], None),
+    ("animate-not-a-result", ["animate", "u"], ["'u'", "no trajectory.h5"],
+     _user_folder("u", "notes.txt")),
+    ("animate-text-as-h5", ["animate", "t"], ["trajectory.h5", "not an HDF5 file"],
+     lambda wd, good: ((wd / "t").mkdir(), (wd / "t" / "trajectory.h5").write_text("hello"))),
+    ("animate-foreign-h5", ["animate", "r"], ["trajectory.h5", "not written by tripfinger"],
+     _foreign_h5),
+    ("animate-no-format", ["animate", "r"], ["not written by tripfinger"],
+     _result(_attr("format", None))),
+    ("animate-params-not-json", ["animate", "r"], ["'params'", "not JSON"],
+     _result(_attr("params", "{object: oops"))),
+    ("animate-params-bad-value", ["animate", "r"], ["'params'", "object.m", "> 0"],
+     _result(_attr("params", json.dumps({"object": {"m": -1.0}})))),
+    ("animate-params-unknown-key", ["animate", "r"], ["'params'", "unknown key"],
+     _result(_attr("params", json.dumps({"objekt": {"m": 1.0}})))),
+    ("animate-params-list", ["animate", "r"], ["'params'", "expected dict"],
+     _result(_attr("params", "[1, 2]"))),
+    ("animate-model-unknown", ["animate", "r"], ["model 'four_finger'"],
+     _result(_attr("model", "four_finger"))),
+    ("animate-model-missing", ["animate", "r"], ["'model'", "missing"],
+     _result(_attr("model", None))),
+    ("animate-model-mismatch", ["animate", "r"], ["datasets for two_finger"],
+     lambda wd, good: _two_finger_with_three_params(wd)),
+    ("animate-status-missing", ["animate", "r"], ["'status'", "missing"],
+     _result(_attr("status", None))),
+    ("animate-certificate-not-json", ["animate", "r"], ["'certificate'", "not JSON"],
+     _result(_attr("certificate", "passed"))),
+    ("animate-certificate-fields", ["animate", "r"], ["certificate", "expected the fields"],
+     _result(_attr("certificate", json.dumps({"passed": True})))),
+    ("animate-certificate-passed-type", ["animate", "r"], ["certificate.passed", "true or false"],
+     lambda wd, good: _result(_cert_edit("passed", "yes"))(wd, good)),
+    ("animate-certificate-number-type", ["animate", "r"], ["certificate.E0", "expected a number"],
+     lambda wd, good: _result(_cert_edit("E0", "big"))(wd, good)),
+    ("animate-event-type", ["animate", "r"], ["'event'", "expected dict or NoneType"],
+     _result(_attr("event", "[1]"))),
+    ("animate-stats-type", ["animate", "r"], ["'stats'", "expected dict"],
+     _result(_attr("stats", "3"))),
+    ("animate-short-dataset", ["animate", "r"], ["'f_index'", "has shape", "expected"],
+     _result(_dataset("f_index", np.zeros(3), {"kind": "output", "offset": 0, "size": 1}))),
+    ("animate-missing-dataset", ["animate", "r"], ["'object.quat'", "missing"],
+     _result(_drop("object.quat"))),
+    ("animate-missing-t", ["animate", "r"], ["no 1-D dataset 't'"], _result(_drop("t"))),
+    ("animate-t-2d", ["animate", "r"], ["no 1-D dataset 't'"],
+     _result(_dataset("t", np.zeros((3, 2))))),
+    ("animate-wrong-offset", ["animate", "r"], ["'object.x'", "differ from the model's"],
+     _result(_dataset("object.x", attrs={"offset": 7}))),
+    ("animate-wrong-columns", ["animate", "r"], ["'object.x'"],
+     _result(_dataset("object.x", np.zeros((4, 2)), {"kind": "state", "offset": 0,
+                                                    "size": 3}))),
+    ("animate-int-dataset", ["animate", "r"], ["'speed'", "not a dataset of floats"],
+     _result(_dataset("speed", np.zeros(4, dtype=np.int64)))),
+    ("animate-group", ["animate", "r"], ["'extra'", "not a dataset"],
+     _result(lambda h5: h5.create_group("extra"))),
+    ("animate-summary-not-json", ["animate", "r"], ["summary.json", "not valid JSON"],
+     _result(summary=b"{status: ok")),
+    ("animate-summary-not-utf8", ["animate", "r"], ["summary.json", "not UTF-8"],
+     _result(summary=b'{"format": "\xff"}')),
+    ("animate-summary-no-format", ["animate", "r"], ["summary.json", "not a tripfinger summary"],
+     _result(summary=b'{"status": "success"}')),
+    ("animate-summary-list", ["animate", "r"], ["summary.json", "not a tripfinger summary"],
+     _result(summary=b"[]")),
+    ("animate-no-samples", ["animate", "r"], ["no samples to draw"], _empty_run),
+    ("animate-fps-zero", ["animate", "r", "--fps", "0"], ["--fps", "positive"], _result()),
+    ("animate-fps-nan", ["animate", "r", "--fps", "nan"], ["--fps", "positive"], _result()),
+    ("animate-every-zero", ["animate", "r", "--every", "0"], ["--every", ">= 1"], None),
+    ("animate-every-word", ["animate", "r", "--every", "some"], ["--every", "not an integer"],
+     None),
+    # sweep: the sweep file, its bounds, the scheduler, resume files
+    ("sweep-missing", SW, ["sweep.toml", "cannot be read"], None),
+    ("sweep-not-utf8", SW, ["sweep.toml", "not UTF-8"],
+     _bytes("sweep.toml", b"[axes]\n\"control.f_d\" = [1.0] # \xe9\n")),
+    ("sweep-fifo", SW, ["sweep.toml", "not a regular file"], _fifo("sweep.toml")),
+    ("sweep-huge-num", SW, ["num = 1e+09", "more than max_runs"],
+     _with_sweep('[axes]\n"control.f_d" = {start = 0.5, stop = 1, num = 1000000000}\n')),
+    ("sweep-tiny-step", SW, ["step", "more than max_runs"],
+     _with_sweep('[axes]\n"control.f_d" = {start = 0.5, stop = 1, step = 1e-300}\n')),
+    ("sweep-huge-samples", SW, ["samples", "more than max_runs"],
+     _with_sweep('[axes]\n"control.f_d" = {low = 0.5, high = 1, samples = 10000000000}\n')),
+    ("sweep-lhs-huge", SW, ["samples", "more than max_runs"],
+     _with_sweep('design = "lhs"\nsamples = 100000000000\n'
+                 '[axes]\n"control.f_d" = {low = 0.5, high = 1}\n')),
+    ("sweep-max-runs-huge", SW, ["max_runs", "at most"],
+     _with_sweep('max_runs = 1000000000000\n' + SWEEP_OK)),
+    ("sweep-grid-product", SW, ["1000000 runs", "max_runs = 1000"],
+     _with_sweep('[axes]\n"control.f_d" = {start = 0.5, stop = 1, num = 1000}\n'
+                 '"model.alpha" = {start = 1, stop = 100, num = 1000}\n')),
+    ("sweep-steps-overflow", SW, ["steps_per_second", "C long"],
+     _with_sweep('steps_per_second = 1e300\n' + SWEEP_OK)),
+    ("sweep-t-end-huge", SW, ["t_end", "more than the limit"],
+     _with_sweep('t_end = 1e12\n' + SWEEP_OK)),
+    ("sweep-scheduler-garbage", [*SW, "--scheduler", "not an address"],
+     ["--scheduler", "not a scheduler address"], _with_sweep(SWEEP_OK)),
+    ("sweep-scheduler-port", [*SW, "--scheduler", "tcp://localhost:99999"],
+     ["--scheduler", "not a scheduler address"], _with_sweep(SWEEP_OK)),
+    ("sweep-scheduler-protocol", [*SW, "--scheduler", "gopher://host:70"],
+     ["--scheduler", "not a scheduler address"], _with_sweep(SWEEP_OK)),
+    ("sweep-resume-corrupt-part", [*SW, "--resume"], ["part file", "unreadable", "--resume"],
+     _sweep_resume(part=b"PAR1 this is not parquet")),
+    ("sweep-resume-manifest-not-json", [*SW, "--resume"], ["sweep.json", "not valid JSON"],
+     lambda wd, good: _sweep_resume(sweep_json=b"{digest")(wd, good)),
+    ("sweep-resume-manifest-not-utf8", [*SW, "--resume"], ["sweep.json", "not UTF-8"],
+     lambda wd, good: _sweep_resume(sweep_json=b'{"digest": "\xff"}')(wd, good)),
+    ("sweep-resume-manifest-list", [*SW, "--resume"], ["sweep.json", "no digest"],
+     lambda wd, good: _sweep_resume(sweep_json=b"[]")(wd, good)),
+    ("sweep-overwrite-foreign", [*SW, "--overwrite"], ["did not write", "notes.txt", "sub"],
+     lambda wd, good: (_with_sweep(SWEEP_OK)(wd, good),
+                       _user_folder("sw", "notes.txt")(wd, good))),
+    ("sweep-overwrite-result-folder-with-user-file", [*SW, "--overwrite"],
+     ["did not write", "mine.txt"],
+     lambda wd, good: (_with_sweep(SWEEP_OK)(wd, good), shutil.copytree(good, wd / "sw"),
+                       (wd / "sw" / "mine.txt").write_text("x"))),
+    ("sweep-out-is-file", ["sweep", "--config", "sweep.toml", "--out", "afile"], ["is a file"],
+     _with_sweep(SWEEP_OK)),
+    ("sweep-workers-zero", [*SW, "--workers", "0"], ["--workers", ">= 1"], None),
+    # spin: its output folder
+    ("spin-out-is-file", ["spin", "--out", "afile"], ["afile", "not a directory"], None),
+    ("spin-out-foreign", ["spin", "--out", "u", "--overwrite"], ["did not write", "notes.txt"],
+     _user_folder("u", "notes.txt")),
+    ("spin-out-exists", ["spin", "--out", "sp"], ["exists", "--overwrite"], _spin_files),
+    ("spin-out-unwritable", ["spin", "--out", "/proc/tripfinger-spin"], ["cannot be written"],
+     None),
+    # the command line itself
+    ("no-command", [], ["required", "COMMAND"], None),
+    ("unknown-command", ["frobnicate"], ["invalid choice", "frobnicate"], None),
+]
+
+
+def _cert_edit(key: str, value):
+    def edit(h5):
+        c = json.loads(h5.attrs["certificate"])
+        c[key] = value
+        h5.attrs["certificate"] = json.dumps(c)
+    return edit
+
+
+def _two_finger_with_three_params(wd: Path) -> None:
+    """A two-finger trajectory whose params say three fingers."""
+    from tripfinger.simulate import simulate
+    res = simulate(from_dict({"fingers": 2}), t_end=0.01)
+    results.write(res, wd / "r", command="two", plots=False)
+    import h5py
+    with h5py.File(wd / "r" / "trajectory.h5", "r+") as h5:
+        p = json.loads(h5.attrs["params"])
+        p["fingers"] = 3
+        h5.attrs["params"] = json.dumps(p)
+
+
+ALL = [(c[0], ["simulate", *c[1]], c[2], None) for c in CASES] + MORE
+
+
+@pytest.fixture(scope="module")
+def good(tmp_path_factory) -> Path:
+    from tripfinger.simulate import simulate
+    folder = tmp_path_factory.mktemp("good") / "r"
+    results.write(simulate(from_dict(), t_end=0.003), folder, command="good", plots=False)
+    return folder
+
+
 @pytest.fixture
 def workdir(tmp_path, monkeypatch):
     for name, text in FILES.items():
@@ -101,28 +409,41 @@ def workdir(tmp_path, monkeypatch):
     return tmp_path
 
 
-def _tree(folder: Path) -> dict[str, bytes]:
-    return {str(p.relative_to(folder)): p.read_bytes() for p in folder.rglob("*") if p.is_file()}
+def _tree(folder: Path) -> dict[str, bytes | None]:
+    """Every entry under `folder`, hidden ones and folders included (folders: None)."""
+    return {str(p.relative_to(folder)): (p.read_bytes() if p.is_file() else None)
+            for p in folder.rglob("*") if not p.is_fifo()}
 
 
 def test_enough_cases():
-    assert len(CASES) >= 25 and len({c[0] for c in CASES}) == len(CASES)
+    ids = [c[0] for c in ALL]
+    assert len(ALL) >= 100 and len(set(ids)) == len(ids)
+    commands = {c[1][0] for c in ALL if c[1]}
+    assert {"simulate", "animate", "sweep", "spin"} <= commands
 
 
-@pytest.mark.parametrize("args, words", [c[1:] for c in CASES], ids=[c[0] for c in CASES])
-def test_bad_input_is_one_clear_line(workdir, capsys, args, words):
+@pytest.mark.parametrize("argv, words, setup", [c[1:] for c in ALL], ids=[c[0] for c in ALL])
+def test_bad_input_is_one_clear_line(workdir, good, capsys, argv, words, setup):
+    if setup is not None:
+        setup(workdir, good)
     before = _tree(workdir)
-    rc = cli.main(["simulate", *args])
+    rc = cli.main(argv)
     out, err = capsys.readouterr()
     lines = err.strip().splitlines()
-    assert rc == 2
+    assert rc == 2, err
     assert len(lines) == 1, err
     assert lines[0].startswith("tripfinger: error: ")
     assert "Traceback" not in err and out == ""
     for w in words:
         assert w in lines[0], (w, lines[0])
-    assert _tree(workdir) == before  # nothing written: no results/, no stray files
+    assert _tree(workdir) == before  # nothing written: no results/, no stray files or folders
     assert not (workdir / "results").exists()
+
+
+def test_bom_and_crlf_config_is_read(tmp_path):
+    f = tmp_path / "bom.toml"
+    f.write_bytes("\ufeff[object]\r\nm = 0.06\r\n".encode("utf-8"))
+    assert params.load_toml(f) == {"object": {"m": 0.06}}
 
 
 def test_zero_is_allowed_where_it_switches_something_off():

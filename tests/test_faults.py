@@ -205,9 +205,13 @@ WRITES = ["trajectory.h5", "fig6_delta_D.png", "fig7_velocity.png", "energy.png"
           "contact_forces.png", "summary.json"]
 
 
-@pytest.mark.parametrize("k, code", [(k, errno.ENOSPC) for k in range(len(WRITES))] + [
-    pytest.param(k, errno.EIO, marks=pytest.mark.slow if k else ()) for k in range(len(WRITES))],
-    ids=[f"{w}-ENOSPC" for w in WRITES] + [f"{w}-EIO" for w in WRITES])
+QUICK = {0, 1, len(WRITES) - 1}   # the trajectory, the first plot, the marker; the rest: slow
+
+
+@pytest.mark.parametrize("k, code", [
+    pytest.param(k, code, marks=() if (k in QUICK and (code == errno.ENOSPC or k == 0))
+                 else pytest.mark.slow, id=f"{w}-{errno.errorcode[code]}")
+    for code in (errno.ENOSPC, errno.EIO) for k, w in enumerate(WRITES)])
 def test_disk_error_at_each_write_keeps_the_old_folder(old, tmp_path, monkeypatch, capsys,
                                                       k, code):
     """The k-th file of the new folder fails as it lands: exit 3, one line naming the

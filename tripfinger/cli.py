@@ -57,15 +57,36 @@ def parse_set(items: list[str]) -> dict[str, Any]:
 
 def build_params(config: str | None, sets: list[str], t_end: float | None,
                  fingers: int | None) -> Params:
-    """Params from Table I < the config file < --set < --t-end / --fingers."""
-    from .params import from_dict, load_toml
+    """Params from Table I < the config file < --set < --t-end / --fingers. A value so large
+    that a derived quantity overflows is bad input (named), not a traceback or inf."""
+    import numpy as np
+
+    from .params import flatten, from_dict, load_toml
     data = load_toml(config) if config else None
     overrides = parse_set(sets)
     if t_end is not None:
         overrides["t_end"] = t_end
     if fingers is not None:
         overrides["fingers"] = fingers
-    return from_dict(data, overrides)
+    try:
+        with np.errstate(over="raise", invalid="raise"):
+            return from_dict(data, overrides)
+    except (OverflowError, FloatingPointError) as exc:
+        given = {**flatten(data or {}), **overrides}
+        key, value = max(given.items(), key=lambda kv: _magnitude(kv[1]))
+        raise ConfigError(f"{key} = {value!r}: too large, a derived quantity overflows "
+                          f"({exc}); give physical values") from None
+
+
+def _magnitude(v: Any) -> float:
+    """The largest |number| in a value (lists included); 0 for anything else."""
+    if isinstance(v, bool):
+        return 0.0
+    if isinstance(v, (int, float)):
+        return abs(float(v)) if v == v else 0.0
+    if isinstance(v, (list, tuple)):
+        return max((_magnitude(x) for x in v), default=0.0)
+    return 0.0
 
 
 def check_output(out: Path, overwrite: bool) -> None:

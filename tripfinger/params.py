@@ -460,10 +460,11 @@ def load_toml(path: str | Path) -> dict:
     where = f"config file {str(p)!r}"
     try:
         fd = os.open(p, os.O_RDONLY | os.O_NONBLOCK)  # a FIFO must not block the open
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            os.close(fd)
+            raise ConfigError(f"{where}: not a regular file (a pipe, device or folder); "
+                              "give the file itself")
         with open(fd, "rb") as f:
-            if not stat.S_ISREG(os.fstat(fd).st_mode):
-                raise ConfigError(f"{where}: not a regular file (a pipe, device or folder); "
-                                  "give the file itself")
             data = f.read(MAX_CONFIG_BYTES + 1)
     except OSError as exc:
         raise ConfigError(f"{where}: cannot be read ({exc.strerror or exc})") from None
