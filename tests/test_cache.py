@@ -108,3 +108,109 @@ def test_no_eval_of_user_strings():
     for path in (ROOT / "tripfinger").rglob("*.py"):
         text = path.read_text()
         assert not re.search(r"\b(eval|exec|sympify)\s*\(", text), path
+
+
+# --------------------------------------------------------------------------------------------
+# Trust (issue 12): the cache is as trusted as the user's home
+
+
+def test_cache_that_is_a_file_is_exit_3_naming_the_cache(tmp_path):
+    """Through the console script: one line, exit 3, names the cache and the fix."""
+    bad = tmp_path / "cachefile"
+    bad.write_text("")
+    env = dict(os.environ, TRIPFINGER_CACHE=str(bad))
+    proc = subprocess.run([str(Path(sys.executable).with_name("tripfinger")), "simulate",
+                           "--t-end", "0.01", "--out", "o"], cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=300)
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 3 and len(lines) == 1, proc.stderr
+    assert "compile cache" in lines[0] and str(bad) in lines[0] and "TRIPFINGER_CACHE" in lines[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cachefile"]
+
+
+@pytest.mark.parametrize("mode", [0o777, 0o770, 0o702])
+def test_cache_writable_by_others_is_refused_and_left_alone(tmp_path, monkeypatch, mode):
+    from tripfinger.errors import CacheError
+    from tripfinger.model import cache_dir
+    cache = tmp_path / "shared"
+    cache.mkdir()
+    os.chmod(cache, mode)
+    monkeypatch.setenv("TRIPFINGER_CACHE", str(cache))
+    with pytest.raises(CacheError, match="writable by group or others.*chmod go-w"):
+        cache_dir()
+    assert stat.S_IMODE(os.stat(cache).st_mode) == mode  # never chmod'ed
+
+
+def test_existing_private_cache_keeps_its_mode(tmp_path, monkeypatch):
+    from tripfinger.model import cache_dir
+    cache = tmp_path / "mine"
+    cache.mkdir()
+    os.chmod(cache, 0o755)
+    monkeypatch.setenv("TRIPFINGER_CACHE", str(cache))
+    assert cache_dir() == cache and stat.S_IMODE(os.stat(cache).st_mode) == 0o755
+
+
+def test_new_cache_is_0700_whatever_the_umask(tmp_path, monkeypatch):
+    from tripfinger.model import cache_dir
+    monkeypatch.setenv("TRIPFINGER_CACHE", str(tmp_path / "a" / "b"))
+    old = os.umask(0)
+    try:
+        path = cache_dir()
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE(os.stat(path).st_mode) == 0o700
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="chown to another user needs root")
+def test_cache_owned_by_another_user_is_refused(tmp_path, monkeypatch):
+    from tripfinger.errors import CacheError
+    from tripfinger.model import cache_dir
+    cache = tmp_path / "theirs"
+    cache.mkdir(mode=0o700)
+    os.chown(cache, 4242, -1)
+    monkeypatch.setenv("TRIPFINGER_CACHE", str(cache))
+    with pytest.raises(CacheError, match="owned by uid 4242"):
+        cache_dir()
+
+
+def test_lock_that_is_a_folder_names_the_cache(warm_cache, tmp_path, monkeypatch):
+    from tripfinger.errors import CacheError
+    from tripfinger.model import compile_cached
+    cache = tmp_path / "c"
+    cache.mkdir(mode=0o700)
+    (cache / "x.lock").mkdir()
+    monkeypatch.setenv("TRIPFINGER_CACHE", str(cache))
+    src = tmp_path / "x.c"
+    src.write_text("int x(void) { return 1; }\n")
+    with pytest.raises(CacheError, match=f"compile cache '{cache}'.*x.lock"):
+        compile_cached("x", [src], ("-shared", "-fPIC"), tmp_path)
+
+
+def test_planted_library_with_a_matching_record_is_not_trusted_blindly(warm_cache, tmp_path):
+    """What is checkable: the record's SHA-256 is the library's own (re-hashed on load), and
+    both are regular files of this user that nobody else may write. A library planted
+    writable by others, or as a link to elsewhere, is rebuilt even with a matching record."""
+    from tripfinger.model import _sha256, _valid_record
+    lib = _library(warm_cache)
+    key = json.loads(lib.with_suffix(".json").read_text())["key"]
+    plant = tmp_path / "p"
+    plant.mkdir(mode=0o700)
+    planted = plant / lib.name
+    planted.write_bytes(b"\x7fELF planted code")
+    rec = planted.with_suffix(".json")
+    rec.write_text(json.dumps({"key": key, "sha256": _sha256(planted)}))
+    os.chmod(planted, 0o644)
+    assert _valid_record(planted, rec, key)          # same user, private: as trusted as home
+    os.chmod(planted, 0o666)
+    assert not _valid_record(planted, rec, key)      # writable by others: not loaded
+    os.chmod(planted, 0o644)
+    os.chmod(rec, 0o646)
+    assert not _valid_record(planted, rec, key)      # its record writable by others
+    os.chmod(rec, 0o644)
+    link = plant / "link.so"
+    link.symlink_to(planted)
+    link_rec = link.with_suffix(".json")
+    link_rec.write_text(rec.read_text())
+    assert not _valid_record(link, link_rec, key)    # a link to a library elsewhere
+    planted.write_bytes(b"\x7fELF other bytes")
+    assert not _valid_record(planted, rec, key)      # bytes changed after the record

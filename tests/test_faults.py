@@ -315,3 +315,43 @@ def test_add_files_is_public_and_atomic(old, tmp_path):
     with pytest.raises(ZeroDivisionError):
         resultdir.add_files(out, {"bad.json": lambda p: (p.write_text("{"), 1 / 0)})
     assert not (out / "bad.json").exists() and litter(tmp_path) == []
+
+
+# ---------------------------------------------------------------------------------------------
+# A sweep: the parts folder is the resumable unit
+
+TINY_SWEEP = 't_end = 0.05\nbatch_size = 1\n[axes]\n"control.f_d" = [0.8, 1.0, 1.2]\n'
+
+
+@pytest.mark.slow
+def test_sweep_sigint_after_a_part_then_resume(tmp_path):
+    (tmp_path / "tiny.toml").write_text(TINY_SWEEP)
+    args = ["sweep", "--config", "tiny.toml", "--out", "sw", "--workers", "1", "-q"]
+    with paused_at("sweep.part", args, tmp_path) as run:
+        run.proc.send_signal(signal.SIGINT)
+        rc, err = run.finish()
+    line = one_line(err)
+    assert rc == 130 and "--resume" in line and "runs are stored" in line
+    parts = sorted((tmp_path / "sw" / "parts").iterdir())
+    assert parts and all(not p.name.startswith(".") for p in parts)
+    assert not (tmp_path / "sw" / "runs.parquet").exists()
+    proc = subprocess.run([str(SCRIPT), *args, "--resume"], cwd=tmp_path, capture_output=True,
+                          text=True, timeout=WAIT)
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    import pandas as pd
+    assert sorted(pd.read_parquet(tmp_path / "sw" / "runs.parquet")["run"]) == [0, 1, 2]
+    assert litter(tmp_path) == []
+
+
+@pytest.mark.slow
+def test_sweep_overwrite_interrupted_keeps_the_old_sweep(tmp_path):
+    (tmp_path / "tiny.toml").write_text(TINY_SWEEP)
+    args = ["sweep", "--config", "tiny.toml", "--out", "sw", "--workers", "1", "-q"]
+    assert subprocess.run([str(SCRIPT), *args], cwd=tmp_path, timeout=WAIT).returncode == 0
+    before = tree(tmp_path / "sw")
+    with paused_at("sweep.part", [*args, "--overwrite"], tmp_path) as run:
+        run.proc.send_signal(signal.SIGINT)
+        rc, err = run.finish()
+    assert rc == 130 and "old sweep" in one_line(err) and "unchanged" in one_line(err)
+    assert tree(tmp_path / "sw") == before
+    assert litter(tmp_path) == []
