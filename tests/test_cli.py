@@ -263,3 +263,77 @@ def test_set_values_are_toml_never_evaluated():
     assert parsed["index.C"] == [1e-3] * 4
     assert parsed["a.b"] == "__import__('os').system('false')"  # a string, not code
     assert parsed["x"] is True and parsed["y"] == "s"
+
+
+def test_version(capsys):
+    from tripfinger import __version__
+    assert cli.main(["--version"]) == 0
+    out, err = capsys.readouterr()
+    assert out == f"tripfinger {__version__}\n" and err == ""
+
+
+def test_top_level_help_lists_each_command_once(capsys):
+    assert cli.main(["--help"]) == 0
+    out = capsys.readouterr().out
+    assert "Commands:" not in out  # the description no longer repeats the list
+    for name in ("simulate", "animate", "sweep", "spin"):
+        listed = [ln for ln in out.splitlines() if ln.startswith(f"    {name} ")]
+        assert len(listed) == 1, (name, out)
+
+
+def test_exit_codes_by_status_value():
+    """One mapping, by the status's string value (an Enum with string values works too)."""
+    import enum
+
+    from tripfinger.errors import status_exit_code
+    from tripfinger.simulate import STATUSES
+
+    class S(str, enum.Enum):
+        success = "success"
+        contact_lost = "contact_lost"
+        interrupted = "interrupted"
+    assert [status_exit_code(s) for s in S] == [0, 1, 130]
+    assert {s: status_exit_code(s) for s in STATUSES} == {
+        s: (0 if s == "success" else 130 if s == "interrupted" else 1) for s in STATUSES}
+
+
+@pytest.mark.parametrize("exc, code, start", [
+    (OSError(28, "No space left on device", "x.h5"), 3, "tripfinger: error: I/O: x.h5: No space"),
+    (MemoryError(), 3, "tripfinger: error: out of memory"),
+    (RuntimeError("boom"), 3, "tripfinger: internal error: RuntimeError: boom"),
+    (KeyboardInterrupt(), 130, "tripfinger: interrupted"),
+])
+def test_unexpected_failures_are_one_line_with_the_contract_code(exc, code, start, monkeypatch,
+                                                                 capsys):
+    def fail(args):
+        raise exc
+    monkeypatch.setattr(cli, "cmd_animate", fail)
+    monkeypatch.setattr(cli, "build_parser", _parser_calling(fail))
+    assert cli.main(["animate", "x"]) == code
+    err = capsys.readouterr().err
+    assert err.startswith(start) and len(err.strip().splitlines()) == 1, err
+
+
+def _parser_calling(func):
+    real = cli.build_parser
+
+    def build():
+        p = real()
+        p.set_defaults(func=func)
+        return p
+    return build
+
+
+def test_no_dask_port_warning_when_8787_is_taken(tmp_path):
+    """A sweep's LocalCluster takes a free dashboard port without a warning on stderr."""
+    import socket
+    (tmp_path / "t.toml").write_text('t_end = 0.02\n[axes]\n"control.f_d" = [1.0]\n')
+    with socket.socket() as s:
+        try:
+            s.bind(("127.0.0.1", 8787))
+            s.listen()
+        except OSError:
+            pass  # taken already: the condition under test holds anyway
+        proc = _run_script(["sweep", "--config", "t.toml", "--out", "sw", "--workers", "1",
+                            "-q"], tmp_path)
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr

@@ -839,8 +839,9 @@ def _client(scheduler: str | None, workers: int | None) -> tuple[Any, Any]:
                                      "written") from None
     n = workers or os.cpu_count() or 1
     # CRITICAL: a Ctrl-C reaches the workers too, and their nannies log the shutdown as errors
+    # dashboard on a free port (":0"): None still means 8787, and a busy 8787 warns
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.CRITICAL)
+                           dashboard_address=":0", silence_logs=logging.CRITICAL)
     return Client(cluster), cluster
 
 
