@@ -346,6 +346,12 @@ MORE = [
      lambda wd, good: _sweep_resume(sweep_json=b'{"digest": "\xff"}')(wd, good)),
     ("sweep-resume-manifest-list", [*SW, "--resume"], ["sweep.json", "no digest"],
      lambda wd, good: _sweep_resume(sweep_json=b"[]")(wd, good)),
+    ("sweep-resume-foreign-parquet", [*SW, "--resume"], ["part file", "unreadable"],
+     lambda wd, good: _sweep_resume(part=_parquet_bytes({"x": [1.0]}))(wd, good)),
+    ("sweep-resume-run-not-int", [*SW, "--resume"], ["part file", "not integers"],
+     lambda wd, good: _sweep_resume(part=_parquet_bytes({"run": ["a"]}))(wd, good)),
+    ("sweep-base-overflow", SW, ["sweep.toml", "overflows"],
+     _with_sweep('[base.object]\nh = 1e200\n' + SWEEP_OK)),
     ("sweep-overwrite-foreign", [*SW, "--overwrite"], ["did not write", "notes.txt", "sub"],
      lambda wd, good: (_with_sweep(SWEEP_OK)(wd, good),
                        _user_folder("sw", "notes.txt")(wd, good))),
@@ -367,6 +373,15 @@ MORE = [
     ("no-command", [], ["required", "COMMAND"], None),
     ("unknown-command", ["frobnicate"], ["invalid choice", "frobnicate"], None),
 ]
+
+
+def _parquet_bytes(columns: dict) -> bytes:
+    import io
+
+    import pandas as pd
+    buf = io.BytesIO()
+    pd.DataFrame(columns).to_parquet(buf, index=False)
+    return buf.getvalue()
 
 
 def _cert_edit(key: str, value):

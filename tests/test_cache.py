@@ -214,3 +214,26 @@ def test_planted_library_with_a_matching_record_is_not_trusted_blindly(warm_cach
     assert not _valid_record(link, link_rec, key)    # a link to a library elsewhere
     planted.write_bytes(b"\x7fELF other bytes")
     assert not _valid_record(planted, rec, key)      # bytes changed after the record
+
+
+def test_compiler_failure_is_exit_3(tmp_path):
+    """No usable C compiler on an empty cache: an environment failure, one line, exit 3."""
+    env = dict(os.environ, TRIPFINGER_CACHE=str(tmp_path / "empty"), CC="false")
+    proc = subprocess.run([str(Path(sys.executable).with_name("tripfinger")), "simulate",
+                           "--t-end", "0.01", "--out", "o"], cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=300)
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 3 and len(lines) == 1, proc.stderr
+    assert "C compiler 'false' not usable" in lines[0]
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root may write a read-only folder")
+def test_read_only_cache_names_the_cache(tmp_path, monkeypatch):
+    from tripfinger.errors import CacheError
+    from tripfinger.model import cache_dir
+    cache = tmp_path / "ro"
+    cache.mkdir(mode=0o500)
+    monkeypatch.setenv("TRIPFINGER_CACHE", str(cache))
+    with pytest.raises(CacheError, match="compile cache .*not writable"):
+        cache_dir()

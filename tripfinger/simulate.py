@@ -144,7 +144,7 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
                                                ("dt_out", dt_out)) if v is not None})
     t_end = params.t_end if t_end is None else t_end
     params = replace(params, integrator=opts, t_end=float(t_end))
-    check_sample_count(params.t_end, opts.dt_out)
+    n_samples = check_sample_count(params.t_end, opts.dt_out)
     model = load(params.model_name)
     p = pack(params, model.manifest)
     if x0 is None:
@@ -158,7 +158,7 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
         initial_report = "initial state given directly"
 
     nx, ny = model.nx, model.ny
-    n_chunk = max(1, int(round(chunk / opts.dt_out)))
+    n_chunk = max(1, min(int(round(chunk / opts.dt_out)), n_samples))  # buffers bounded too
     k_last = int(np.floor(t_end / opts.dt_out * (1 + 1e-12)))
     ts, xs, ys = [], [], []
     t = ctypes.c_double(0.0)

@@ -709,6 +709,7 @@ MANIFEST = "sweep.json"
 PARTS = "parts"
 TABLE = "runs.parquet"
 SUMMARY = "summary.json"
+MAX_PART_BYTES = 256 << 20  # a part holds at most a batch of rows (a few kB each)
 
 
 @dataclass
@@ -756,6 +757,9 @@ def _read_part(path: Path, columns: list[str] | None = None) -> Any:
     """A part file as a pyarrow Table; a corrupt one is a ConfigError naming it."""
     import pyarrow as pa
     import pyarrow.parquet as pq
+    if path.stat().st_size > MAX_PART_BYTES:
+        raise ConfigError(f"part file {str(path)!r}: larger than {MAX_PART_BYTES >> 20} MiB; not "
+                          "one of this sweep's parts")
     try:
         return pq.read_table(path, columns=columns)
     except (OSError, ValueError, KeyError, pa.ArrowException) as exc:
@@ -1138,7 +1142,12 @@ def write_maps(df: Any, sw: Sweep, out: Path, max_slices: int = 8) -> list[Path]
 # Command line
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    sw = load_sweep(args.config)
+    try:
+        with np.errstate(over="raise"):
+            sw = load_sweep(args.config)
+    except (OverflowError, FloatingPointError) as exc:
+        raise ConfigError(f"sweep file {args.config!r}: a value is so large that a derived "
+                          f"quantity overflows ({exc}); give physical values") from None
     out = Path(args.out) if args.out else Path("results") / f"sweep-{sw.name}"
     if args.scheduler:
         check_scheduler(args.scheduler)
