@@ -63,6 +63,11 @@ class Paused:
         return self.proc.returncode, err
 
 
+def _default_sigint() -> None:
+    """A child of a background job inherits SIGINT ignored, and Python then keeps it so."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @contextmanager
 def paused_at(phase: str, args: list[str], cwd: Path) -> Iterator[Paused]:
     """Start `tripfinger ARGS` with TRIPFINGER_TEST_PAUSE_AT=phase and return once it has
@@ -74,7 +79,7 @@ def paused_at(phase: str, args: list[str], cwd: Path) -> Iterator[Paused]:
     rfd = os.open(fifo_dir / "reached", os.O_RDWR)  # never blocks; select waits for the line
     env = dict(os.environ, TRIPFINGER_TEST_PAUSE_AT=phase, TRIPFINGER_TEST_PAUSE_DIR=str(fifo_dir))
     proc = subprocess.Popen([str(SCRIPT), *args], cwd=cwd, env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint)
     try:
         ready, _, _ = select.select([rfd], [], [], WAIT)
         assert ready, f"{phase} not reached: {proc.poll()}"
@@ -205,7 +210,7 @@ WRITES = ["trajectory.h5", "fig6_delta_D.png", "fig7_velocity.png", "energy.png"
           "contact_forces.png", "summary.json"]
 
 
-QUICK = {0, 1, len(WRITES) - 1}   # the trajectory, the first plot, the marker; the rest: slow
+QUICK = {0, len(WRITES) - 1}   # the trajectory and the marker (after every plot); the rest: slow
 
 
 @pytest.mark.parametrize("k, code", [

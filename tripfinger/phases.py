@@ -3,7 +3,8 @@
 With TRIPFINGER_TEST_PAUSE_AT=<phase> and TRIPFINGER_TEST_PAUSE_DIR=<dir> (holding two FIFOs,
 `reached` and `go`), `pause_point(<phase>)` writes the phase's name into `reached` and then
 blocks opening `go` until the test opens it (to let the program go on) or signals the process
-(SIGINT, SIGKILL). It stops once per process. Nothing sleeps; without the variables `pause_point` does nothing.
+(SIGINT, SIGKILL). It stops once per process. Nothing sleeps; without the variables
+`pause_point` does nothing.
 
 Phases: simulate.integrating (after the first chunk of samples), write.staged (trajectory.h5
 written in the stage), write.plots (every file staged, before the renames), commit.between

@@ -1,7 +1,7 @@
 """The paper's Figs. 6 and 7, the energy certificate (45) and the contact forces, as PNGs.
 
-Each function takes a `simulate.Result` (fresh, or loaded by `results.load`) and returns a matplotlib Figure built
-without pyplot (Agg canvas), so importing this module never changes the user's backend.
+Each function takes a `simulate.Result` (fresh, or loaded by `results.load`) and returns a
+matplotlib Figure built without pyplot (Agg canvas), so importing this module never changes the user's backend.
 """
 from __future__ import annotations
 

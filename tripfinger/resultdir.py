@@ -1,13 +1,13 @@
 """A result folder as a unit: one writer at a time, built aside and renamed into place.
 
 Every command that writes an output folder OUT does it under `locked(OUT)`: an `fcntl` lock
-on `.OUT.lock` beside it, taken without waiting (a second writer is refused at once). A new
-folder is built in the sibling `.OUT.new` (`stage`) and renamed into place by `commit`; an
-old folder is first renamed to `.OUT.old`, the new one renamed in, then the old one removed.
-The next writer (`recover`, run when the lock is taken) finishes or undoes whatever a killed
-process left: `.OUT.old` without OUT is renamed back (the old folder, intact), `.OUT.old`
-beside OUT is removed, a half-built `.OUT.new` is removed, and so are the temporary files of
-`atomic_write` inside OUT. `add_files` writes more files into an existing folder (animate's
+on `.OUT.tripfinger-lock` beside it, taken without waiting (a second writer is refused at
+once). A new folder is built in the sibling `.OUT.tripfinger-new` (`stage`) and renamed into
+place by `commit`; an old folder is first renamed to `.OUT.tripfinger-old`, the new one
+renamed in, then the old one removed. The next writer (`recover`, run when the lock is taken)
+finishes or undoes whatever a killed process left: the old folder without OUT is renamed back
+(intact), the old folder beside OUT is removed, a half-built stage is removed, and so are the
+temporary files of `atomic_write` inside OUT. `add_files` writes more files into an existing folder (animate's
 figures, a stability report), each atomically, under the same lock.
 
 `--overwrite` replaces only what tripfinger wrote (`check_replaceable`): a folder whose
@@ -52,15 +52,15 @@ def _sibling(out: Path, what: str) -> Path:
 
 
 def lock_path(out: Path) -> Path:
-    return _sibling(Path(out), "lock")
+    return _sibling(Path(out), "tripfinger-lock")
 
 
 def stage_path(out: Path) -> Path:
-    return _sibling(Path(out), "new")
+    return _sibling(Path(out), "tripfinger-new")
 
 
 def aside_path(out: Path) -> Path:
-    return _sibling(Path(out), "old")
+    return _sibling(Path(out), "tripfinger-old")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -241,17 +241,19 @@ def building(out: str | Path) -> Iterator[Path]:
     except KeyboardInterrupt:
         discard(staged)
         raise Interrupted(f"interrupted while writing {out}/; nothing written, "
-                          f"{'the old folder is unchanged' if out.exists() else 'no folder made'}"
-                          ) from None
+                          f"{_left(out)}") from None
     except OSError as exc:
         discard(staged)
         raise EnvironmentFailure(f"writing {out}/ failed ({describe_oserror(exc)}); nothing "
-                                 f"written, {'the old folder is unchanged' if out.exists() else 'no folder made'}"
-                                 ) from exc
+                                 f"written, {_left(out)}") from exc
     except BaseException:
         discard(staged)
         raise
     commit(staged, out)
+
+
+def _left(out: Path) -> str:
+    return "the old folder is unchanged" if out.exists() else "no folder made"
 
 
 def describe_oserror(exc: OSError) -> str:

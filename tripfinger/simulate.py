@@ -50,8 +50,8 @@ def check_sample_count(t_end: float, dt_out: float) -> int:
     n = t_end / dt_out
     if not math.isfinite(n) or n + 1 > MAX_SAMPLES:
         raise ConfigError(f"t_end / integrator.dt_out = {t_end:g} / {dt_out:g}: "
-                          f"{n:.3g} output samples, more than the limit of {MAX_SAMPLES} (about 1 kB "
-                          "each in memory); raise dt_out or shorten t_end")
+                          f"{n:.3g} output samples, more than the limit of {MAX_SAMPLES} "
+                          "(about 1 kB each in memory); raise dt_out or shorten t_end")
     return int(n) + 1
 
 

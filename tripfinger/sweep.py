@@ -763,8 +763,9 @@ def _read_part(path: Path, columns: list[str] | None = None) -> Any:
     try:
         return pq.read_table(path, columns=columns)
     except (OSError, ValueError, KeyError, pa.ArrowException) as exc:
-        raise ConfigError(f"part file {str(path)!r}: unreadable ({' '.join(str(exc).split())[:200]}); "
-                          "delete it and --resume to run its runs again") from None
+        why = " ".join(str(exc).split())[:200]
+        raise ConfigError(f"part file {str(path)!r}: unreadable ({why}); delete it and "
+                          "--resume to run its runs again") from None
 
 
 def _done_ids(out: Path) -> set[int]:
