@@ -360,3 +360,62 @@ def test_sweep_overwrite_interrupted_keeps_the_old_sweep(tmp_path):
     assert rc == 130 and "old sweep" in one_line(err) and "unchanged" in one_line(err)
     assert tree(tmp_path / "sw") == before
     assert litter(tmp_path) == []
+
+
+@pytest.fixture
+def threaded_client():
+    """A Dask client on threads in this process, so a patched function is what runs."""
+    from distributed import Client, LocalCluster
+    cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                           dashboard_address=":0")
+    client = Client(cluster)
+    yield client
+    client.close()
+    cluster.close()
+
+
+def test_sweep_task_failing_after_retries_is_exit_3_and_keeps_parts(tmp_path, monkeypatch,
+                                                                     threaded_client):
+    from tripfinger import sweep
+    from tripfinger.errors import EnvironmentFailure, exit_code
+    (tmp_path / "tiny.toml").write_text(TINY_SWEEP)
+    sw = sweep.load_sweep(tmp_path / "tiny.toml")
+    real = sweep.run_batch
+
+    def dies_on_run_1(batch, ctx):
+        if any(i == 1 for i, _, _ in batch):
+            raise OSError("worker lost its disk")
+        return real(batch, ctx)
+    monkeypatch.setattr(sweep, "run_batch", dies_on_run_1)
+    with pytest.raises(EnvironmentFailure) as exc:
+        sweep.run(sw, tmp_path / "sw", client=threaded_client, progress=False, maps=False)
+    msg = str(exc.value)
+    assert exit_code(exc.value) == 3 and "after 2 retries" in msg and "--resume" in msg
+    assert "worker lost its disk" in msg
+    stored = sweep._done_ids(tmp_path / "sw")
+    assert 1 not in stored and f"{len(stored)} of 3 runs are stored" in msg
+    assert not (tmp_path / "sw" / "runs.parquet").exists()
+
+
+def test_sweep_with_runs_that_raised_is_exit_1_with_the_table(tmp_path, monkeypatch, capsys,
+                                                              threaded_client):
+    import importlib
+
+    from tripfinger import sweep
+    tf_simulate = importlib.import_module("tripfinger.simulate")  # the module, not the function
+    (tmp_path / "tiny.toml").write_text(TINY_SWEEP)
+    real = tf_simulate.simulate
+
+    def broken_for_f_d_1(params, *a, **kw):
+        if params.f_d == 1.0:
+            raise RuntimeError("a bug")
+        return real(params, *a, **kw)
+    monkeypatch.setattr(tf_simulate, "simulate", broken_for_f_d_1)
+    monkeypatch.setattr(sweep, "_client", lambda scheduler, workers: (threaded_client, None))
+    rc = cli.main(["sweep", "--config", str(tmp_path / "tiny.toml"), "--out",
+                   str(tmp_path / "sw"), "-q"])
+    line = one_line(capsys.readouterr().err)
+    assert rc == 1 and "1 of 3 runs failed" in line
+    import pandas as pd
+    table = pd.read_parquet(tmp_path / "sw" / "runs.parquet")
+    assert list(table["class"] == "error") == [False, True, False]
