@@ -11,8 +11,9 @@ temporary files of `atomic_write` inside OUT. `add_files` writes more files into
 figures, a stability report), each atomically, under the same lock.
 
 `--overwrite` replaces only what tripfinger wrote (`check_replaceable`): a folder whose
-marker file (summary.json with `format: tripfinger-result/1`, or sweep.json with
-`format: tripfinger-sweep/1`) lists every entry in it, or a folder of known names only.
+marker file (summary.json with `format: tripfinger-result/N`, or sweep.json with
+`format: tripfinger-sweep/N`, any version N) lists every entry in it, or a folder of known
+names only.
 """
 from __future__ import annotations
 
@@ -153,7 +154,8 @@ def marker(folder: Path) -> tuple[str, dict] | None:
                 data = json.loads(p.read_bytes()[:50_000_000])
             except (OSError, ValueError):
                 continue
-            if isinstance(data, dict) and (data.get("format") == fmt or (
+            family = fmt.rsplit("/", 1)[0] + "/"   # any version of tripfinger's format
+            if isinstance(data, dict) and (str(data.get("format", "")).startswith(family) or (
                     fmt == SWEEP_FORMAT and {"digest", "points", "runs"} <= set(data))):
                 return fmt, data
     return None
