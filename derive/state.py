@@ -1,14 +1,14 @@
 """Notation: the state and generalized velocity as SymPy symbols.
 
-Generalized velocity (DESIGN.md §4): v = (q̇_i, q̇_m, q̇_t, ẋ, w), w the object's angular
+Generalized velocity (docs/model.md §4): v = (q̇_i, q̇_m, q̇_t, ẋ, w), w the object's angular
 velocity in the OBJECT frame (a quasi-velocity, Ṙ = R[w×]).
 
-The orientation is held here as nine independent symbols R_ab (DESIGN.md §5): generalized
+The orientation is held here as nine independent symbols R_ab (docs/model.md §5): generalized
 forces on the rotation are directional derivatives along R[δθ×]. The generated code feeds
 R from a unit quaternion in the state (see codegen.py); the state layout is
 
     q (all fingers) | x (3) | quat (4: w, x, y, z) | q̇ (all fingers) | ẋ (3) | w (3)
-    | N̂_j (3 per finger, triple controller only) | ∫dissipation (1)
+    | N̂_j (3 per finger, tahara controller only) | ∫dissipation (1)
 """
 from __future__ import annotations
 
@@ -62,7 +62,7 @@ def make_state(hand: Hand) -> State:
     fingers = {}
     for f in hand.fingers:
         n = f.dof
-        N_hat = sp.Matrix(_syms(f"Nhat_{f.name}_", 3)) if hand.controller == "triple" else None
+        N_hat = sp.Matrix(_syms(f"Nhat_{f.name}_", 3)) if hand.adaptive else None
         fingers[f.name] = FingerState(sp.Matrix(_syms(f"q_{f.name}_", n)),
                                       sp.Matrix(_syms(f"qd_{f.name}_", n)), N_hat)
     R = sp.Matrix(3, 3, [sp.Symbol(f"R{i}{j}", real=True) for i in range(3) for j in range(3)])

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from tripfinger import animate, cli, results
+from tripfinger import animate, cli, figures, results
 
 T_END = 1.0
 EVERY = 50
@@ -42,7 +42,7 @@ def _R(q: np.ndarray) -> np.ndarray:
 
 def _expected(res, k: int) -> dict:
     """Box corners and fingertip centres at sample k from the state and the contact outputs:
-    x_0j = x + R·(offset in the object frame), with (DESIGN.md §3)
+    x_0j = x + R·(offset in the object frame), with (docs/model.md §3)
     index (D_i + r − Δr_i, Y_i, Z_i), middle (X_m, W_m + r − Δr_m, Z_m),
     thumb (X_t, −(W_t + r − Δr_t), Z_t)."""
     o = res.params.object
@@ -76,7 +76,9 @@ def test_writes_the_animation_and_the_still(animated):
         size = gif.size
     with Image.open(animated / animate.STILL) as still:
         assert still.format == "PNG"
-        assert still.size[0] == 2 * size[0] and still.size[1] == size[1]  # two poses, one scale
+        # two poses, one scale: twice the frame's width at the still's resolution
+        scale = figures.DEFAULT_DPI / animate.DPI
+        assert still.size == (round(2 * size[0] * scale), round(size[1] * scale))
     assert not list(animated.glob(".*"))
 
 
@@ -146,7 +148,8 @@ def test_gif_pixels_show_the_box_and_the_tips(animated):
             assert set(shown) == {"index", "thumb"}
             for f in shown:
                 row, col = scene.pixel(exp["tips"][f], img.shape[0])
-                assert np.abs(img[row, col] - _rgb(animate.TIP_COLORS[f])).max() <= 24, f
+                tip = figures.finger_colors(res.model, tips=True)[f]
+                assert np.abs(img[row, col] - _rgb(tip)).max() <= 24, f
             # and a point well away from everything is background
             assert (img[2, img.shape[1] - 3] >= 245).all()
 

@@ -16,14 +16,18 @@ from typing import Any
 from . import __version__
 from .errors import (CONTRACT, EXIT_BAD_INPUT, EXIT_FAILED_RUN, EXIT_INTERRUPTED, ConfigError,
                      Interrupted, RunFailed, TripfingerError, exit_code, status_exit_code)
+from .figures import add_arguments as add_figure_arguments
+from .figures import from_args as figures_from_args
 from .phases import pause_point
 from .resultdir import check_replaceable, describe_oserror, locked
 from .params import Params
 from .simulate import Result
 
 PROG = "tripfinger"
-PLUGINS = ("tripfinger.sweep", "tripfinger.spin")
-DEFAULT_OUT = {3: Path("results") / "table1", 2: Path("results") / "two_finger"}
+PLUGINS = ("tripfinger.sweep", "tripfinger.spin", "tripfinger.derive_command",
+           "tripfinger.stability", "tripfinger.tune")
+DEFAULT_OUT = {"three_finger": Path("results") / "table1",
+               "two_finger": Path("results") / "two_finger"}  # else results/<model name>
 
 
 class _Parser(argparse.ArgumentParser):
@@ -56,9 +60,9 @@ def parse_set(items: list[str]) -> dict[str, Any]:
 
 
 def build_params(config: str | None, sets: list[str], t_end: float | None,
-                 fingers: int | None) -> Params:
-    """Params from Table I < the config file < --set < --t-end / --fingers. A value so large
-    that a derived quantity overflows is bad input (named), not a traceback or inf."""
+                 fingers: int | None, model: str | None = None) -> Params:
+    """Params from Table I < the config file < --set < --t-end / --fingers / --model. A value
+    so large that a derived quantity overflows is bad input (named), not a traceback or inf."""
     import numpy as np
 
     from .params import flatten, from_dict, load_toml
@@ -68,6 +72,8 @@ def build_params(config: str | None, sets: list[str], t_end: float | None,
         overrides["t_end"] = t_end
     if fingers is not None:
         overrides["fingers"] = fingers
+    if model is not None:
+        overrides["model.name"] = model
     try:
         with np.errstate(over="raise", invalid="raise"):
             return from_dict(data, overrides)
@@ -148,10 +154,13 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from .simulate import check_sample_count, simulate
     from .state import initial_state
 
-    params = build_params(args.config, args.set or [], args.t_end, args.fingers)
+    figures = figures_from_args(args)  # a bad --dpi is refused before the run
+    params = build_params(args.config, args.set or [], args.t_end, args.fingers, args.model)
     check_sample_count(params.t_end, params.integrator.dt_out)
-    initial_state(load_model(params.model_name), params)  # InitialStateError before any file
-    out = Path(args.out) if args.out else DEFAULT_OUT[params.fingers]
+    model = load_model(params.model_name)
+    initial_state(model, params)  # InitialStateError before any file
+    out = Path(args.out) if args.out else DEFAULT_OUT.get(model.name,
+                                                          Path("results") / model.name)
     check_output(out, args.overwrite)
     with locked(out):  # a second writer to the same --out is refused at once
         check_output(out, args.overwrite)
@@ -160,8 +169,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             res = simulate(params, progress=bar)
         finally:
             bar.close()
+        # the folder is replaced as a whole: no older animation survives beside the new run
         files = results.write(res, out, command=results.command_line([PROG, *args.argv]),
-                              overwrite=args.overwrite)
+                              overwrite=args.overwrite, figures=figures)
     if not args.quiet:
         print(human_summary(res, out, files))
     code = status_exit_code(res.status)
@@ -184,7 +194,7 @@ def cmd_animate(args: argparse.Namespace) -> int:
     folder = Path(args.dir)
     if not folder.is_dir():
         raise ConfigError(f"{str(folder)!r}: no such result folder")
-    out = animate(folder, fps=args.fps, every=args.every)
+    out = animate(folder, fps=args.fps, every=args.every, figures=figures_from_args(args))
     if out["mp4_error"]:
         print(f"{PROG}: warning: no MP4 ({out['mp4_error']}); the GIF is written",
               file=sys.stderr)
@@ -235,7 +245,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Run the closed loop — controller (34), adaptive law (33) — from Table I, "
         "updated by a TOML file and --set KEY=VALUE (dotted keys as in the TOML: object.m, "
         "index.C, control.f_d, integrator.rtol, t_end, fingers). Writes trajectory.h5, "
-        "summary.json and the PNG plots (Figs. 6, 7, energy, contact forces) into --out.")
+        "summary.json and the plots (Figs. 6, 7, energy, contact forces) into --out.")
     s.add_argument("--config", metavar="FILE", help="a TOML file overriding any subset of "
                    "Table I")
     s.add_argument("--set", metavar="KEY=VALUE", action="append",
@@ -243,10 +253,15 @@ def build_parser() -> argparse.ArgumentParser:
                    "true); repeatable")
     s.add_argument("--t-end", type=float, metavar="S", help="simulated time [s] (default 5)")
     s.add_argument("--fingers", type=int, choices=(2, 3),
-                   help="3: Table I's triple-finger hand; 2: middle and thumb only")
+                   help="3: Table I's triple-finger hand; 2: middle and thumb only (aliases of "
+                   "--model three_finger / two_finger)")
+    s.add_argument("--model", metavar="NAME|DIR", help="the model: three_finger (default), "
+                   "two_finger, or a folder written by `tripfinger derive` (config key "
+                   "model.name)")
     s.add_argument("--out", metavar="DIR", help="result folder (default results/table1, or "
                    "results/two_finger with --fingers 2)")
     s.add_argument("--overwrite", action="store_true", help="replace an existing result folder")
+    add_figure_arguments(s)
     s.set_defaults(func=cmd_simulate)
 
     a = sub.add_parser(
@@ -258,6 +273,7 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--fps", type=float, default=20.0, help="frames per second (default 20)")
     a.add_argument("--every", type=_positive_int, metavar="K",
                    help="draw every K-th sample (default: at most 100 frames)")
+    add_figure_arguments(a)
     a.set_defaults(func=cmd_animate)
 
     for name in PLUGINS:

@@ -66,6 +66,12 @@ class CacheError(EnvironmentFailure):
     """The compile cache folder is unusable or not trusted (names the cache and the fix)."""
 
 
+class CallerError(TripfingerError, RuntimeError):
+    """Tripfinger called its compiled code wrongly (a bug, e.g. an output buffer too small)."""
+
+    exit_code = EXIT_ENVIRONMENT
+
+
 class RunFailed(TripfingerError):
     """The run ran and ended with a status other than success; its results are written (exit 1)."""
 

@@ -11,9 +11,9 @@ temporary files of `atomic_write` inside OUT. `add_files` writes more files into
 figures, a stability report), each atomically, under the same lock.
 
 `--overwrite` replaces only what tripfinger wrote (`check_replaceable`): a folder whose
-marker file (summary.json with `format: tripfinger-result/N`, or sweep.json with
-`format: tripfinger-sweep/N`, any version N) lists every entry in it, or a folder of known
-names only.
+marker file (summary.json with `format: tripfinger-result/N`, sweep.json with
+`format: tripfinger-sweep/N`, or tune.json with `format: tripfinger-tune/N`, any version N)
+lists every entry in it, or a folder of known names only.
 """
 from __future__ import annotations
 
@@ -31,17 +31,22 @@ from pathlib import Path
 from typing import Any
 
 from .errors import ConfigError, EnvironmentFailure, Interrupted
+from .figures import FORMATS, all_names
 from .phases import pause_point
 
-RESULT_FORMAT = "tripfinger-result/1"
+RESULT_FORMAT = "tripfinger-result/2"  # results.FORMAT; `marker` accepts any version
 SWEEP_FORMAT = "tripfinger-sweep/1"
-MARKERS = {"summary.json": RESULT_FORMAT, "sweep.json": SWEEP_FORMAT}
-# Names each kind of folder held before the marker listed its files (older tripfinger).
+TUNE_FORMAT = "tripfinger-tune/1"
+MARKERS = {"summary.json": RESULT_FORMAT, "sweep.json": SWEEP_FORMAT, "tune.json": TUNE_FORMAT}
+# Names each kind of folder held before the marker listed its files (older tripfinger),
+# figures in any of their formats (--fig-format).
 KNOWN = {
-    RESULT_FORMAT: {"trajectory.h5", "summary.json", "fig6_delta_D.png", "fig7_velocity.png",
-                    "energy.png", "contact_forces.png", "fig5_animation.gif",
-                    "fig5_animation.mp4", "fig5_poses.png"},
-    SWEEP_FORMAT: {"sweep.json", "parts", "runs.parquet", "summary.json", "map.png"},
+    RESULT_FORMAT: {"trajectory.h5", "summary.json", "fig5_animation.gif", "fig5_animation.mp4",
+                    "stability.json"}
+                   | {n for stem in ("fig6_delta_D", "fig7_velocity", "energy", "contact_forces",
+                                     "fig5_poses", "eigenvalues") for n in all_names(stem)},
+    SWEEP_FORMAT: {"sweep.json", "parts", "runs.parquet", "summary.json", *all_names("map")},
+    TUNE_FORMAT: {"tune.json", "tuned.toml", *all_names("tune")},
 }
 _TEMP = re.compile(r"^\..+\.[a-z0-9_]{8}\.tmp$")   # atomic_write's temporaries
 _held: dict[Path, list[Any]] = {}                   # lock path -> [file, depth] (re-entrant)
@@ -170,7 +175,7 @@ def foreign_entries(folder: Path, known: Iterable[str] = ()) -> list[str]:
         fmt, data = m
         owned |= KNOWN[fmt] | {str(n) for n in data.get("files", []) if isinstance(n, str)}
         if fmt == SWEEP_FORMAT:
-            owned |= {p.name for p in folder.glob("map-*.png")}
+            owned |= {p.name for f in FORMATS for p in folder.glob(f"map-*.{f}")}
     return sorted(p.name for p in folder.iterdir() if p.name not in owned)
 
 

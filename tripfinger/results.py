@@ -29,11 +29,13 @@ from .certificate import Certificate
 from .errors import ConfigError
 from .phases import pause_point
 from .resultdir import (atomic_write, building, check_replaceable, locked, write_bytes_fully)
-from .simulate import Result
+from .simulate import STATUSES, Result, Status
 
 TRAJECTORY = "trajectory.h5"
 SUMMARY = "summary.json"
-FORMAT = "tripfinger-result/1"
+FORMAT = "tripfinger-result/2"
+# Formats `load` reads: 1 (before hand files: `fingers` in params, no model.name) reads as 2.
+READABLE_FORMATS = (FORMAT, "tripfinger-result/1")
 # Lossless; level 1 is ~25 % smaller than raw for ~0.1 s on a Table I run.
 _COMPRESSION = {"compression": "gzip", "compression_opts": 1, "shuffle": True}
 
@@ -132,9 +134,10 @@ def summary(res: Result, command: str | None = None) -> dict:
     """summary.json's content for a Result."""
     return {
         "format": FORMAT,
-        "status": str(getattr(res.status, "value", res.status)),
+        "status": str(res.status),
         "message": res.message,
         "model": res.model_name,
+        "model_source": res.params.model,
         "fingers": res.params.fingers,
         "t_end": res.params.t_end,
         "t_reached": float(res.t[-1]) if len(res.t) else 0.0,
@@ -171,7 +174,7 @@ def trajectory_bytes(res: Result, command: str | None = None) -> bytes:
         "manifest_hash": res.manifest_hash,
         "model": res.model_name,
         "command": command if command is not None else command_line(),
-        "status": str(getattr(res.status, "value", res.status)),
+        "status": str(res.status),
         "message": res.message,
         "event": json.dumps(_jsonable(res.event)),
         "certificate": json.dumps(_jsonable(res.certificate.to_dict())),
@@ -202,14 +205,15 @@ def write_trajectory(res: Result, path: str | Path, command: str | None = None) 
 
 
 def write_files(res: Result, folder: Path, command: str | None = None,
-                plots: bool = True) -> list[str]:
-    """The files of a result into an existing (staged) folder; returns their names.
-    summary.json, the folder's marker listing every file, comes last."""
+                plots: bool = True, figures: Any = None) -> list[str]:
+    """The files of a result into an existing (staged) folder; returns their names. The
+    figures of `plots.write_all` in `figures`' format (a figures.FigureOutput, default PNG at
+    150 dpi). summary.json, the folder's marker listing every file, comes last."""
     names = [write_trajectory(res, folder / TRAJECTORY, command).name]
     pause_point("write.staged")
     if plots and len(res.t):
         from . import plots as tf_plots
-        names += [p.name for p in tf_plots.write_all(res, folder)]
+        names += [p.name for p in tf_plots.write_all(res, folder, figures)]
     names.append(SUMMARY)
     summ = summary(res, command)
     summ["files"] = names
@@ -219,15 +223,15 @@ def write_files(res: Result, folder: Path, command: str | None = None,
 
 
 def write(res: Result, folder: str | Path, command: str | None = None, plots: bool = True,
-          overwrite: bool = False) -> list[Path]:
+          overwrite: bool = False, figures: Any = None) -> list[Path]:
     """Write a run's result folder as one unit: under the folder's lock, built in a sibling
     and renamed into place (see `resultdir`). An existing folder is replaced only with
-    `overwrite` and only if tripfinger wrote it. Returns the paths written."""
+    `overwrite` and only if tripfinger wrote it; `figures` as in `write_files`. Returns the paths written."""
     folder = Path(folder)
     with locked(folder):
         check_replaceable(folder, overwrite)
         with building(folder) as staged:
-            names = write_files(res, staged, command, plots)
+            names = write_files(res, staged, command, plots, figures)
     return [folder / n for n in names]
 
 
@@ -316,8 +320,9 @@ def _read_h5(path: Path) -> tuple[dict, np.ndarray, dict[str, np.ndarray], dict]
     with h5:
         attrs = {k: (v.decode("utf-8", "replace") if isinstance(v, bytes) else v)
                  for k, v in h5.attrs.items()}
-        if attrs.get("format") != FORMAT:
-            raise _Bad(f"not written by tripfinger (no attribute format = {FORMAT!r})")
+        if attrs.get("format") not in READABLE_FORMATS:
+            raise _Bad(f"result format {attrs.get('format')!r}; this tripfinger reads "
+                       f"{', '.join(READABLE_FORMATS)}")
         if "t" not in h5 or not isinstance(h5["t"], h5py.Dataset) or h5["t"].ndim != 1:
             raise _Bad("no 1-D dataset 't'")
         n = h5["t"].shape[0]
@@ -359,7 +364,6 @@ def load(folder: str | Path) -> Result:
     Every file is checked: a malformed one is a ConfigError naming it and the problem."""
     from dataclasses import replace
 
-    from .model import MODELS
     from .model import load as load_model
     from .params import from_dict
     folder = Path(folder)
@@ -369,20 +373,24 @@ def load(folder: str | Path) -> Result:
     try:
         attrs, t, arrays, meta = _read_h5(path)
         name = _str_attr(attrs, "model")
-        if name not in MODELS:
-            raise _Bad(f"model {name!r} is not one of {', '.join(MODELS)}")
-        model = load_model(name)
-        x = _matrix(model, "state", len(t), arrays, meta)
-        y = _matrix(model, "output", len(t), arrays, meta)
         try:
             params = from_dict(_json_attr(attrs, "params", (dict,)))
         except ConfigError as exc:
             raise _Bad(f"attribute 'params': {exc}") from None
         params = replace(params, notes=tuple(str(n) for n in _json_attr(attrs, "notes", (list,))))
-        if params.model_name != name:
-            raise _Bad(f"params are for {params.model_name}, the datasets for {name}")
+        try:  # a shipped model's name, or the folder of a derived model (params.model)
+            model = load_model(params.model)
+        except ConfigError as exc:
+            raise _Bad(f"model {params.model!r}: {exc}") from None
+        if model.name != name:
+            raise _Bad(f"params are for the model {model.name!r}, the datasets for {name!r}")
+        x = _matrix(model, "state", len(t), arrays, meta)
+        y = _matrix(model, "output", len(t), arrays, meta)
+        status = _str_attr(attrs, "status")
+        if status not in STATUSES:
+            raise _Bad(f"status {status!r} is not one of {', '.join(STATUSES)}")
         res = Result(model_name=name, params=params, t=t, x=x, y=y,
-                     status=_str_attr(attrs, "status"), message=_str_attr(attrs, "message"),
+                     status=Status(status), message=_str_attr(attrs, "message"),
                      certificate=certificate_from_dict(_json_attr(attrs, "certificate",
                                                                   (dict,))),
                      wall_time=float(attrs.get("wall_time_s", math.nan)),
@@ -395,8 +403,8 @@ def load(folder: str | Path) -> Result:
         raise ConfigError(f"{str(path)!r}: {exc}") from None
     if (folder / SUMMARY).is_file():
         summ = read_json(folder / SUMMARY)
-        if not isinstance(summ, dict) or summ.get("format") != FORMAT:
+        if not isinstance(summ, dict) or summ.get("format") not in READABLE_FORMATS:
             raise ConfigError(f"{str(folder / SUMMARY)!r}: not a tripfinger summary (no "
-                              f"\"format\": {FORMAT!r})")
+                              f"\"format\" of {', '.join(READABLE_FORMATS)})")
         res.summary = summ
     return res

@@ -1,7 +1,7 @@
 """`tripfinger sweep`: maps of the stable region of blind grasping, run on Dask (issue 7).
 
 A sweep file (TOML) names a base configuration (Table I by default) and the axes to vary;
-every combination is one closed-loop run, classified by how it ends (DESIGN.md §9):
+every combination is one closed-loop run, classified by how it ends (docs/model.md §9):
 
     converged     |v| fell below `threshold` (1e-3) and stayed below until t_end (10 s);
                   its settling time is the first sample after which it stays below
@@ -41,12 +41,13 @@ import numpy as np
 
 from .errors import (ConfigError, EnvironmentFailure, InitialStateError, Interrupted,
                      RunFailed, UnreachableGraspError)
+from .params import DEFAULT_MODEL, schema
 
 # ---------------------------------------------------------------------------------------------
 # Defaults and names
 
 T_END = 10.0           # s: Table I itself settles below 1e-3 only after ~5.6 s
-THRESHOLD = 1e-3       # |v| threshold of "settled" (DESIGN.md §9)
+THRESHOLD = 1e-3       # |v| threshold of "settled" (docs/model.md §9)
 MAX_RUNS = 1000
 HARD_MAX_RUNS = 200_000  # max_runs may be raised up to this (the points are held in memory)
 STEPS_PER_SECOND = 40_000  # integrator.max_steps per simulated second (Table I needs ~4000)
@@ -74,7 +75,8 @@ COLOURS = {"converged": "#2ca02c", "not_settled": "#e6c229", "contact_lost": "#d
            "integrator_failed": "#8c564b", "certificate_failed": "#e377c2",
            "interrupted": "#7f7f7f", "invalid_initial": "#c7c7c7", "unreachable": "#6f6f6f",
            "invalid_config": "#17becf", "error": "#1f77b4"}
-FINGERS = ("index", "middle", "thumb")
+# The paper's hand's fingers (its manifest): the order of grasp.delta_r and result columns.
+FINGERS = schema(DEFAULT_MODEL).fingers
 _KEY = re.compile(r"^([A-Za-z_][A-Za-z0-9_.]*)((?:\[\d+\])*)$")
 
 
@@ -459,10 +461,11 @@ class _Bases:
                 g = {"x": cg["x"].tolist(), "R": cg["R"].tolist(),
                      **{f: cg[f].tolist() for f in FINGERS if f in cg}}
                 dr = cg["delta_r"]
-            if "index" not in dr:
+            missing = [f for f in FINGERS if f not in dr]
+            if missing:  # a two-finger run: the paper's other fingers from the three-finger base
                 g3 = self.grasp(3)
-                dr = {"index": g3["grasp.delta_r"][0], **dr}
-                g["index"] = g3["grasp.index"]
+                dr = {**{f: g3["grasp.delta_r"][FINGERS.index(f)] for f in missing}, **dr}
+                g.update({f: g3[f"grasp.{f}"] for f in missing})
             g["delta_r"] = [float(dr[f]) for f in FINGERS]
             g["rotvec"] = Rotation.from_matrix(np.array(g["R"])).as_rotvec().tolist()
             self._grasp[fingers] = {f"grasp.{k}": v for k, v in g.items()}
@@ -853,11 +856,12 @@ def _client(scheduler: str | None, workers: int | None) -> tuple[Any, Any]:
 def run(sw: Sweep, out: str | Path, *, client: Any = None, scheduler: str | None = None,
         workers: int | None = None, resume: bool = False, overwrite: bool = False,
         progress: bool = True, maps: bool = True,
-        on_part: Callable[[Any, Path], None] | None = None) -> Outcome:
+        on_part: Callable[[Any, Path], None] | None = None, figures: Any = None) -> Outcome:
     """Run the sweep on Dask (a LocalCluster of `workers` processes, an existing `client`, or
     the cluster at `scheduler`), streaming each finished batch to OUT/parts; then assemble
     OUT/runs.parquet, OUT/summary.json and the maps. `on_part(client, path)` is called after
-    each part is written (tests use it to kill a worker).
+    each part is written (tests use it to kill a worker). `figures` (a figures.FigureOutput):
+    the maps' format and resolution.
 
     Under OUT's lock (`resultdir.locked`). A new sweep, or a resumed one, writes its parts
     into OUT itself (the parts folder is the resumable unit); --overwrite builds the new
@@ -871,11 +875,11 @@ def run(sw: Sweep, out: str | Path, *, client: Any = None, scheduler: str | None
         replacing = overwrite and not resume and out.is_dir() and any(out.iterdir())
         if not replacing:
             return _run_in(sw, out, out, client, scheduler, workers, resume, progress, maps,
-                           on_part, done_before)
+                           on_part, done_before, figures)
         try:
             with building(out) as staged:
                 res = _run_in(sw, staged, out, client, scheduler, workers, False, progress,
-                              maps, on_part, 0)
+                              maps, on_part, 0, figures)
         except Interrupted as exc:
             raise Interrupted(f"sweep interrupted; the old sweep in {out}/ is unchanged, the "
                               "new one is discarded (run it again with --overwrite)") from exc
@@ -886,7 +890,8 @@ def run(sw: Sweep, out: str | Path, *, client: Any = None, scheduler: str | None
 
 def _run_in(sw: Sweep, work: Path, out: Path, client: Any, scheduler: str | None,
             workers: int | None, resume: bool, progress: bool, maps: bool,
-            on_part: Callable[[Any, Path], None] | None, done_before: int) -> Outcome:
+            on_part: Callable[[Any, Path], None] | None, done_before: int,
+            figures: Any) -> Outcome:
     """The sweep written into `work` (OUT itself, or its stage); `out` names it for users."""
     from tqdm import tqdm
     from distributed import as_completed
@@ -948,7 +953,7 @@ def _run_in(sw: Sweep, work: Path, out: Path, client: Any, scheduler: str | None
     wall = time.perf_counter() - t0
     table = assemble(work, sw)
     files = [atomic_write_bytes_parquet(work / TABLE, table)]
-    map_files = write_maps(table, sw, work) if maps else []
+    map_files = write_maps(table, sw, work, figures=figures) if maps else []
     summ = summarise(table, sw)
     summ.update({"wall_time_s": round(wall, 2), "resumed_runs": done_before,
                  "maps": [p.name for p in map_files],
@@ -1070,13 +1075,15 @@ def _edges(v: np.ndarray) -> np.ndarray:
     return np.concatenate([[2 * v[0] - mid[0]], mid, [2 * v[-1] - mid[-1]]])
 
 
-def write_maps(df: Any, sw: Sweep, out: Path, max_slices: int = 8) -> list[Path]:
-    """PNG maps: for each slice (the other axes fixed), class and settling time over the two
-    map axes, one column per finger count."""
+def write_maps(df: Any, sw: Sweep, out: Path, max_slices: int = 8,
+               figures: Any = None) -> list[Path]:
+    """Maps (PNG at 150 dpi, or as `figures` says): for each slice (the other axes fixed),
+    class and settling time over the two map axes, one column per finger count."""
+    from .figures import FigureOutput
+    figures = figures or FigureOutput()
     from matplotlib.colors import ListedColormap
     from matplotlib.figure import Figure
     from matplotlib.patches import Patch
-    from .results import atomic_write
     mx, my = _map_axes(sw, df)
     if mx is None:
         return []
@@ -1133,9 +1140,8 @@ def write_maps(df: Any, sw: Sweep, out: Path, max_slices: int = 8) -> list[Path]
             if (grid and others) else ("projection of all samples" if others else "")
         fig.suptitle(f"sweep {sw.name}: |v| < {sw.threshold:g} by t_end = {sw.t_end:g} s"
                      + (f" ({desc})" if desc else ""), fontsize=10)
-        name = "map.png" if len(slices) == 1 else f"map-{k + 1:02d}.png"
-        files.append(atomic_write(out / name, lambda tmp: fig.savefig(tmp, dpi=110,
-                                                                      format="png")))
+        name = figures.name("map" if len(slices) == 1 else f"map-{k + 1:02d}")
+        files.append(figures.save(fig, out / name))
     return files
 
 
@@ -1143,6 +1149,8 @@ def write_maps(df: Any, sw: Sweep, out: Path, max_slices: int = 8) -> list[Path]
 # Command line
 
 def cmd_sweep(args: argparse.Namespace) -> int:
+    from .figures import from_args
+    figures = from_args(args)  # a bad --dpi is refused before any run
     try:
         with np.errstate(over="raise"):
             sw = load_sweep(args.config)
@@ -1154,7 +1162,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         check_scheduler(args.scheduler)
     quiet = getattr(args, "quiet", False)
     res = run(sw, out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
-              overwrite=args.overwrite, progress=not quiet and sys.stderr.isatty())
+              overwrite=args.overwrite, progress=not quiet and sys.stderr.isatty(), figures=figures)
     if not quiet:
         print(summary_text(res.summary, out))
     errors = int((res.table["class"] == "error").sum())
@@ -1170,7 +1178,7 @@ def register(subparsers: Any) -> None:
         "sweep", help="map the stable region: many runs on Dask, classified",
         description="Run every combination of a sweep file's axes (a grid or a Latin "
         "hypercube) on Dask, classify each run (converged with its settling time, not "
-        "settled, contact lost, ...), and write runs.parquet, summary.json and PNG maps. "
+        "settled, contact lost, ...), and write runs.parquet, summary.json and maps. "
         "See docs/README-sweep.md for the sweep-file format.")
     p.add_argument("--config", required=True, metavar="SWEEP.toml", help="the sweep file")
     p.add_argument("--out", metavar="DIR", help="output folder (default results/sweep-NAME)")
@@ -1178,11 +1186,13 @@ def register(subparsers: Any) -> None:
                    help="an existing Dask scheduler, e.g. tcp://host:8786 (default: a "
                    "LocalCluster over the local cores)")
     from .cli import _positive_int
+    from .figures import add_arguments
     p.add_argument("--workers", type=_positive_int, metavar="N",
                    help="LocalCluster worker processes (default: the number of cores)")
     p.add_argument("--resume", action="store_true",
                    help="continue an interrupted sweep in --out (finished runs are kept)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing --out")
+    add_arguments(p)
     # SUPPRESS: as tripfinger.cli's common options, given before or after the command
     p.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS,
                    help="no progress bar, no summary")
