@@ -23,6 +23,10 @@ PATH = re.compile(rf"(?<![\w./-]){TOP}/[\w./-]*\.\w+(?:::\w+)?(?![\w*{{<])")
 MD_NAME = re.compile(r"(?<![\w./-])[\w-]+\.md\b(?![\w*])")
 MODEL_SECTIONS = re.compile(r"model\.md((?:\s*(?:§\d+|[,–-]|and))+)")
 BARE_SECTION = re.compile(r"§(\d+)")
+# The installed package's folders that are repository folders under another name
+# (pyproject.toml's package-dir): a path in the wheel names the repository file.
+PACKAGE_DIRS = {"tripfinger/_derive/": "derive/", "tripfinger/_generated/": "generated/",
+                "tripfinger/hands/": "hands/"}
 
 
 def tracked_files() -> list[str]:
@@ -64,6 +68,9 @@ def problems(name: str, text: str, files: set[str], basenames: set[str], section
             out.append(f"{how} {target}, which does not exist")
 
     def exists(target: str) -> bool:
+        for installed, repo in PACKAGE_DIRS.items():
+            if target.startswith(installed):
+                target = repo + target[len(installed):]
         return (ROOT / target).exists() or (here / target).exists()
 
     for m in NOTE_CITATION.finditer(text):

@@ -3,22 +3,23 @@ user's hand (SymPy → CasADi → C), which `tripfinger simulate --model DIR` th
 
 The derivation (derive/, shipped in the wheel as tripfinger._derive) is imported only here, and
 only when the command runs: the runtime never needs SymPy. Without SymPy the command says how
-to install it and exits 3 (an environment failure).
+to install it and exits 3 (an environment failure). The model folder is written as a unit
+(`resultdir`: under a lock, built beside --out, renamed into place).
 """
 from __future__ import annotations
 
 import argparse
 import importlib
-import shutil
 import sys
 import time
 from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-from .errors import ConfigError
+from .errors import ConfigError, EnvironmentFailure
+from .resultdir import building, locked
+from .results import check_writable
 
-EXIT_ENVIRONMENT = 3
 INSTALL_HINT = "pip install 'tripfinger[derive]' (or: pip install sympy==1.14.0)"
 
 
@@ -32,13 +33,26 @@ def derive_package() -> ModuleType:
     return importlib.import_module("derive")
 
 
+def check_out(out: Path, overwrite: bool) -> None:
+    """Refuse --out before anything is written: a file, an existing non-empty folder without
+    --overwrite, or (with it) a folder that is not a model folder."""
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out {str(out)!r}: is a file, not a folder")
+    if out.is_dir() and any(out.iterdir()):
+        if not overwrite:
+            raise ConfigError(f"--out {str(out)!r} exists and is not empty; pass --overwrite to "
+                              "replace it")
+        if not (out / "manifest.json").is_file():
+            raise ConfigError(f"--out {str(out)!r} is not a model folder; refusing to replace it")
+    check_writable(out)
+
+
 def cmd_derive(args: argparse.Namespace) -> int:
     try:
         importlib.import_module("sympy")
     except ModuleNotFoundError:
-        print(f"tripfinger: error: `tripfinger derive` needs SymPy, which is not installed: "
-              f"{INSTALL_HINT}", file=sys.stderr)
-        return EXIT_ENVIRONMENT
+        raise EnvironmentFailure("`tripfinger derive` needs SymPy, which is not installed: "
+                                 f"{INSTALL_HINT}") from None
     pkg = derive_package()
     hand_mod = importlib.import_module(f"{pkg.__name__}.hand")
     codegen = importlib.import_module(f"{pkg.__name__}.codegen")
@@ -47,19 +61,16 @@ def cmd_derive(args: argparse.Namespace) -> int:
     except hand_mod.HandError as exc:
         raise ConfigError(str(exc)) from None
     out = Path(args.out)
-    if out.exists() and any(out.iterdir()):
-        if not args.overwrite:
-            raise ConfigError(f"--out {str(out)!r} exists and is not empty; pass --overwrite to "
-                              "replace it")
-        if not (out / "manifest.json").is_file():
-            raise ConfigError(f"--out {str(out)!r} is not a model folder; refusing to replace it")
-        shutil.rmtree(out)
+    check_out(out, args.overwrite)  # before the lock: nothing written on bad input
     sys.setrecursionlimit(max(sys.getrecursionlimit(), 100000))
     t0 = time.perf_counter()
-    try:
-        codegen.generate(hand, out)
-    except hand_mod.HandError as exc:
-        raise ConfigError(str(exc)) from None
+    with locked(out):  # built beside --out and renamed into place when complete
+        check_out(out, args.overwrite)
+        with building(out) as staged:
+            try:
+                codegen.generate(hand, staged)
+            except hand_mod.HandError as exc:
+                raise ConfigError(str(exc)) from None
     if not args.quiet:
         print(f"derived {hand.name} ({len(hand.fingers)} fingers, controller {hand.controller}) "
               f"in {time.perf_counter() - t0:.1f} s -> {out}/; run it with "

@@ -17,20 +17,23 @@ from typing import Any
 
 import numpy as np
 import scipy.linalg as sl
+from matplotlib.figure import Figure
 
 from . import equilibrium as eqm
 from . import results
 from .errors import ConfigError
 from .jacobians import Derivatives, derivatives
 from .linearize import EPS, Modes, Tangent, block_shares, modes, tangent, zero_tolerance
-from .model import Model, load
+from .model import Model
 from .params import pack
-from .figures import FigureOutput
+from .figures import FigureOutput, add_arguments, from_args
 from .plots import _figure
+from .resultdir import add_files, write_bytes_fully
 from .state import R_from_quat
 
 STABILITY_JSON = "stability.json"
-EIGENVALUES_PNG = "eigenvalues.png"
+EIGENVALUES_STEM = "eigenvalues"
+EIGENVALUES_PNG = EIGENVALUES_STEM + ".png"   # the default format
 VELOCITY_SHARE = 0.1   # a mode "is seen in |v|" when it carries ≥ 10 % of the sample's velocity
 
 
@@ -237,8 +240,8 @@ def sample_index(t: np.ndarray, time: float | None) -> int:
     return int(np.argmin(np.abs(t - time)))
 
 
-def plot(data: dict[str, Any], path: Path) -> Path:
-    """eigenvalues.png: the complex plane on symmetric-log axes."""
+def figure(data: dict[str, Any]) -> Figure:
+    """The eigenvalues figure: the complex plane on symmetric-log axes."""
     lam = np.array(data["eigenvalues"])
     fig = _figure(6.5, 5.0)
     ax = fig.add_subplot(111)
@@ -259,13 +262,26 @@ def plot(data: dict[str, Any], path: Path) -> Path:
     ax.set_ylabel("Im λ [1/s]")
     ax.set_title(f"{data['model']} at t = {data['time']:.4g} s")
     ax.legend(fontsize=8, loc="upper right")
-    return FigureOutput().save(fig, path)
+    return fig
 
 
-def add_to_folder(folder: Path, data: dict[str, Any]) -> list[Path]:
-    """Add stability.json and eigenvalues.png to a result folder (each atomically)."""
-    return [results.atomic_write_text(folder / STABILITY_JSON, results.dumps(data)),
-            plot(data, folder / EIGENVALUES_PNG)]
+def plot(data: dict[str, Any], path: Path, figures: FigureOutput | None = None) -> Path:
+    """The eigenvalues figure written to `path` (atomically, in `figures`' format)."""
+    return (figures or FigureOutput()).save(figure(data), path)
+
+
+def add_to_folder(folder: Path, data: dict[str, Any],
+                  figures: FigureOutput | None = None) -> list[Path]:
+    """Add stability.json and the eigenvalues figure (in `figures`' format) to an existing
+    result folder: under its lock, each file atomically, both listed in its summary.json
+    (`resultdir.add_files`)."""
+    figures = figures or FigureOutput()
+    fig = figure(data)
+    text = results.dumps(data).encode()
+    return add_files(folder, {
+        STABILITY_JSON: lambda tmp: write_bytes_fully(tmp, text),
+        figures.name(EIGENVALUES_STEM): lambda tmp: fig.savefig(tmp, format=figures.format,
+                                                                dpi=figures.dpi)})
 
 
 ENERGY_TERMS = ("K", "P", "V_g", "phi", "V_N", "dissipation")
@@ -293,12 +309,14 @@ def creep_trend(res: Any, k: int, window: float = TREND_WINDOW) -> dict[str, Any
     return out
 
 
-def stability(folder: str | Path, time: float | None = None, write: bool = True) -> dict[str, Any]:
-    """Analyse a result folder at its last sample (or the one nearest `time`)."""
+def stability(folder: str | Path, time: float | None = None, write: bool = True,
+              figures: FigureOutput | None = None) -> dict[str, Any]:
+    """Analyse a result folder at its last sample (or the one nearest `time`); with `write`,
+    add stability.json and the eigenvalues figure (in `figures`' format) to it."""
     folder = Path(folder)
     res = results.load(folder)
     k = sample_index(res.t, time)
-    model = load(res.model_name)
+    model = res.model   # the model the folder was run with (a name or a derived model's folder)
     if res.x.shape[1] != model.nx:
         raise ConfigError(f"{str(folder)!r}: its state has {res.x.shape[1]} entries, the "
                           f"{model.name} model {model.nx}; re-run the simulation")
@@ -309,7 +327,7 @@ def stability(folder: str | Path, time: float | None = None, write: bool = True)
     data.update(analyse(model, res.x[k], p))
     data["creep"]["trend"] = creep_trend(res, k)
     if write:
-        add_to_folder(folder, data)
+        add_to_folder(folder, data, figures)
     return data
 
 
@@ -331,11 +349,12 @@ def _cmd_stability(args: argparse.Namespace) -> int:
     folder = Path(args.dir)
     if not folder.is_dir():
         raise ConfigError(f"{str(folder)!r}: no such result folder")
+    figures = from_args(args)  # a bad --dpi is refused before the analysis
     results.check_writable(folder)
-    d = stability(folder, args.time)
+    d = stability(folder, args.time, figures=figures)
     if not args.quiet:
         print("\n".join(summary_lines(d)))
-        print(f"  wrote {folder}/: {STABILITY_JSON} {EIGENVALUES_PNG}")
+        print(f"  wrote {folder}/: {STABILITY_JSON} {figures.name(EIGENVALUES_STEM)}")
     return 0
 
 
@@ -345,11 +364,13 @@ def register(subparsers: Any) -> None:
         "stability", help="eigenvalues, equilibrium and creep at a state of a result folder",
         description="Linearise the closed loop at the last sample of a result folder (or the "
                     "one nearest --time) on the constraint-consistent tangent space; write "
-                    "stability.json and eigenvalues.png into the folder.")
+                    "stability.json and the eigenvalues figure (eigenvalues.png, or as "
+                    "--fig-format says) into the folder.")
     p.add_argument("dir", metavar="DIR", help="a result folder written by `tripfinger simulate`")
     p.add_argument("--time", type=float, metavar="T", help="sample time [s] (default: last)")
     p.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS,
                    help="no summary on stdout")
+    add_arguments(p)
     p.set_defaults(func=_cmd_stability)
 
 

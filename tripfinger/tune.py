@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 import scipy.linalg as sl
+from matplotlib.figure import Figure
 from scipy.optimize import linprog
 
 from . import equilibrium as eqm
@@ -42,15 +43,19 @@ from .jacobians import derivatives
 from .model import Model, load
 from .params import Params, flatten, from_dict, load_toml, pack
 from .linearize import zero_tolerance
-from .figures import FigureOutput
+from .figures import FigureOutput, add_arguments, all_names, from_args
 from .plots import _figure
+from .resultdir import TUNE_FORMAT, building, check_replaceable, locked
 from .simulate import Result, simulate
 from .stability import linearise, slowest_index
 
 SCALES = {"scale.C": "C", "scale.Gamma_N": "Gamma_N"}
 THRESHOLD = 1e-3      # |v| of "settled" [SI]
 T0 = 2.0              # s: the start of the slowest mode's tail on Table I (docs/README-stability.md)
-TUNE_FILES = ("tune.json", "tuned.toml", "tune.png")
+TUNE_JSON = "tune.json"   # the folder's marker (format TUNE_FORMAT, its files listed), last
+TUNE_STEM = "tune"        # the figure: tune.png, or as --fig-format says
+TUNE_FILES = (TUNE_JSON, "tuned.toml", TUNE_STEM + ".png")   # with the default PNG figure
+KNOWN_FILES = (TUNE_JSON, "tuned.toml", *all_names(TUNE_STEM))   # folders before the marker
 
 
 # ---------------------------------------------------------------- the tuned parameters
@@ -344,7 +349,8 @@ def toml_text(params: Params, theta: dict[str, float]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def plot(tn: Tuning, path: Path) -> Path:
+def figure(tn: Tuning) -> Figure:
+    """|v|(t) of the base and tuned runs beside the settling-time model."""
     fig = _figure(7.0, 4.2)
     ax = fig.add_subplot(111)
     s = tn.summary()
@@ -363,14 +369,38 @@ def plot(tn: Tuning, path: Path) -> Path:
     ax.set_title(f"tune {', '.join(tn.names)}: settling {s['measured_factor'] or float('nan'):.3g}x "
                  f"faster (predicted {s['predicted_factor']:.3g}x)")
     ax.legend(fontsize=8)
-    return FigureOutput().save(fig, path)
+    return fig
 
 
-def write(tn: Tuning, out: Path) -> list[Path]:
-    out.mkdir(parents=True, exist_ok=True)
-    return [results.atomic_write_text(out / "tune.json", results.dumps(tn.summary())),
-            results.atomic_write_text(out / "tuned.toml", toml_text(tn.tuned.params, tn.tuned.theta)),
-            plot(tn, out / "tune.png")]
+def plot(tn: Tuning, path: Path, figures: FigureOutput | None = None) -> Path:
+    return (figures or FigureOutput()).save(figure(tn), path)
+
+
+def check_out(out: Path, overwrite: bool) -> None:
+    """Refuse --out before anything runs: a file, an existing folder without --overwrite, or a
+    folder holding anything tripfinger did not write (`resultdir.check_replaceable`)."""
+    check_replaceable(out, overwrite, known=KNOWN_FILES)
+    results.check_writable(out)
+
+
+def write(tn: Tuning, out: Path, figures: FigureOutput | None = None,
+          overwrite: bool = False) -> list[Path]:
+    """tune.json, tuned.toml and the figure as one result folder (`resultdir`): under OUT's
+    lock, built beside it and renamed into place; an existing folder is replaced only with
+    `overwrite` and only if tripfinger wrote it. tune.json, the marker listing the files,
+    comes last."""
+    figures = figures or FigureOutput()
+    out = Path(out)
+    names = [TUNE_JSON, "tuned.toml", figures.name(TUNE_STEM)]
+    with locked(out):
+        check_out(out, overwrite)
+        with building(out) as staged:
+            results.atomic_write_text(staged / names[1],
+                                      toml_text(tn.tuned.params, tn.tuned.theta))
+            plot(tn, staged / names[2], figures)
+            marker = {"format": TUNE_FORMAT, "files": names, **tn.summary()}
+            results.atomic_write_text(staged / TUNE_JSON, results.dumps(marker))
+    return [out / n for n in names]
 
 
 def parse_set(text: str) -> tuple[str, Any]:
@@ -406,14 +436,13 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     base = from_dict(data, sets)
     bounds = dict(parse_param(s) for s in args.param)
     check_names(base, bounds)
+    figures = from_args(args)  # a bad --dpi is refused before the runs
     out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"--out {str(out)!r}: is a file, not a folder")
-    if not args.overwrite and any((out / n).exists() for n in TUNE_FILES):
-        raise ConfigError(f"--out {str(out)!r}: holds tune files; use --overwrite")
-    results.check_writable(out)
-    tn = tune(base, bounds, t_settle=args.t_settle)
-    files = write(tn, out)
+    check_out(out, args.overwrite)  # before the lock: nothing written on bad input
+    with locked(out):  # a second writer to the same --out is refused at once
+        check_out(out, args.overwrite)
+        tn = tune(base, bounds, t_settle=args.t_settle)
+        files = write(tn, out, figures, overwrite=args.overwrite)
     s = tn.summary()
     if not args.quiet:
         print(f"tuned {s['tuned']['theta']}: slowest decay {s['base']['rate']:.4g} -> "
@@ -432,7 +461,8 @@ def register(subparsers: Any) -> None:
         description="Maximise the slowest decay rate of the closed loop over the named "
                     "run-time parameters within bounds, by eigenvalue sensitivities; simulate "
                     "base and tuned and compare the settling time (|v| < 1e-3) with the "
-                    "prediction. Writes tune.json, tuned.toml and tune.png.")
+                    "prediction. Writes tune.json, tuned.toml and tune.png (or as --fig-format "
+                    "says) as one result folder.")
     p.add_argument("--param", action="append", required=True, metavar="NAME=LO:HI",
                    help="a parameter and its bounds, e.g. scale.C=0.25:4, control.f_d=0.5:2; "
                         "repeatable")
@@ -442,7 +472,9 @@ def register(subparsers: Any) -> None:
                    help="simulated time of the base and tuned runs (default 30)")
     p.add_argument("--out", default="results/tune", metavar="DIR",
                    help="output folder (default results/tune)")
-    p.add_argument("--overwrite", action="store_true", help="replace an existing folder")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace an existing folder tripfinger wrote")
     p.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS,
                    help="no summary on stdout")
+    add_arguments(p)
     p.set_defaults(func=_cmd_tune)
