@@ -3,6 +3,7 @@ folder; bad hand files and unknown models are one-line errors with exit code 2."
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import pytest
@@ -73,3 +74,21 @@ def test_other_manifest_format_is_refused(tmp_path, capsys):
     assert cli.main(["simulate", "--model", str(folder), "--out", str(tmp_path / "r")]) == 2
     err = capsys.readouterr().err
     assert "format 1" in err and "re-derive" in err, err
+
+
+def test_derive_out_rules_and_missing_sympy(tmp_path, capsys, monkeypatch):
+    """--overwrite never replaces a folder that is not a model folder; without SymPy the
+    command is one line, exit 3 (an environment failure), nothing written."""
+    hand = str(ROOT / "hands" / "two_finger.toml")
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("mine")
+    assert cli.main(["derive", "--hand", hand, "--out", str(mine), "--overwrite"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "not a model folder" in err, err
+    assert [p.name for p in mine.iterdir()] == ["notes.txt"]
+    monkeypatch.setitem(sys.modules, "sympy", None)   # import sympy raises ModuleNotFoundError
+    assert cli.main(["derive", "--hand", hand, "--out", str(tmp_path / "m")]) == 3
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("tripfinger: error:") and "pip install" in err
+    assert not (tmp_path / "m").exists()

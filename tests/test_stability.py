@@ -134,3 +134,26 @@ def test_two_fingers_rotation_about_the_opposition_axis_is_an_equilibrium_direct
         out[fingers] = st.rotation_about(lin, opposition_axis(m.kinematics(eq.x, p)))
     assert out[2]["static_residual"] < 1e-12 and out[2]["angle_to_manifold"] < 1e-6
     assert out[3]["static_residual"] > 1e-4 and out[3]["angle_to_manifold"] > 0.1
+
+
+def test_stability_files_join_the_result_folder(tmp_path, capsys):
+    """stability.json and the eigenvalues figure (in --fig-format) are added to the folder's
+    own file list, so `simulate --overwrite` may replace the folder afterwards; a folder
+    that is no result is one line, exit 2, nothing written."""
+    out = tmp_path / "r"
+    assert cli.main(["-q", "simulate", "--t-end", "0.2", "--out", str(out)]) == 0
+    assert cli.main(["-q", "stability", str(out), "--fig-format", "svg"]) == 0
+    listed = json.loads((out / "summary.json").read_text())["files"]
+    assert {st.STABILITY_JSON, "eigenvalues.svg"} <= set(listed)
+    assert (out / "eigenvalues.svg").read_text().lstrip().startswith("<?xml")
+    assert not (out / st.EIGENVALUES_PNG).exists()
+    assert cli.main(["-q", "stability", str(out), "--dpi", "0"]) == 2
+    assert cli.main(["-q", "simulate", "--t-end", "0.2", "--out", str(out), "--overwrite"]) == 0
+    assert not (out / "eigenvalues.svg").exists()   # the folder was replaced as a unit
+    capsys.readouterr()
+    other = tmp_path / "other"
+    other.mkdir()
+    assert cli.main(["stability", str(other)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("tripfinger: error:"), err
+    assert list(other.iterdir()) == []

@@ -8,6 +8,8 @@ import pytest
 
 from tripfinger import cli, params
 from tripfinger import tune as tu
+from tripfinger.errors import ConfigError
+from tripfinger.figures import FigureOutput
 
 
 @pytest.fixture(scope="module")
@@ -43,7 +45,19 @@ def test_tuning_improves_a_detuned_grasp(detuned, tmp_path):
     assert s["measured_factor"] == pytest.approx(s["predicted_factor"], rel=0.2)
     files = tu.write(tn, tmp_path)
     assert [p.name for p in files] == list(tu.TUNE_FILES)
-    assert json.loads((tmp_path / "tune.json").read_text())["parameters"] == ["scale.C"]
+    marker = json.loads((tmp_path / "tune.json").read_text())
+    assert marker["parameters"] == ["scale.C"]
+    assert marker["format"] == "tripfinger-tune/1" and marker["files"] == list(tu.TUNE_FILES)
+    # the folder is a result folder: replaced only with overwrite, only if all ours
+    with pytest.raises(ConfigError, match="--overwrite"):
+        tu.write(tn, tmp_path)
+    svg = tu.write(tn, tmp_path, FigureOutput("svg"), overwrite=True)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(p.name for p in svg)
+    assert "tune.svg" in [p.name for p in svg] and not (tmp_path / "tune.png").exists()
+    (tmp_path / "notes.txt").write_text("mine")
+    with pytest.raises(ConfigError, match="notes.txt"):
+        tu.write(tn, tmp_path, overwrite=True)
+    assert (tmp_path / "notes.txt").read_text() == "mine"
     tuned = params.from_dict(params.load_toml(tmp_path / "tuned.toml"))
     np.testing.assert_allclose(np.diag(tuned.hand[0].C),
                                np.diag(detuned.hand[0].C) * s["tuned"]["theta"]["scale.C"])
@@ -53,3 +67,21 @@ def test_tune_bad_input(tmp_path):
     assert cli.main(["tune", "--param", "scale.C", "--out", str(tmp_path)]) == 2
     assert cli.main(["tune", "--param", "scale.C=2:1", "--out", str(tmp_path)]) == 2
     assert cli.main(["tune", "--param", "object.I=0:1", "--out", str(tmp_path)]) == 2
+
+
+def test_tune_out_follows_the_result_folder_rules(tmp_path, capsys):
+    """Refused before any run, one line, exit 2, nothing touched: a file as --out, a folder
+    that exists without --overwrite, and --overwrite over files tripfinger did not write."""
+    (tmp_path / "file").write_text("x")
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "data.csv").write_text("1,2")
+    for out, extra in ((tmp_path / "file", []), (mine, []), (mine, ["--overwrite"])):
+        capsys.readouterr()
+        assert cli.main(["tune", "--param", "scale.C=0.5:2", "--out", str(out), *extra]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and err.startswith("tripfinger: error:"), err
+    assert "data.csv" in err
+    assert (mine / "data.csv").read_text() == "1,2" and len(list(mine.iterdir())) == 1
+    assert cli.main(["tune", "--param", "scale.C=0.5:2", "--out", str(tmp_path / "n"),
+                     "--fig-format", "gif"]) == 2
