@@ -23,10 +23,19 @@ PATH = re.compile(rf"(?<![\w./-]){TOP}/[\w./-]*\.\w+(?:::\w+)?(?![\w*{{<])")
 MD_NAME = re.compile(r"(?<![\w./-])[\w-]+\.md\b(?![\w*])")
 MODEL_SECTIONS = re.compile(r"model\.md((?:\s*(?:§\d+|[,–-]|and))+)")
 BARE_SECTION = re.compile(r"§(\d+)")
-# The installed package's folders that are repository folders under another name
-# (pyproject.toml's package-dir): a path in the wheel names the repository file.
-PACKAGE_DIRS = {"tripfinger/_derive/": "derive/", "tripfinger/_generated/": "generated/",
-                "tripfinger/hands/": "hands/"}
+
+
+# Where the wheel maps source folders into the package (pyproject.toml's package-dir).
+INSTALLED = {"tripfinger/_derive/": "derive/", "tripfinger/_generated/": "generated/",
+             "tripfinger/hands/": "hands/"}
+
+
+def installed_source(path: str) -> str:
+    """A path inside the installed package, as the source checkout names it."""
+    for inside, source in INSTALLED.items():
+        if path.startswith(inside):
+            return source + path[len(inside):]
+    return path
 
 
 def tracked_files() -> list[str]:
@@ -68,10 +77,8 @@ def problems(name: str, text: str, files: set[str], basenames: set[str], section
             out.append(f"{how} {target}, which does not exist")
 
     def exists(target: str) -> bool:
-        for installed, repo in PACKAGE_DIRS.items():
-            if target.startswith(installed):
-                target = repo + target[len(installed):]
-        return (ROOT / target).exists() or (here / target).exists()
+        source = installed_source(target)
+        return (ROOT / source).exists() or (here / source).exists()
 
     for m in NOTE_CITATION.finditer(text):
         out.append(f"cites {m.group(0)!r}, which is not in the repository (cite {MODEL_MD} §N)")

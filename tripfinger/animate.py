@@ -363,6 +363,9 @@ def animate(folder: str | Path, fps: float = 20.0, every: int | None = None,
 
 def _animate(res: Result, folder: Path, fps: float, every: int | None, camera: Camera,
              mp4: bool | None, figures: FigureOutput) -> dict:
+    if res.params.object.D_i is None:
+        raise ConfigError(f"{str(folder)!r}: animate draws the box only; this result's object "
+                          f"is a polyhedron (model {res.params.model!r})")
     if len(res.t) == 0:
         raise ConfigError(f"{str(folder)!r}: the trajectory has no samples to draw")
     idx = frame_indices(len(res.t), every)
