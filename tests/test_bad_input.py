@@ -263,7 +263,7 @@ MORE = [
      _result(_attr("model", "four_finger"))),
     ("animate-model-missing", ["animate", "r"], ["'model'", "missing"],
      _result(_attr("model", None))),
-    ("animate-model-mismatch", ["animate", "r"], ["datasets for two_finger"],
+    ("animate-model-mismatch", ["animate", "r"], ["datasets are for model 'two_finger'"],
      lambda wd, good: _two_finger_with_three_params(wd)),
     ("animate-status-missing", ["animate", "r"], ["'status'", "missing"],
      _result(_attr("status", None))),
@@ -400,7 +400,7 @@ def _two_finger_with_three_params(wd: Path) -> None:
     import h5py
     with h5py.File(wd / "r" / "trajectory.h5", "r+") as h5:
         p = json.loads(h5.attrs["params"])
-        p["fingers"] = 3
+        p["model"]["name"] = "three_finger"
         h5.attrs["params"] = json.dumps(p)
 
 
@@ -532,3 +532,28 @@ def test_interrupted_trajectory_write(tmp_path, monkeypatch, table1_run):
     assert sorted(p.name for p in folder.iterdir()) == ["summary.json", "trajectory.h5"]
     assert results.load(folder).attrs["command"] == "first"
     np.testing.assert_array_equal(results.load(folder).x, table1_run.x)
+
+
+def test_result_formats(tmp_path, table1_run, capsys):
+    """A format-1 folder (before hand files: `fingers` in params, no model.name) loads as the
+    same run; another version of the format is refused with one line naming it."""
+    import h5py
+    old = tmp_path / "old"
+    results.write(table1_run, old, command="first", plots=False)
+    with h5py.File(old / "trajectory.h5", "r+") as h5:
+        p = json.loads(h5.attrs["params"])
+        del p["model"]["name"]
+        p["fingers"] = 3
+        h5.attrs["params"] = json.dumps(p)
+        h5.attrs["format"] = "tripfinger-result/1"
+    summ = json.loads((old / "summary.json").read_text())
+    (old / "summary.json").write_text(json.dumps({**summ, "format": "tripfinger-result/1"}))
+    back = results.load(old)
+    assert back.model_name == "three_finger" and back.status == "success"
+    np.testing.assert_array_equal(back.x, table1_run.x)
+    with h5py.File(old / "trajectory.h5", "r+") as h5:
+        h5.attrs["format"] = "tripfinger-result/9"
+    capsys.readouterr()
+    assert cli.main(["animate", str(old)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "'tripfinger-result/9'" in err and "reads" in err, err

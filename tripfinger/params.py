@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import CompileError, ConfigError
+from .errors import ConfigError
 from .model import MODELS, model_dir, read_manifest
 
 Vec = tuple[float, ...]
@@ -357,7 +357,7 @@ def schema(ref: str = DEFAULT_MODEL) -> Schema:
     try:
         folder = model_dir(ref)
         m = read_manifest(folder)
-    except CompileError as exc:
+    except ConfigError as exc:  # unknown model, bad model folder (exit 2)
         raise ConfigError(f"model.name = {ref!r}: {exc}") from None
     fingers = tuple(f["name"] for f in m["fingers"])
     state = {e["name"] for e in m["state"]["layout"]}

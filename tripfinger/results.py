@@ -320,8 +320,11 @@ def _read_h5(path: Path) -> tuple[dict, np.ndarray, dict[str, np.ndarray], dict]
     with h5:
         attrs = {k: (v.decode("utf-8", "replace") if isinstance(v, bytes) else v)
                  for k, v in h5.attrs.items()}
-        if attrs.get("format") not in READABLE_FORMATS:
-            raise _Bad(f"result format {attrs.get('format')!r}; this tripfinger reads "
+        fmt = attrs.get("format")
+        if not (isinstance(fmt, str) and fmt.startswith("tripfinger-result/")):
+            raise _Bad(f"not written by tripfinger (no attribute format = {FORMAT!r})")
+        if fmt not in READABLE_FORMATS:
+            raise _Bad(f"result format {fmt!r}; this tripfinger reads "
                        f"{', '.join(READABLE_FORMATS)}")
         if "t" not in h5 or not isinstance(h5["t"], h5py.Dataset) or h5["t"].ndim != 1:
             raise _Bad("no 1-D dataset 't'")
@@ -383,7 +386,8 @@ def load(folder: str | Path) -> Result:
         except ConfigError as exc:
             raise _Bad(f"model {params.model!r}: {exc}") from None
         if model.name != name:
-            raise _Bad(f"params are for the model {model.name!r}, the datasets for {name!r}")
+            raise _Bad(f"the datasets are for model {name!r}, the params for model "
+                       f"{model.name!r}")
         x = _matrix(model, "state", len(t), arrays, meta)
         y = _matrix(model, "output", len(t), arrays, meta)
         status = _str_attr(attrs, "status")
