@@ -31,7 +31,10 @@ from scipy.spatial import ConvexHull
 
 from .errors import ConfigError
 from .figures import FigureOutput, finger_colors
-from .results import atomic_write
+from .params import ObjectParams
+from .resultdir import add_file, locked
+from .results import load
+from .simulate import Result
 
 GIF = "fig5_animation.gif"
 MP4 = "fig5_animation.mp4"
@@ -71,7 +74,7 @@ class Camera:
         return np.stack([pts @ u, pts @ v], axis=1), pts @ d
 
 
-def box_corners(x: np.ndarray, R: np.ndarray, obj: Any) -> np.ndarray:
+def box_corners(x: np.ndarray, R: np.ndarray, obj: ObjectParams) -> np.ndarray:
     """The box's 8 corners in world coordinates (see FACES for their order)."""
     local = np.array([[obj.D_i if i & 1 else -obj.d, obj.W_m if i & 2 else -obj.W_t,
                        obj.h / 2 if i & 4 else -obj.h / 2] for i in range(8)])
@@ -139,7 +142,7 @@ class Pose:
         return math.degrees(math.acos(max(-1.0, min(1.0, c))))
 
 
-def poses(res: Any, indices: list[int]) -> list[Pose]:
+def poses(res: Result, indices: list[int]) -> list[Pose]:
     """The poses at the given sample indices, from the trajectory and the generated
     kinematics (`points_<finger>`)."""
     from .params import pack
@@ -250,7 +253,7 @@ def frame_indices(n: int, every: int | None = None, max_frames: int = MAX_FRAMES
     return idx
 
 
-def render_frames(res: Any, indices: list[int], camera: Camera | None = None
+def render_frames(res: Result, indices: list[int], camera: Camera | None = None
                   ) -> tuple[list[np.ndarray], "Scene", list[Pose]]:
     """RGB images (H × W × 3, uint8) of the given samples; also the scene and poses drawn."""
     camera = camera or Camera()
@@ -298,7 +301,7 @@ def annotate(scene: Scene, pose: Pose) -> None:
     ax.set_title("\n".join(lines), fontsize=7, loc="left")
 
 
-def still(res: Any, path: str | Path, camera: Camera | None = None,
+def still(res: Result, path: str | Path, camera: Camera | None = None,
           figures: FigureOutput | None = None) -> tuple[Path, list]:
     """The initial and final poses side by side, one camera and one scale."""
     camera = camera or Camera()
@@ -313,7 +316,8 @@ def still(res: Any, path: str | Path, camera: Camera | None = None,
         sc.draw(pose)
         annotate(sc, pose)
         scenes.append(sc)
-    return figures.save(fig, path), scenes
+    out = add_file(path, lambda tmp: fig.savefig(tmp, format=figures.format, dpi=figures.dpi))
+    return out, scenes
 
 
 def write_gif(frames: list[np.ndarray], path: str | Path, fps: float) -> Path:
@@ -322,7 +326,7 @@ def write_gif(frames: list[np.ndarray], path: str | Path, fps: float) -> Path:
     imgs = [Image.fromarray(f).quantize(colors=64, method=Image.Quantize.MEDIANCUT)
             for f in frames]
     duration = max(20, int(round(1000 / fps)))
-    return atomic_write(path, lambda tmp: imgs[0].save(
+    return add_file(path, lambda tmp: imgs[0].save(
         tmp, format="GIF", save_all=True, append_images=imgs[1:], duration=duration, loop=0))
 
 
@@ -338,7 +342,7 @@ def write_mp4(frames: list[np.ndarray], path: str | Path, fps: float, ffmpeg: st
                               capture_output=True)
         if proc.returncode != 0:
             raise RuntimeError(f"ffmpeg failed: {proc.stderr.decode(errors='replace')[:500]}")
-    return atomic_write(path, writer)
+    return add_file(path, writer)
 
 
 def animate(folder: str | Path, fps: float = 20.0, every: int | None = None,
@@ -348,19 +352,22 @@ def animate(folder: str | Path, fps: float = 20.0, every: int | None = None,
     and resolution of `figures`; the animation's frames are SIZE_PX pixels). Returns
     {"gif", "mp4" (or None), "mp4_error" (or None), "still", "frames", "indices"}."""
     figures = figures or FigureOutput()
-    from .results import load
     if not fps > 0 or not math.isfinite(fps):
         raise ConfigError(f"--fps = {fps!r}: must be a positive number")
     if every is not None and every < 1:
         raise ConfigError(f"--every = {every!r}: must be >= 1")
     folder = Path(folder)
-    res = load(folder)
+    with locked(folder):  # the folder cannot be replaced while its figures are drawn
+        return _animate(load(folder), folder, fps, every, camera or Camera(), mp4, figures)
+
+
+def _animate(res: Result, folder: Path, fps: float, every: int | None, camera: Camera,
+             mp4: bool | None, figures: FigureOutput) -> dict:
     if res.params.object.D_i is None:
         raise ConfigError(f"{str(folder)!r}: animate draws the box only; this result's object "
                           f"is a polyhedron (model {res.params.model!r})")
     if len(res.t) == 0:
         raise ConfigError(f"{str(folder)!r}: the trajectory has no samples to draw")
-    camera = camera or Camera()
     idx = frame_indices(len(res.t), every)
     frames, _, _ = render_frames(res, idx, camera)
     out = {"gif": write_gif(frames, folder / GIF, fps), "mp4": None, "frames": len(frames),

@@ -57,7 +57,7 @@ class FigureOutput:
 
     def save(self, fig: Any, path: str | Path) -> Path:
         """Write a matplotlib Figure atomically in this format."""
-        from .results import atomic_write
+        from .resultdir import atomic_write
         return atomic_write(path, lambda tmp: fig.savefig(tmp, format=self.format,
                                                           dpi=self.dpi))
 
