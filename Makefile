@@ -5,7 +5,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-$(shell sha256sum pyproject.toml | cut -c1-12)
 
-.PHONY: simulate test test-slow derive equations check-generated bench venv clean mutants
+.PHONY: simulate test test-slow derive equations check-generated bench bench-versus venv clean mutants
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -34,6 +34,10 @@ equations: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python bench/bench.py
+
+# Side by side with another commit (make bench-versus REV=9dc4346): Table I 5 s and c_rhs.
+bench-versus: $(STAMP)
+	$(BIN)/python bench/versus.py --rev $(REV)
 
 clean:
 	rm -rf $(VENV) build *.egg-info results
