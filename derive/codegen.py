@@ -20,6 +20,7 @@ import sympy as sp
 
 from . import hand as hd
 from .contact import face_bounds
+from .contact_limits import friction_needed, output_checks, rim_angle
 from .equations import Model, build
 from .equilibrium import delta_D, lambda_symbols, net_wrench
 from .kinematics import christoffel_coriolis
@@ -100,6 +101,8 @@ class SympyToCasadi:
             return ca.sin(self(e.args[0]))
         if isinstance(e, sp.cos):
             return ca.cos(self(e.args[0]))
+        if isinstance(e, sp.atan2):
+            return ca.atan2(self(e.args[0]), self(e.args[1]))
         raise NotImplementedError(f"SymPy node {type(e).__name__} in {e}")
 
 
@@ -325,13 +328,26 @@ class Generated:
                 add(f"{a}_{c.finger.name}", cv(co), "contact coordinate (11)", "m")
         for k, lab in enumerate(labels):
             add(f"Av_{lab}", self.Av[k], "constraint residual (A v)", "m/s")
-        add("speed", ca.norm_2(self.v), "|v|, v = (q̇, ẋ, w)", "SI")
+        add("speed", ca.norm_2(self.v),
+            "|v| = √(|q̇|² + |ẋ|² + |w|²), the Euclidean norm of v = (q̇ [rad/s], ẋ [m/s], "
+            "w [rad/s]) taken over numbers of mixed units; a scale for tolerances only",
+            "mixed")
         wrench = self.with_lambda()(net_wrench(m, self.lambda_by_label()))
         add("object_force", wrench[0:3], "net contact force on the object, world", "N")
         add("object_torque", wrench[3:6], "net contact torque on the object, object frame", "N m")
         if self.triple:
             for name, expr in self.delta_D():
                 add(name, expr, *delta_D_doc(name))
+        for k, c in zip(m.kins, m.contacts):
+            add(f"rim_angle_{c.finger.name}", cv(rim_angle(k, c)),
+                "angle between the fingertip's dome axis (link 3) and the direction to the "
+                "contact; above π/2 the contact is past the hemisphere's rim (docs/model.md §12)",
+                "rad")
+        cvl = self.with_lambda()
+        for c in m.contacts:
+            add(f"mu_{c.finger.name}", cvl(friction_needed(c, self.lambda_by_label())),
+                "friction coefficient the rolling needs, μ_j = |λ_tangential,j| / f_j "
+                "(docs/model.md §12)", "1")
         return L, ca.vertcat(*vals)
 
     def lambda_by_label(self) -> dict[str, sp.Symbol]:
@@ -503,6 +519,7 @@ def generate(hand: hd.Hand, target: Path) -> dict:
                        "constraints": CONSTRAINTS},
         "outputs": {"size": out_layout.size, "layout": out_layout.entries},
         "validity": validity_checks,
+        "output_checks": output_checks([f.name for f in hand.fingers]),
         "integrator_status": C_STATUSES,
         "functions": {
             "model.c": ["rhs", "outputs", "validity", "kinematics", "terms"],
