@@ -48,7 +48,7 @@ def friction_needed(contact: Contact, lam: dict[str, sp.Symbol]) -> sp.Expr:
 # run status a stopping crossing ends with, and the configuration key that sets the mode.
 LIMITS = [
     {"check": "rim", "output": "rim_angle", "limit": "pi/2", "unit": "rad",
-     "status": "past_rim", "quantity": "contact past the hemisphere's rim (rim angle > 90°)"},
+     "status": "past_rim", "quantity": "contact past the hemisphere's rim"},
     {"check": "friction", "output": "mu", "limit": "checks.mu_max", "unit": "1",
      "status": "friction_limit", "quantity": "friction needed above checks.mu_max"},
 ]

@@ -212,6 +212,8 @@ class Model:
         self.ny = m["outputs"]["size"]
         self.checks = list(m["validity"])
         self.validity_names = [c["name"] for c in self.checks]
+        # Checks on the output samples (rim angle, friction needed; docs/model.md §12).
+        self.output_checks = list(m.get("output_checks", []))
         self.fingers = [f["name"] for f in m["fingers"]]
         self.dof = {f["name"]: f["dof"] for f in m["fingers"]}
         self.faces = {f["name"]: f["face"] for f in m["fingers"]}

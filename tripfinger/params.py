@@ -197,6 +197,47 @@ class IntegratorOptions:
                               f"{', '.join(METHODS)}")
 
 
+CHECK_MODES = ("warn", "stop", "off")
+
+
+@dataclass(frozen=True)
+class CheckOptions:
+    """What a run does when a contact passes its hemisphere's rim (`rim`) or needs more
+    friction than `mu_max` (`friction`), docs/model.md §12: "warn" (the default) records the
+    first crossing and says so, "stop" ends the run with status past_rim / friction_limit,
+    "off" ignores it. mu_max (> 0) is the friction coefficient the surfaces can supply; None:
+    no limit."""
+
+    rim: str = "warn"
+    friction: str = "warn"
+    mu_max: float | None = None
+
+    def __post_init__(self) -> None:
+        for k in ("rim", "friction"):
+            if getattr(self, k) not in CHECK_MODES:
+                raise ConfigError(f"checks.{k} = {getattr(self, k)!r}: must be one of "
+                                  f"{', '.join(CHECK_MODES)}")
+        if self.mu_max is not None:
+            _positive("checks.mu_max", self.mu_max)
+
+    def mode(self, check: str) -> str:
+        """The mode of a check kind ("rim", "friction"); friction without a limit is off."""
+        if check == "friction" and self.mu_max is None:
+            return "off"
+        return getattr(self, check)
+
+    def limit(self, name: str) -> float:
+        """A check record's bound by its manifest name ("pi/2", "checks.mu_max")."""
+        if name == "pi/2":
+            return math.pi / 2
+        if name == "checks.mu_max":
+            return math.inf if self.mu_max is None else self.mu_max
+        raise ConfigError(f"the model's output check bound {name!r} is unknown to this runtime")
+
+
+_CHECK_KEYS = [f.name for f in fields(CheckOptions)]
+
+
 # --- initial grasp by inverse kinematics (issue 7, docs/model.md §9; see tripfinger/ik.py) --------
 @dataclass(frozen=True)
 class GraspFinger:
@@ -248,6 +289,7 @@ class Params:
     t_end: float = 5.0
     integrator: IntegratorOptions = field(default_factory=IntegratorOptions)
     notes: tuple[str, ...] = ()
+    checks: CheckOptions = field(default_factory=CheckOptions)  # docs/model.md §12
     grasp: GraspParams | None = None  # initial grasp (issue 7): q0 then solved by IK
 
     def __post_init__(self) -> None:
@@ -283,6 +325,8 @@ class Params:
         out["integrator"] = {k.name: getattr(self.integrator, k.name)
                              for k in fields(self.integrator)
                              if getattr(self.integrator, k.name) is not None}
+        out["checks"] = {k: getattr(self.checks, k) for k in _CHECK_KEYS
+                         if getattr(self.checks, k) is not None}
         # --- initial grasp (issue 7): the request, with q0 as the IK's reference posture ---
         if self.grasp is not None:
             out["grasp"] = self.grasp.to_dict()
@@ -353,6 +397,7 @@ def schema(ref: str = DEFAULT_MODEL) -> Schema:
         sections[f] += INITIAL_KEYS["finger"] + (["N_hat0"] if f"{f}.N_hat" in state else [])
     sections["object"] += INITIAL_KEYS["object"]
     sections["integrator"] = list(_INTEGRATOR_KEYS)
+    sections["checks"] = list(_CHECK_KEYS)
     # --- initial grasp (issue 7): [grasp] keys, resolved by ik.resolve_grasp ---------------
     sections["grasp"] = GRASP_POSE_KEYS[:3] + list(fingers) + GRASP_POSE_KEYS[3:]
     return Schema(ref=str(ref), folder=folder, manifest=m, fingers=fingers,
@@ -551,11 +596,16 @@ def from_dict(data: dict | None = None, overrides: dict[str, Any] | None = None)
                 integ[k] = values[key]
             else:
                 integ[k] = _number(key, values[key])
+    checks = {}
+    for k in _CHECK_KEYS:
+        key = f"checks.{k}"
+        if key in values:
+            checks[k] = _number(key, values[key]) if k == "mu_max" else values[key]
     params = Params(
         model=sch.ref, hand=tuple(finger(n) for n in sch.fingers), object=obj,
         f_d=blocks["control.f_d"], alpha=blocks["model.alpha"], gravity=blocks["model.gravity"],
         t_end=_number("t_end", values.get("t_end", 5.0)),
-        integrator=IntegratorOptions(**integ), notes=tuple(notes))
+        integrator=IntegratorOptions(**integ), notes=tuple(notes), checks=CheckOptions(**checks))
     # --- initial grasp (issue 7): joint angles by inverse kinematics when grasp.* is given ---
     grasp_user = {k: v for k, v in user.items() if k.startswith("grasp.")}
     if grasp_user:

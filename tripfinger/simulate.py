@@ -16,6 +16,7 @@ from enum import Enum
 import numpy as np
 
 from . import certificate as cert
+from . import limits
 from .errors import CallerError
 from .model import Model, load
 from .params import STEPS_PER_SECOND, Params, pack, table1
@@ -52,6 +53,12 @@ class Status(str, Enum):
                          "the step size underflowed or integrator.max_steps was reached (the "
                          "dynamics became very stiff)")
     CERTIFICATE_FAILED = "certificate_failed", "the energy balance (45) broke: tighten rtol/atol"
+    PAST_RIM = ("past_rim",
+                "a contact passed its fingertip hemisphere's rim (checks.rim = \"stop\"; "
+                "docs/model.md §12): the whole-sphere contact model no longer fits the hand")
+    FRICTION_LIMIT = ("friction_limit",
+                      "the rolling needed more friction than checks.mu_max (checks.friction = "
+                      "\"stop\"; docs/model.md §12): the fingertip would slip")
     INTERRUPTED = "interrupted", "stopped by the user"
 
 
@@ -90,6 +97,8 @@ class Result:
     initial: str
     event: dict | None = None
     manifest_hash: str = ""
+    # First crossings of output checks in "warn" mode (tripfinger.limits), in time order.
+    warnings: list[dict] = field(default_factory=list)
     _model: Model | None = field(default=None, repr=False, compare=False)
 
     @property
@@ -185,6 +194,7 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
     dp = ctypes.POINTER(ctypes.c_double)
     status, message, event = Status.SUCCESS, "", None
     monitor = cert.Monitor(opts.rtol, opts.atol)
+    limit_monitor = limits.Monitor(model, params.checks)
     max_steps = opts.max_steps or max(100_000, int(STEPS_PER_SECOND * t_end))
     integrate = model.integrators[opts.method]
     slot_E = model.outputs["E"].slice
@@ -222,6 +232,14 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
                     status = Status.CERTIFICATE_FAILED
                     message = f"certificate failed at t = {ts[-1][-1]:.6g} s: {what}"
                     break
+            if n:
+                stop = limit_monitor.update(ts[-1], ys[-1])
+                if stop is not None:
+                    i_stop, event = stop
+                    _truncate(ts, xs, ys, sum(len(c) for c in ts) - n + i_stop + 1)
+                    status = Status(event["status"])
+                    message = f"{limits.describe(event)} ({status.hint})"
+                    break
             if progress is not None:
                 progress(float(t.value), t_end)
             if status_c == "event":
@@ -230,6 +248,7 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
                 message = (f"{event['finger']}: {event['quantity']} at t = {t.value:.6g} s "
                            f"({status.hint})")
                 _append(ts, xs, ys, model, float(t.value), xbuf, p)
+                limit_monitor.update(ts[-1], ys[-1])
                 break
             if status_c != Status.SUCCESS:
                 status = Status(status_c)
@@ -240,6 +259,7 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
             if t.value >= t_end:
                 if not ts or ts[-1][-1] < t_end - 1e-12 * max(1.0, t_end):
                     _append(ts, xs, ys, model, float(t.value), xbuf, p)
+                    limit_monitor.update(ts[-1], ys[-1])
                 break
     except KeyboardInterrupt:
         status, message = Status.INTERRUPTED, f"interrupted by the user at t = {t.value:.6g} s"
@@ -263,7 +283,8 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
                   message=message, certificate=certificate, wall_time=wall,
                   stats={"steps": int(stats[0]), "rejected": int(stats[1]),
                          "rhs_evaluations": int(stats[2]), "validity_evaluations": int(stats[3])},
-                  initial=initial_report, event=event, manifest_hash=model.hash, _model=model)
+                  initial=initial_report, event=event, manifest_hash=model.hash,
+                  warnings=limit_monitor.warnings(), _model=model)
 
 
 def _event_status(check: dict) -> tuple[Status, dict]:

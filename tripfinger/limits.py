@@ -1,0 +1,85 @@
+"""Checks on the output samples: the contact past its hemisphere's rim, the friction the
+rolling needs above the user's limit (docs/model.md §12; the manifest's `output_checks`).
+
+Unlike the validity functions, which the compiled integrator locates exactly, these are
+compared with their bound at each output sample; a crossing's time is interpolated linearly
+between the last sample inside the bound and the first one outside (so it is located to the
+output grid, integrator.dt_out). `checks.<kind>` says what a crossing does: "warn" records it
+and the run goes on, "stop" ends the run with the check's status, "off" ignores it.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .params import CheckOptions
+
+
+def crossing(t: np.ndarray, values: np.ndarray, limit: float) -> tuple[int, float] | None:
+    """(index, time) of the first sample whose value exceeds `limit`, the time interpolated
+    linearly from the sample before; None if no sample does (NaN is never a crossing)."""
+    over = np.flatnonzero(values > limit)
+    if not len(over):
+        return None
+    i = int(over[0])
+    if i == 0:
+        return 0, float(t[0])
+    v0, v1 = float(values[i - 1]), float(values[i])
+    s = (limit - v0) / (v1 - v0)
+    return i, float(t[i - 1] + s * (t[i] - t[i - 1]))
+
+
+class Monitor:
+    """The first crossing of each active output check, fed chunk by chunk."""
+
+    def __init__(self, model, options: CheckOptions) -> None:
+        self.active = [c for c in model.output_checks if options.mode(c["check"]) != "off"]
+        self.options = options
+        self.slots = {c["name"]: model.outputs[c["output"]].offset for c in self.active}
+        self.crossed: dict[str, dict] = {}
+        self._last: tuple[float, np.ndarray] | None = None
+
+    def update(self, t: np.ndarray, y: np.ndarray) -> tuple[int, dict] | None:
+        """Record first crossings in the samples (t, y) (rows after those seen before).
+        Returns (index into these rows, record) of the earliest crossing of a check in "stop"
+        mode, else None."""
+        if not len(t):
+            return None
+        tt, yy, shift = t, y, 0
+        if self._last is not None:
+            tt = np.concatenate([[self._last[0]], t])
+            yy = np.vstack([self._last[1][None, :], y])
+            shift = 1
+        self._last = (float(t[-1]), y[-1].copy())
+        stop: tuple[int, dict] | None = None
+        for c in self.active:
+            if c["name"] in self.crossed:
+                continue
+            limit = self.options.limit(c["limit"])
+            hit = crossing(tt, yy[:, self.slots[c["name"]]], limit)
+            if hit is None or hit[0] < shift:
+                continue
+            i, t_cross = hit
+            mode = self.options.mode(c["check"])
+            record = {"check": c["name"], "kind": c["check"], "finger": c["finger"],
+                      "output": c["output"], "quantity": c["quantity"], "t": t_cross,
+                      "limit": limit, "unit": c["unit"], "mode": mode,
+                      "status": c["status"]}
+            self.crossed[c["name"]] = record
+            if mode == "stop" and (stop is None or t_cross < stop[1]["t"]):
+                stop = (i - shift, record)
+        return stop
+
+    def warnings(self) -> list[dict]:
+        """The crossings recorded in "warn" mode, in time order."""
+        return sorted((r for r in self.crossed.values() if r["mode"] == "warn"),
+                      key=lambda r: r["t"])
+
+
+def describe(record: dict) -> str:
+    """One line for a crossing, e.g. "middle: contact past the hemisphere's rim ... at t = ..."."""
+    limit = record["limit"]
+    shown = f"{math.degrees(limit):g}°" if record["unit"] == "rad" else f"{limit:g}"
+    return (f"{record['finger']}: {record['quantity']} (limit {shown}) from t = "
+            f"{record['t']:.4g} s")
