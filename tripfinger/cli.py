@@ -141,6 +141,14 @@ def human_summary(res: Any, out: Path, files: list[Path]) -> str:
     return "\n".join(lines)
 
 
+def warn_crossings(res: Any) -> None:
+    """One line on stderr per output check crossed in "warn" mode (docs/model.md §12)."""
+    from .limits import describe
+    for w in res.warnings:
+        print(f"{PROG}: warning: {describe(w)}; checks.{w['kind']} = \"stop\" ends the run "
+              "there, \"off\" silences this", file=sys.stderr)
+
+
 STALE = ("fig5_animation.gif", "fig5_animation.mp4", *all_names("fig5_poses"))
 
 
@@ -167,6 +175,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                           figures=figures_from_args(args))
     for name in STALE:  # an older animation no longer matches this trajectory
         (out / name).unlink(missing_ok=True)
+    warn_crossings(res)
     if not args.quiet:
         print(human_summary(res, out, files))
     if res.status == "interrupted":

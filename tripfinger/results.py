@@ -6,7 +6,8 @@ the same accessors (`.t`, `r["f_index"]`, `.state(...)`, `.output(...)`, `.names
 
 trajectory.h5 holds one dataset per state block and per output block, named as in the
 model's manifest (`index.q`, `object.x`, `E`, `f_index`, `Delta_N_thumb`, ...), each with
-attributes `kind` ("state" | "output"), `offset` and `size` (its columns in x or y), plus `t`.
+attributes `kind` ("state" | "output"), `offset` and `size` (its columns in x or y),
+`unit` and `description` (from the manifest; tripfinger/units.py), plus `t` [s].
 File attributes: `params` (JSON of `Params.to_dict()`), `notes`, `versions` (JSON), `manifest_hash`,
 `model`, `command`, `status`, `message`, `event`, `certificate`, `stats` (JSON).
 Every file lands by `atomic_write`: a temporary file in the same folder, then `os.replace`,
@@ -29,6 +30,7 @@ import numpy as np
 
 from . import __version__
 from .errors import ConfigError
+from .units import SUMMARY_UNITS, TIME_ATTRS, dataset_attrs
 
 TRAJECTORY = "trajectory.h5"
 SUMMARY = "summary.json"
@@ -165,10 +167,12 @@ def summary(res: Any, command: str | None = None) -> dict:
         "stats": res.stats,
         "initial": res.initial,
         "event": res.event,
+        "warnings": list(getattr(res, "warnings", [])),   # tripfinger.limits crossings
         "notes": list(res.params.notes),
         "manifest_hash": res.manifest_hash,
         "versions": versions(res.model.manifest),
         "command": command if command is not None else command_line(),
+        "units": SUMMARY_UNITS,
     }
 
 
@@ -201,7 +205,8 @@ def write_trajectory(res: Any, path: str | Path, command: str | None = None) -> 
         with h5py.File(tmp, "w", track_order=True) as h5:
             for k, v in attrs.items():
                 h5.attrs[k] = v
-            h5.create_dataset("t", data=np.asarray(res.t, dtype=float))
+            h5.create_dataset("t", data=np.asarray(res.t, dtype=float)).attrs.update(TIME_ATTRS)
+            meta = dataset_attrs(model.manifest)
             for kind, slots, arr in (("state", model.state, res.x), ("output", model.outputs,
                                                                      res.y)):
                 for name, s in slots.items():
@@ -211,6 +216,7 @@ def write_trajectory(res: Any, path: str | Path, command: str | None = None) -> 
                     ds.attrs["kind"] = kind
                     ds.attrs["offset"] = s.offset
                     ds.attrs["size"] = s.size
+                    ds.attrs.update(meta[name])
 
     return atomic_write(path, writer)
 
