@@ -53,7 +53,7 @@ def _scale(vec: np.ndarray, layout: list[dict]) -> np.ndarray:
 def test_outputs_scale_with_their_units(name, model3, model2):
     """Outputs (energies, powers, forces, torques, ΔD∞, ...) and ẋ at scaled parameters and
     states equal the unscaled ones times their unit's factor, to 1e-12 relative (rounding of a
-    few hundred operations); |v| ("SI", mixed units) is skipped."""
+    few hundred operations); |v| ("mixed": rad/s and m/s in one norm) is skipped."""
     model = model3 if name == "three_finger" else model2
     rng = np.random.default_rng(13)
     P = tp.from_dict({"fingers": 3 if name == "three_finger" else 2,
@@ -65,7 +65,7 @@ def test_outputs_scale_with_their_units(name, model3, model2):
         xs, ps = _scale(x, state), _scale(p, model.manifest["parameters"]["layout"])
         y_s, xdot_s = model.outputs_of(xs, ps), model.c_rhs(xs, ps)
         for b in outs:
-            if b["unit"] == "SI":
+            if b["unit"] == "mixed":
                 continue
             sl = slice(b["offset"], b["offset"] + b["size"])
             want = y[sl] * factor(b["unit"])
