@@ -13,6 +13,7 @@ exits 1; Ctrl-C writes what has been computed and exits 130. --debug shows trace
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import sys
 import tomllib
@@ -305,7 +306,8 @@ def main(argv: list[str] | None = None) -> int:
     args.quiet = getattr(args, "quiet", False)
     debug = args.debug
     try:
-        return int(args.func(args))
+        with _quiet_compiles(args.quiet):
+            return int(args.func(args))
     except TripfingerError as exc:
         if debug:
             traceback.print_exc()
@@ -322,6 +324,20 @@ def main(argv: list[str] | None = None) -> int:
         where = f" {exc.filename!r}" if exc.filename else ""
         print(f"{PROG}: error:{where} {exc.strerror or exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+
+
+@contextlib.contextmanager
+def _quiet_compiles(quiet: bool):
+    """-q: no notes before and after a compile (tripfinger.model.compile_notes) meanwhile."""
+    if not quiet:
+        yield
+        return
+    from . import model as tf_model
+    saved, tf_model.compile_notes = tf_model.compile_notes, None
+    try:
+        yield
+    finally:
+        tf_model.compile_notes = saved
 
 
 def _one_line(exc: BaseException) -> str:

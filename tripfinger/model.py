@@ -17,7 +17,9 @@ import os
 import platform
 import shutil
 import subprocess
+import sys
 import tempfile
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -119,6 +121,29 @@ def _valid_record(lib: Path, record: Path, key: str) -> bool:
         return False
 
 
+# Compile time per byte of C source, for the note before a compile: three_finger (1.04 MB)
+# compiled in 11.4 s, two_finger (0.70 MB) in 6.5 s on 2 cores under load (uncached load()).
+SECONDS_PER_SOURCE_BYTE = 1e-5
+
+
+def _stderr_note(message: str) -> None:
+    print(f"tripfinger: {message}", file=sys.stderr, flush=True)
+
+
+# Where the one-line notes before and after a compile go; None: nowhere (the CLI's -q).
+compile_notes = _stderr_note
+
+
+def _note(message: str) -> None:
+    if compile_notes is not None:
+        compile_notes(message)
+
+
+def compile_estimate(sources: list[Path]) -> float:
+    """Roughly how long compiling `sources` takes [s] (SECONDS_PER_SOURCE_BYTE)."""
+    return max(1.0, SECONDS_PER_SOURCE_BYTE * sum(p.stat().st_size for p in sources))
+
+
 def compile_cached(name: str, sources: list[Path], flags: tuple[str, ...],
                    include: Path, headers: tuple[Path, ...] = ()) -> Path:
     """Return a cached shared library built from `sources` (and `headers` they include),
@@ -137,10 +162,13 @@ def compile_cached(name: str, sources: list[Path], flags: tuple[str, ...],
             fd, tmp = tempfile.mkstemp(dir=cdir, prefix=f".{name}-", suffix=".so")
             os.close(fd)
             cmd = [compiler(), *flags, f"-I{include}", *map(str, sources), "-o", tmp, "-lm"]
+            _note(f"compiling {name} for first use, about {compile_estimate(sources):.0f} s")
+            t0 = time.perf_counter()
             proc = subprocess.run(cmd, capture_output=True, text=True)
             if proc.returncode != 0:
                 os.unlink(tmp)
                 raise CompileError(f"compiling {name} failed: {proc.stderr.strip()[:2000]}")
+            _note(f"compiled {name} in {time.perf_counter() - t0:.1f} s")
             rec_tmp = record.with_suffix(".json.tmp")
             rec_tmp.write_text(json.dumps({"key": key, "sha256": _sha256(Path(tmp)),
                                            "command": cmd[:len(flags) + 1]}))

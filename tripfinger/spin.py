@@ -18,8 +18,10 @@ the object's position with the gravity-free run. `register` adds `tripfinger spi
 """
 from __future__ import annotations
 
+import argparse
 import csv
 import json
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -503,16 +505,29 @@ def _cmd_spin(args) -> int:
     files = spin_files(figures) + gravity_files(figures)
     _check_out(out, files, args.overwrite)
 
-    def progress(r: SpinRun) -> None:
-        print(f"fingers {r.fingers}, twist damping {'on ' if r.twist_damping else 'off'}, "
-              f"ω0 {r.omega0:g} rad/s: achieved {r.achieved_rate:.4g} rad/s, peak "
-              f"{r.peak_angle:.4g} rad, θ(5 s) {r.final_angle:.4g} rad, {r.status}", flush=True)
+    quiet = getattr(args, "quiet", False)
+    from tqdm import tqdm
+    # on a terminal: a bar over the spin runs and the gravity run (stderr); -q: nothing
+    bar = tqdm(total=len(FINGER_COUNTS) * 2 * len(OMEGAS) + 1, unit="run", desc="spin",
+               file=sys.stderr, disable=quiet or not sys.stderr.isatty(), dynamic_ncols=True)
 
-    table = run_spin_set(out, overwrite=True, progress=progress, figures=figures)
-    s = run_gravity(out, overwrite=True, figures=figures)
+    def progress(r: SpinRun) -> None:
+        bar.update(1)
+        if not quiet:
+            tqdm.write(f"fingers {r.fingers}, twist damping {'on ' if r.twist_damping else 'off'}"
+                       f", ω0 {r.omega0:g} rad/s: achieved {r.achieved_rate:.4g} rad/s, peak "
+                       f"{r.peak_angle:.4g} rad, θ(5 s) {r.final_angle:.4g} rad, {r.status}",
+                       file=sys.stdout)
+
+    with bar:
+        table = run_spin_set(out, overwrite=True, progress=progress, figures=figures)
+        s = run_gravity(out, overwrite=True, figures=figures)
+        bar.update(1)
+    bad = [r for r in table.runs if r.status != "success"]
+    if quiet:
+        return 1 if bad else 0
     print(f"gravity {tuple(s['gravity'])}: {s['message']}; sag Δz = {s['sag_z_end_mm']:.3g} mm "
           f"at t = {s['t_end']:.4g} s; certificate passed = {s['certificate']['passed']}")
-    bad = [r for r in table.runs if r.status != "success"]
     print(f"wrote {', '.join(str(out / n) for n in files)}")
     return 1 if bad else 0
 
@@ -527,5 +542,7 @@ def register(subparsers) -> None:
     p.add_argument("--out", default="results/spin", metavar="DIR",
                    help="output directory (default: results/spin)")
     p.add_argument("--overwrite", action="store_true", help="replace existing output files")
+    p.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS,
+                   help="no progress bar, no table on stdout")
     add_arguments(p)
     p.set_defaults(func=_cmd_spin)
