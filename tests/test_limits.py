@@ -78,6 +78,7 @@ def test_rim_warns_by_default_at_the_first_crossing(warned, model3, table1):
     after, _ = independent(model3, warned.x[i], p)
     assert before["middle"] < math.pi / 2 < after["middle"]
     assert warned.t[i - 1] < w["t"] <= warned.t[i]
+    assert round(w["t"], 2) == 0.10   # README, "The rim and the friction"
 
 
 def test_rim_stop_ends_the_run_there(warned):

@@ -79,3 +79,17 @@ def test_rim_angle_and_friction_as_documented(table1_run, model3, table1):
     # what §12 says in words: the middle tip is past the rim from 1 s on, the others are not
     _, end = angle_table[-1]
     assert printed(end[1])[0] > 90 and all(printed(c)[0] < 90 for c in (end[0], end[2]))
+
+
+def test_readme_cites_the_paper_as_model_md_does():
+    """Authors and title as the paper's front matter gives them (it names no venue or year),
+    the same in the README and docs/model.md."""
+    def flat(text: str) -> str:
+        return " ".join(text.replace("> ", " ").split())
+
+    cite = ("Kenji Tahara, Suguru Arimoto and Morio Yoshida, *Dynamic Force/Torque Equilibrium "
+            "for Stable Grasping by a Triple Robotic Fingers System* (the paper's own text "
+            "names no venue or year)")
+    readme = MODEL_MD.parents[1] / "README.md"
+    assert cite in flat(MODEL_MD.read_text(encoding="utf-8"))
+    assert cite in flat(readme.read_text(encoding="utf-8"))
