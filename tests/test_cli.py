@@ -52,7 +52,9 @@ def test_default_run_writes_every_file(default_run):
         with Image.open(out / name) as im:
             assert im.format == "PNG" and im.size[0] > 300 and im.size[1] > 200
     assert "success" in proc.stdout and "certificate (45): passed" in proc.stdout
-    assert proc.stderr == ""  # no progress bar when stderr is not a terminal
+    # no progress bar when stderr is not a terminal; only Table I's rim warning (docs/model.md §12)
+    (line,) = proc.stderr.splitlines()
+    assert line.startswith("tripfinger: warning: middle: contact past the hemisphere's rim")
     assert not list(out.glob(".*"))  # no temporary files left behind
 
 
