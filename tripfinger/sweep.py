@@ -7,7 +7,9 @@ every combination is one closed-loop run, classified by how it ends (docs/model.
                   its settling time is the first sample after which it stays below
     not_settled   the run succeeded but |v| was still above the threshold at t_end
     contact_lost, left_face, penetration_limit, nonfinite, integrator_failed,
-    certificate_failed          the simulator's statuses (finger and time recorded)
+    certificate_failed, past_rim, friction_limit
+                                the simulator's statuses (finger and time recorded; the last
+                                two only under checks.rim / checks.friction = "stop")
     invalid_initial, unreachable  the initial grasp is outside the model / out of reach
     invalid_config              a combination of axis values that params refuses
     error                       an unexpected exception inside the run (a bug; reported)
@@ -66,11 +68,12 @@ DERIVED = {
 # and penetrations) is kept by inverse kinematics.
 GEOMETRY = ("box.width", "box.depth", "fingertip.r")
 CLASSES = ("converged", "not_settled", "contact_lost", "left_face", "penetration_limit",
-           "nonfinite", "integrator_failed", "certificate_failed", "interrupted",
-           "invalid_initial", "unreachable", "invalid_config", "error")
+           "nonfinite", "integrator_failed", "certificate_failed", "past_rim", "friction_limit",
+           "interrupted", "invalid_initial", "unreachable", "invalid_config", "error")
 COLOURS = {"converged": "#2ca02c", "not_settled": "#e6c229", "contact_lost": "#d62728",
            "left_face": "#ff7f0e", "penetration_limit": "#9467bd", "nonfinite": "#111111",
            "integrator_failed": "#8c564b", "certificate_failed": "#e377c2",
+           "past_rim": "#bcbd22", "friction_limit": "#aec7e8",
            "interrupted": "#7f7f7f", "invalid_initial": "#c7c7c7", "unreachable": "#6f6f6f",
            "invalid_config": "#17becf", "error": "#1f77b4"}
 # The paper's hand's fingers (its manifest): the order of grasp.delta_r and result columns.
