@@ -60,3 +60,8 @@ def test_summary_gives_the_unit_of_every_number(folder):
     assert not missing, missing
     assert unit_of("final.f.middle", summary["units"]) == "N"
     assert "mixed" in unit_of("final.speed", summary["units"])
+
+
+def test_warnings_read_back(folder):
+    back = results.load(folder)
+    assert back.warnings == back.summary["warnings"] and back.warnings

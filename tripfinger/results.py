@@ -9,7 +9,7 @@ model's manifest (`index.q`, `object.x`, `E`, `f_index`, `Delta_N_thumb`, ...), 
 attributes `kind` ("state" | "output"), `offset` and `size` (its columns in x or y),
 `unit` and `description` (from the manifest; tripfinger/units.py), plus `t` [s].
 File attributes: `params` (JSON of `Params.to_dict()`), `notes`, `versions` (JSON), `manifest_hash`,
-`model`, `command`, `status`, `message`, `event`, `certificate`, `stats` (JSON).
+`model`, `command`, `status`, `message`, `event`, `warnings`, `certificate`, `stats` (JSON).
 Every file lands by `atomic_write`: a temporary file in the same folder, then `os.replace`,
 so an interrupted write never leaves a truncated file behind.
 """
@@ -195,6 +195,7 @@ def write_trajectory(res: Any, path: str | Path, command: str | None = None) -> 
         "status": str(res.status),
         "message": res.message,
         "event": json.dumps(_jsonable(res.event)),
+        "warnings": json.dumps(_jsonable(list(getattr(res, "warnings", [])))),
         "certificate": json.dumps(_jsonable(res.certificate.to_dict())),
         "stats": json.dumps(_jsonable(res.stats)),
         "initial": res.initial,
@@ -273,6 +274,11 @@ class Loaded:
     @property
     def event(self) -> dict | None:
         return json.loads(self.attrs["event"])
+
+    @property
+    def warnings(self) -> list[dict]:
+        """The output checks crossed in "warn" mode (tripfinger.limits), as written."""
+        return json.loads(self.attrs.get("warnings", "[]"))
 
     @property
     def certificate(self) -> dict:
