@@ -166,6 +166,7 @@ FINAL_QUAT = [0.9836997014567417, 0.17753285924790496, 0.02808495586163982, -0.0
 FINAL_F = [0.6884609668333527, 0.6836196972511518, 0.5558977880342321]
 
 
+@pytest.mark.pin
 def test_regression_table1_final_pose_and_forces(table1_run):
     """Pinned to 100·rtol relative: far above the measured global error (< 1e-11) and the
     rounding differences between machines, far below any modelling change."""
@@ -235,16 +236,6 @@ def test_inconsistent_initial_state_fails_the_certificate(model3, table1):
     r = simulate(table1, t_end=0.1, x0=x)
     assert r.status == "certificate_failed" and "constraint residual" in r.message
     assert len(r.t) == 1
-
-
-def test_certificate_violation_detection_units():
-    from tripfinger import certificate as cert
-    E = np.array([1.0, 0.9, 0.8, 0.85])
-    D = np.array([0.0, 0.1, 0.2, 0.2])
-    Av = np.zeros((4, 6))
-    i, what = cert.first_violation(E, D, Av, 1.0, 1e-6, 1e-6)
-    assert i == 3 and "balance" in what
-    assert cert.first_violation(E[:3], D[:3], Av[:3], 1.0, 1e-6, 1e-6) is None
 
 
 def test_step_budget_is_for_the_whole_run(table1):

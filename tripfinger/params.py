@@ -11,9 +11,12 @@ in full or, where diagonal, as their diagonal. Units: SI throughout (m, kg, kg·
 """
 from __future__ import annotations
 
+import ctypes
 import difflib
 import functools
 import math
+import os
+import stat
 import tomllib
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
@@ -21,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import CompileError, ConfigError
+from .errors import ConfigError
 from .model import MODELS, model_dir, read_manifest
 
 Vec = tuple[float, ...]
@@ -132,6 +135,16 @@ class FingerParams:
     q0: Vec
     qd0: Vec
     N_hat0: Vec | None
+    # The finger's face on a polyhedral object (tripfinger/polyhedron.py), object frame at the
+    # centre of mass: outward unit normal, tangents, plane offset [m] and the polygon's edge
+    # half-planes face_a u + face_b v <= face_c [m]. None on the box models.
+    face_normal: Vec | None = None
+    face_u: Vec | None = None
+    face_v: Vec | None = None
+    face_offset: float | None = None
+    face_a: Vec | None = None
+    face_b: Vec | None = None
+    face_c: Vec | None = None
 
     def __post_init__(self) -> None:
         n, p = len(self.C), self.name
@@ -141,21 +154,22 @@ class FingerParams:
 
 @dataclass(frozen=True)
 class ObjectParams:
-    """The box: D_i, d, W_m, W_t (centre-to-face distances) [m], h [m], m [kg], I [kg m²],
-    and its initial pose and velocity: x0 [m], R0 (object→world), xd0 [m/s], w0 [rad/s, object
-    frame]."""
+    """The object: m [kg], I [kg m²], its initial pose and velocity: x0 [m], R0 (object→world),
+    xd0 [m/s], w0 [rad/s, object frame]; and the box's D_i, d, W_m, W_t (centre-to-face
+    distances) [m], h [m] (None on a polyhedral model, whose faces are its fingers' face_*
+    parameters, tripfinger/polyhedron.py)."""
 
-    D_i: float
-    d: float
-    W_m: float
-    W_t: float
-    h: float
     m: float
     I: Mat
     x0: Vec
     R0: Mat
     xd0: Vec
     w0: Vec
+    D_i: float | None = None
+    d: float | None = None
+    W_m: float | None = None
+    W_t: float | None = None
+    h: float | None = None
 
     def __post_init__(self) -> None:
         R = np.array(self.R0)
@@ -168,6 +182,8 @@ METHODS = ("dop853", "dopri5")
 # Default step budget: Table I needs ~1,600 DOP853 steps per simulated second; a run that
 # needs 100× that is stopped as integrator_failed rather than left running for hours.
 STEPS_PER_SECOND = 200_000
+MAX_C_LONG = 2 ** (8 * ctypes.sizeof(ctypes.c_long) - 1) - 1   # max_steps is a C long
+MAX_CONFIG_BYTES = 1 << 20   # a config or sweep file is a few kB; refuse anything over 1 MiB
 
 
 @dataclass(frozen=True)
@@ -190,8 +206,9 @@ class IntegratorOptions:
                 raise ConfigError(f"integrator.{k} = {x!r}: must lie in (0, 1)")
         _positive("integrator.dt_out", self.dt_out)
         _positive("integrator.h_max", self.h_max)
-        if self.max_steps is not None and self.max_steps < 1:
-            raise ConfigError(f"integrator.max_steps = {self.max_steps!r}: must be >= 1")
+        if self.max_steps is not None and not 1 <= self.max_steps <= MAX_C_LONG:
+            raise ConfigError(f"integrator.max_steps = {self.max_steps!r}: must be an integer "
+                              f"in [1, {MAX_C_LONG}] (a C long)")
         if self.method not in METHODS:
             raise ConfigError(f"integrator.method = {self.method!r}: must be one of "
                               f"{', '.join(METHODS)}")
@@ -319,7 +336,8 @@ class Params:
         for f in self.hand:
             out[f.name] = {k.name: _plain(getattr(f, k.name)) for k in fields(f)
                            if k.name != "name" and getattr(f, k.name) is not None}
-        out["object"] = {k.name: _plain(getattr(self.object, k.name)) for k in fields(self.object)}
+        out["object"] = {k.name: _plain(getattr(self.object, k.name)) for k in fields(self.object)
+                         if getattr(self.object, k.name) is not None}
         out["control"] = {"f_d": self.f_d}
         out["model"] = {"name": self.model, "alpha": self.alpha, "gravity": list(self.gravity)}
         out["integrator"] = {k.name: getattr(self.integrator, k.name)
@@ -383,7 +401,7 @@ def schema(ref: str = DEFAULT_MODEL) -> Schema:
     try:
         folder = model_dir(ref)
         m = read_manifest(folder)
-    except CompileError as exc:
+    except ConfigError as exc:  # unknown model, bad model folder (exit 2)
         raise ConfigError(f"model.name = {ref!r}: {exc}") from None
     fingers = tuple(f["name"] for f in m["fingers"])
     state = {e["name"] for e in m["state"]["layout"]}
@@ -396,6 +414,9 @@ def schema(ref: str = DEFAULT_MODEL) -> Schema:
     for f in fingers:
         sections[f] += INITIAL_KEYS["finger"] + (["N_hat0"] if f"{f}.N_hat" in state else [])
     sections["object"] += INITIAL_KEYS["object"]
+    if m.get("object") == "polyhedron":
+        from .polyhedron import KEYS
+        sections["object"] += KEYS
     sections["integrator"] = list(_INTEGRATOR_KEYS)
     sections["checks"] = list(_CHECK_KEYS)
     # --- initial grasp (issue 7): [grasp] keys, resolved by ik.resolve_grasp ---------------
@@ -519,9 +540,30 @@ def check_constraint(key: str, value: Any, constraint: str, finger: dict[str, An
         _spd(key, value, semi=constraint == "psd")
     elif constraint == "inertia":
         _inertia(key, value)
+    elif constraint in ("unit", "tangent"):
+        sec = key.rsplit(".", 1)[0]
+        if constraint == "unit":
+            _unit_vector(key, value)
+        elif key.endswith("face_v"):
+            from .polyhedron import check_frame
+            check_frame(f"{sec}.face_normal, face_u, face_v", finger[f"{sec}.face_normal"],
+                        finger[f"{sec}.face_u"], value)
     else:
         raise ConfigError(f"{key}: the model's manifest names an unknown constraint "
                           f"{constraint!r}; update tripfinger")
+
+
+def _polyhedral_only(key: str) -> bool:
+    """A key only a polyhedral model has (tripfinger/polyhedron.py's object keys, face_*)."""
+    from .polyhedron import KEYS
+    sec, _, name = key.partition(".")
+    return (sec == "object" and name in KEYS) or name.startswith("face_")
+
+
+def _unit_vector(key: str, v: Vec) -> None:
+    norm = float(np.linalg.norm(v))
+    if abs(norm - 1) > 1e-9:
+        raise ConfigError(f"{key} = {_fmt(v)}: must be a unit vector (|v| = {norm:.12g})")
 
 
 def _fingers_word(n: int) -> str:
@@ -543,6 +585,10 @@ def from_dict(data: dict | None = None, overrides: dict[str, Any] | None = None)
     for k in list(user):
         if k in known:
             continue
+        if k in other and _polyhedral_only(k):
+            shapes = [n for n in MODELS if schema(n).manifest.get("object") == "polyhedron"]
+            raise ConfigError(f"{k}: the model {sch.ref!r} grasps the box; a polyhedral object "
+                              f"needs a polyhedral model (model.name = {shapes[0]!r})")
         if k in other:
             ignored.append(k)
             del user[k]
@@ -554,7 +600,14 @@ def from_dict(data: dict | None = None, overrides: dict[str, Any] | None = None)
                      + ", ".join(sorted(ignored)))
     values = {**_raw_flatten(sch.defaults(), sections), **user}
     obj_geometry = {"object.D_i", "object.d", "object.W_m", "object.W_t", "object.h", "object.m"}
-    if obj_geometry & set(user) and "object.I" not in user:
+    polyhedral = sch.manifest.get("object") == "polyhedron"
+    if polyhedral:
+        from . import polyhedron
+        shape = polyhedron.resolve(values, sch.manifest, set(user))
+        if shape is not None:
+            values.update(shape.values)
+            notes += shape.notes
+    elif obj_geometry & set(user) and "object.I" not in user:
         values["object.I"] = box_inertia(
             _number("object.m", values["object.m"]),
             _number("object.D_i", values["object.D_i"]) + _number("object.d", values["object.d"]),
@@ -615,16 +668,32 @@ def from_dict(data: dict | None = None, overrides: dict[str, Any] | None = None)
 
 
 def load_toml(path: str | Path) -> dict:
-    """Read a TOML file; syntax errors are reported with line and column."""
+    """Read a TOML file (a regular file of at most MAX_CONFIG_BYTES, UTF-8 with or without a
+    BOM); errors name the file: syntax errors with line and column."""
     p = Path(path)
+    where = f"config file {str(p)!r}"
     try:
-        text = p.read_text()
+        fd = os.open(p, os.O_RDONLY | os.O_NONBLOCK)  # a FIFO must not block the open
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            os.close(fd)
+            raise ConfigError(f"{where}: not a regular file (a pipe, device or folder); "
+                              "give the file itself")
+        with open(fd, "rb") as f:
+            data = f.read(MAX_CONFIG_BYTES + 1)
     except OSError as exc:
-        raise ConfigError(f"config file {str(p)!r}: cannot be read ({exc.strerror})") from None
+        raise ConfigError(f"{where}: cannot be read ({exc.strerror or exc})") from None
+    if len(data) > MAX_CONFIG_BYTES:
+        raise ConfigError(f"{where}: larger than {MAX_CONFIG_BYTES >> 10} KiB; a configuration "
+                          "is a few kB")
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{where}: not UTF-8 text (byte {exc.start}: "
+                          f"{data[exc.start:exc.start + 1]!r}); save it as UTF-8") from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"config file {str(p)!r}: TOML syntax error: {exc}") from None
+        raise ConfigError(f"{where}: TOML syntax error: {exc}") from None
 
 
 def table1() -> Params:

@@ -1,14 +1,13 @@
 """The paper's Figs. 6 and 7, the energy certificate (45) and the contact forces.
 
-Each function takes a `simulate.Result` or a `results.Loaded` (anything with `.t`,
-`.output(name)`, `.state(name)` and `.model`) and returns a matplotlib Figure built
-without pyplot (Agg canvas), so importing this module never changes the user's backend.
-`write_all` writes them in the format and resolution of a `figures.FigureOutput`.
+Each function takes a `simulate.Result` (fresh, or loaded by `results.load`) and returns a
+matplotlib Figure built without pyplot (Agg canvas), so importing this module never changes
+the user's backend. `write_all` writes them in the format and resolution of a
+`figures.FigureOutput`.
 """
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -16,6 +15,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from .figures import FigureOutput, finger_colors
+from .simulate import Result
 
 LINESTYLES = ("-", "--", ":", "-.")
 # one style per joint (up to the thumb's five) or per constraint row, the colour per finger
@@ -69,7 +69,7 @@ def _style(colors: dict[str, str], finger: str, k: int) -> dict:
     return {"color": colors[finger], **COMPONENT_STYLES[k % len(COMPONENT_STYLES)]}
 
 
-def delta_D(res: Any) -> Figure | None:
+def delta_D(res: Result) -> Figure | None:
     """Fig. 6: the components of ΔD∞ (42), (51) against time — Δf_j, Δλ_j and ΔN_j — on a
     linear axis (top) and as magnitudes on a log axis (bottom). None for two fingers (ΔD∞
     is defined for the triple-finger controller only). Colour: the finger; line style: the
@@ -100,7 +100,7 @@ def delta_D(res: Any) -> Figure | None:
     return fig
 
 
-def velocities(res: Any) -> Figure:
+def velocities(res: Result) -> Figure:
     """Fig. 7: every velocity — each finger's q̇_j, the object's ẋ and w (object frame) — and
     |v| of v = (q̇, ẋ, w) on a log axis."""
     model = res.model
@@ -121,7 +121,7 @@ def velocities(res: Any) -> Figure:
     return fig
 
 
-def energy(res: Any) -> Figure:
+def energy(res: Result) -> Figure:
     """The certificate (45): E(t) beside E(0) − ∫₀ᵗ dissipation (left), and their relative
     difference, the balance residual, on a log axis with the run's tolerance (right)."""
     t = res.t
@@ -152,13 +152,11 @@ def energy(res: Any) -> Figure:
     return fig
 
 
-def _certificate_value(res: Any, key: str) -> float | None:
-    c = res.certificate
-    d = c if isinstance(c, dict) else c.to_dict()
-    return d.get(key)
+def _certificate_value(res: Result, key: str) -> float | None:
+    return res.certificate.to_dict().get(key)
 
 
-def contact_forces(res: Any) -> Figure:
+def contact_forces(res: Result) -> Figure:
     """Normal forces f_j (21) and rolling-constraint forces λ against time."""
     model = res.model
     t = res.t
@@ -171,7 +169,7 @@ def contact_forces(res: Any) -> Figure:
     return fig
 
 
-def write_all(res: Any, folder: str | Path, output: FigureOutput | None = None) -> list[Path]:
+def write_all(res: Result, folder: str | Path, output: FigureOutput | None = None) -> list[Path]:
     """Every plot of a run into `folder` (PNG at 150 dpi unless `output` says otherwise);
     returns the paths written."""
     folder = Path(folder)

@@ -8,19 +8,22 @@ and honour Ctrl-C.
 from __future__ import annotations
 
 import ctypes
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from enum import Enum
+from pathlib import Path
 
 import numpy as np
 
 from . import certificate as cert
 from . import limits
-from .errors import CallerError
+from .errors import CallerError, ConfigError
 from .model import Model, load
-from .params import STEPS_PER_SECOND, Params, pack, table1
+from .params import MAX_C_LONG, STEPS_PER_SECOND, Params, pack, table1
 from .state import InitialState, initial_state
+
 
 class Status(str, Enum):
     """How a run ended; each member carries its hint for the user (compares equal to its
@@ -80,9 +83,26 @@ def c_status(model: Model, rc: int) -> str:
     raise CallerError(f"tf_integrate returned the unknown code {rc}")
 
 
+# Output samples per run, bounded before anything is allocated: a sample is 1 + nx + ny
+# doubles (122 for three fingers, about 1 kB), so 10⁶ samples hold about 1 GB (README).
+MAX_SAMPLES = 1_000_000
+
+
+def check_sample_count(t_end: float, dt_out: float) -> int:
+    """The number of output samples of a run, refused (ConfigError) above MAX_SAMPLES."""
+    n = t_end / dt_out
+    if not math.isfinite(n) or n + 1 > MAX_SAMPLES:
+        raise ConfigError(f"t_end / integrator.dt_out = {t_end:g} / {dt_out:g}: "
+                          f"{n:.3g} output samples, more than the limit of {MAX_SAMPLES} "
+                          "(about 1 kB each in memory); raise dt_out or shorten t_end")
+    return int(n) + 1
+
+
 @dataclass
 class Result:
-    """One closed-loop run. Arrays are per output sample (rows) in the manifest's layouts."""
+    """One closed-loop run, fresh or loaded from a result folder (`results.load` sets
+    `folder`, `summary` and `attrs`). Arrays are per output sample (rows) in the manifest's
+    layouts."""
 
     model_name: str
     params: Params
@@ -100,6 +120,9 @@ class Result:
     # First crossings of output checks in "warn" mode (tripfinger.limits), in time order.
     warnings: list[dict] = field(default_factory=list)
     _model: Model | None = field(default=None, repr=False, compare=False)
+    folder: Path | None = None
+    summary: dict | None = field(default=None, repr=False)
+    attrs: dict = field(default_factory=dict, repr=False)
 
     @property
     def model(self) -> Model:
@@ -166,6 +189,7 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
                                                ("dt_out", dt_out)) if v is not None})
     t_end = params.t_end if t_end is None else t_end
     params = replace(params, integrator=opts, t_end=float(t_end))
+    n_samples = check_sample_count(params.t_end, opts.dt_out)
     model = load(params.model_name)
     p = pack(params, model.manifest)
     if x0 is None:
@@ -179,7 +203,7 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
         initial_report = "initial state given directly"
 
     nx, ny = model.nx, model.ny
-    n_chunk = max(1, int(round(chunk / opts.dt_out)))
+    n_chunk = max(1, min(int(round(chunk / opts.dt_out)), n_samples))  # buffers bounded too
     k_last = int(np.floor(t_end / opts.dt_out * (1 + 1e-12)))
     ts, xs, ys = [], [], []
     t = ctypes.c_double(0.0)
@@ -195,7 +219,7 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
     status, message, event = Status.SUCCESS, "", None
     monitor = cert.Monitor(opts.rtol, opts.atol)
     limit_monitor = limits.Monitor(model, params.checks)
-    max_steps = opts.max_steps or max(100_000, int(STEPS_PER_SECOND * t_end))
+    max_steps = opts.max_steps or min(MAX_C_LONG, max(100_000, int(STEPS_PER_SECOND * t_end)))
     integrate = model.integrators[opts.method]
     slot_E = model.outputs["E"].slice
     slot_Av = slice(model.outputs[f"Av_{model.manifest['constraints'][0]}"].offset,
@@ -267,14 +291,10 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
     T = np.concatenate(ts) if ts else np.empty(0)
     X = np.concatenate(xs) if xs else np.empty((0, nx))
     Y = np.concatenate(ys) if ys else np.empty((0, ny))
-    if len(T):
-        v_max = float(Y[:, slot_speed].max())
-        bal_tol, drift_tol = cert.tolerances(opts.rtol, opts.atol, v_max)
-        certificate = cert.certify(Y[:, slot_E][:, 0], Y[:, model.outputs["dE_dt"].offset],
-                                   X[:, i_diss], Y[:, slot_Av], bal_tol, drift_tol)
-    else:
-        certificate = cert.certify(np.array([np.nan]), np.array([np.nan]), np.array([0.0]),
-                                   np.zeros((1, 1)), 0.0, 0.0)
+    # the after-the-fact check of the kept samples: the same rules as the monitor's
+    certificate = cert.certify(Y[:, slot_E][:, 0], Y[:, model.outputs["dE_dt"].offset],
+                               X[:, i_diss], Y[:, slot_Av], Y[:, slot_speed][:, 0],
+                               opts.rtol, opts.atol)
     if status == Status.SUCCESS and check_certificate and not certificate.passed:
         status, message = Status.CERTIFICATE_FAILED, "certificate failed at the end of the run"
     if status == Status.SUCCESS:

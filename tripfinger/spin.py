@@ -29,8 +29,8 @@ from typing import Any
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
-from .errors import ConfigError, TripfingerError
-from .figures import FigureOutput, add_arguments, from_args
+from .errors import ConfigError, RunFailed
+from .figures import FigureOutput, add_arguments, all_names, from_args
 from .model import Model, load
 from .params import Params, from_dict, pack
 from .simulate import Result, simulate
@@ -61,7 +61,7 @@ COLUMNS = ("fingers", "twist_damping", "omega0", "achieved_rate", "peak_angle", 
            "certificate_passed", "balance_residual")
 
 
-class NotSettledError(TripfingerError):
+class NotSettledError(RunFailed):
     """The settling run ended with a status other than success or with |v| above threshold."""
 
 
@@ -499,11 +499,22 @@ def run_gravity(out_dir: str | Path, *, overwrite: bool = False,
 
 # ---------------------------------------------------------------- CLI
 
+def _check_folder(out: Path, overwrite: bool) -> None:
+    """The whole --out folder is replaced: it may hold only spin's own files."""
+    from .resultdir import check_replaceable
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out {out}: exists and is not a directory")
+    known = SPIN_FILES + GRAVITY_FILES + all_names("spin") + all_names("spin_gravity")
+    check_replaceable(out, overwrite, known=known)
+    _check_out(out, (), overwrite)
+
+
 def _cmd_spin(args) -> int:
+    from .resultdir import building, locked
     out = Path(args.out)
     figures = from_args(args)
     files = spin_files(figures) + gravity_files(figures)
-    _check_out(out, files, args.overwrite)
+    _check_folder(out, args.overwrite)
 
     quiet = getattr(args, "quiet", False)
     from tqdm import tqdm
@@ -519,17 +530,23 @@ def _cmd_spin(args) -> int:
                        f"{r.peak_angle:.4g} rad, θ(5 s) {r.final_angle:.4g} rad, {r.status}",
                        file=sys.stdout)
 
-    with bar:
-        table = run_spin_set(out, overwrite=True, progress=progress, figures=figures)
-        s = run_gravity(out, overwrite=True, figures=figures)
-        bar.update(1)
+    with bar, locked(out):  # built beside --out, renamed into place when complete
+        _check_folder(out, args.overwrite)
+        with building(out) as staged:
+            table = run_spin_set(staged, overwrite=True, progress=progress, figures=figures)
+            s = run_gravity(staged, overwrite=True, figures=figures)
+            bar.update(1)
     bad = [r for r in table.runs if r.status != "success"]
-    if quiet:
-        return 1 if bad else 0
-    print(f"gravity {tuple(s['gravity'])}: {s['message']}; sag Δz = {s['sag_z_end_mm']:.3g} mm "
-          f"at t = {s['t_end']:.4g} s; certificate passed = {s['certificate']['passed']}")
-    print(f"wrote {', '.join(str(out / n) for n in files)}")
-    return 1 if bad else 0
+    if not quiet:
+        print(f"gravity {tuple(s['gravity'])}: {s['message']}; sag Δz = "
+              f"{s['sag_z_end_mm']:.3g} mm at t = {s['t_end']:.4g} s; certificate passed = "
+              f"{s['certificate']['passed']}")
+        print(f"wrote {', '.join(str(out / n) for n in files)}")
+    if bad:
+        raise RunFailed(f"spin: {len(bad)} of {len(table.runs)} runs ended with a status other "
+                        f"than success ({', '.join(sorted({r.status for r in bad}))}); see "
+                        f"{out / 'spin.csv'}")
+    return 0
 
 
 def register(subparsers) -> None:
