@@ -22,8 +22,9 @@ EXIT_INTERRUPTED = 130
 CONTRACT = (
     (EXIT_SUCCESS, "success"),
     (EXIT_FAILED_RUN, "the run ran and did not succeed (contact lost, left face, penetration "
-                      "limit, non-finite, integrator failed, certificate failed, a spin that does "
-                      "not settle, a sweep with failed runs); results written, with their status"),
+                      "limit, non-finite, integrator failed, certificate failed, past the rim or "
+                      "over the friction limit under checks.* = stop, a spin that does not "
+                      "settle, a sweep with failed runs); results written, with their status"),
     (EXIT_BAD_INPUT, "bad input, detected before anything is written; nothing written"),
     (EXIT_ENVIRONMENT, "environment or I/O failure (compiler, missing optional dependency, "
                        "cache, disk, cluster); the message says what, if anything, was written"),
