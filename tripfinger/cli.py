@@ -6,6 +6,7 @@ prints one line on stderr, and --debug adds the traceback.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import sys
 import tomllib
@@ -148,6 +149,14 @@ def human_summary(res: Result, out: Path, files: list[Path]) -> str:
     return "\n".join(lines)
 
 
+def warn_crossings(res: Any) -> None:
+    """One line on stderr per output check crossed in "warn" mode (docs/model.md §12)."""
+    from .limits import describe
+    for w in res.warnings:
+        print(f"{PROG}: warning: {describe(w)}; checks.{w['kind']} = \"stop\" ends the run "
+              "there, \"off\" silences this", file=sys.stderr)
+
+
 def cmd_simulate(args: argparse.Namespace) -> int:
     from . import results
     from .model import load as load_model
@@ -172,6 +181,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         # the folder is replaced as a whole: no older animation survives beside the new run
         files = results.write(res, out, command=results.command_line([PROG, *args.argv]),
                               overwrite=args.overwrite, figures=figures)
+    warn_crossings(res)
     if not args.quiet:
         print(human_summary(res, out, files))
     code = status_exit_code(res.status)
@@ -313,7 +323,8 @@ def main(argv: list[str] | None = None) -> int:
         args.argv = argv
         args.debug = debug = getattr(args, "debug", False)
         args.quiet = getattr(args, "quiet", False)
-        return int(args.func(args))
+        with _quiet_compiles(args.quiet):
+            return int(args.func(args))
     except (Exception, KeyboardInterrupt) as exc:
         if debug:
             traceback.print_exc()
@@ -335,6 +346,20 @@ def error_line(exc: BaseException) -> str:
         return "error: out of memory"
     return (f"internal error: {type(exc).__name__}: {_one_line(exc)} (a bug; --debug shows "
             "the traceback)")
+
+
+@contextlib.contextmanager
+def _quiet_compiles(quiet: bool):
+    """-q: no notes before and after a compile (tripfinger.model.compile_notes) meanwhile."""
+    if not quiet:
+        yield
+        return
+    from . import model as tf_model
+    saved, tf_model.compile_notes = tf_model.compile_notes, None
+    try:
+        yield
+    finally:
+        tf_model.compile_notes = saved
 
 
 def _one_line(exc: BaseException) -> str:

@@ -6,9 +6,10 @@ bit-for-bit what was written; every file read is checked first.
 
 trajectory.h5 holds one dataset per state block and per output block, named as in the
 model's manifest (`index.q`, `object.x`, `E`, `f_index`, `Delta_N_thumb`, ...), each with
-attributes `kind` ("state" | "output"), `offset` and `size` (its columns in x or y), plus `t`.
+attributes `kind` ("state" | "output"), `offset` and `size` (its columns in x or y),
+`unit` and `description` (from the manifest; tripfinger/units.py), plus `t` [s].
 File attributes: `params` (JSON of `Params.to_dict()`), `notes`, `versions` (JSON), `manifest_hash`,
-`model`, `command`, `status`, `message`, `event`, `certificate`, `stats` (JSON).
+`model`, `command`, `status`, `message`, `event`, `warnings`, `certificate`, `stats` (JSON).
 The folder is written as a unit (`resultdir`): under a lock, built in a sibling, renamed into
 place; summary.json is its marker and lists its files.
 """
@@ -30,6 +31,7 @@ from .errors import ConfigError
 from .phases import pause_point
 from .resultdir import (atomic_write, building, check_replaceable, locked, write_bytes_fully)
 from .simulate import STATUSES, Result, Status
+from .units import SUMMARY_UNITS, TIME_ATTRS, dataset_attrs
 
 TRAJECTORY = "trajectory.h5"
 SUMMARY = "summary.json"
@@ -148,10 +150,12 @@ def summary(res: Result, command: str | None = None) -> dict:
         "stats": res.stats,
         "initial": res.initial,
         "event": res.event,
+        "warnings": res.warnings,   # output checks crossed in "warn" mode (tripfinger.limits)
         "notes": list(res.params.notes),
         "manifest_hash": res.manifest_hash,
         "versions": versions(res.model.manifest),
         "command": command if command is not None else command_line(),
+        "units": SUMMARY_UNITS,
     }
 
 
@@ -177,6 +181,7 @@ def trajectory_bytes(res: Result, command: str | None = None) -> bytes:
         "status": str(res.status),
         "message": res.message,
         "event": json.dumps(_jsonable(res.event)),
+        "warnings": json.dumps(_jsonable(res.warnings)),
         "certificate": json.dumps(_jsonable(res.certificate.to_dict())),
         "stats": json.dumps(_jsonable(res.stats)),
         "initial": res.initial,
@@ -186,7 +191,8 @@ def trajectory_bytes(res: Result, command: str | None = None) -> bytes:
     with h5py.File(buf, "w", track_order=True) as h5:
         for k, v in attrs.items():
             h5.attrs[k] = v
-        h5.create_dataset("t", data=np.asarray(res.t, dtype=float))
+        h5.create_dataset("t", data=np.asarray(res.t, dtype=float)).attrs.update(TIME_ATTRS)
+        meta = dataset_attrs(model.manifest)
         for kind, slots, arr in (("state", model.state, res.x), ("output", model.outputs, res.y)):
             for name, s in slots.items():
                 block = np.asarray(arr[:, s.slice], dtype=float)
@@ -195,6 +201,7 @@ def trajectory_bytes(res: Result, command: str | None = None) -> bytes:
                 ds.attrs["kind"] = kind
                 ds.attrs["offset"] = s.offset
                 ds.attrs["size"] = s.size
+                ds.attrs.update(meta[name])
     return buf.getvalue()
 
 
@@ -401,6 +408,8 @@ def load(folder: str | Path) -> Result:
                      stats=_json_attr(attrs, "stats", (dict,)),
                      initial=str(attrs.get("initial", "")),
                      event=_json_attr(attrs, "event", (dict, type(None))),
+                     warnings=(_json_attr(attrs, "warnings", (list,)) if "warnings" in attrs
+                               else []),   # written since the rim and friction checks
                      manifest_hash=_str_attr(attrs, "manifest_hash"), _model=model,
                      folder=folder, attrs=attrs)
     except _Bad as exc:

@@ -18,8 +18,10 @@ the object's position with the gravity-free run. `register` adds `tripfinger spi
 """
 from __future__ import annotations
 
+import argparse
 import csv
 import json
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -514,20 +516,32 @@ def _cmd_spin(args) -> int:
     files = spin_files(figures) + gravity_files(figures)
     _check_folder(out, args.overwrite)
 
-    def progress(r: SpinRun) -> None:
-        print(f"fingers {r.fingers}, twist damping {'on ' if r.twist_damping else 'off'}, "
-              f"ω0 {r.omega0:g} rad/s: achieved {r.achieved_rate:.4g} rad/s, peak "
-              f"{r.peak_angle:.4g} rad, θ(5 s) {r.final_angle:.4g} rad, {r.status}", flush=True)
+    quiet = getattr(args, "quiet", False)
+    from tqdm import tqdm
+    # on a terminal: a bar over the spin runs and the gravity run (stderr); -q: nothing
+    bar = tqdm(total=len(FINGER_COUNTS) * 2 * len(OMEGAS) + 1, unit="run", desc="spin",
+               file=sys.stderr, disable=quiet or not sys.stderr.isatty(), dynamic_ncols=True)
 
-    with locked(out):  # built beside --out, renamed into place when complete
+    def progress(r: SpinRun) -> None:
+        bar.update(1)
+        if not quiet:
+            tqdm.write(f"fingers {r.fingers}, twist damping {'on ' if r.twist_damping else 'off'}"
+                       f", ω0 {r.omega0:g} rad/s: achieved {r.achieved_rate:.4g} rad/s, peak "
+                       f"{r.peak_angle:.4g} rad, θ(5 s) {r.final_angle:.4g} rad, {r.status}",
+                       file=sys.stdout)
+
+    with bar, locked(out):  # built beside --out, renamed into place when complete
         _check_folder(out, args.overwrite)
         with building(out) as staged:
             table = run_spin_set(staged, overwrite=True, progress=progress, figures=figures)
             s = run_gravity(staged, overwrite=True, figures=figures)
-    print(f"gravity {tuple(s['gravity'])}: {s['message']}; sag Δz = {s['sag_z_end_mm']:.3g} mm "
-          f"at t = {s['t_end']:.4g} s; certificate passed = {s['certificate']['passed']}")
+            bar.update(1)
     bad = [r for r in table.runs if r.status != "success"]
-    print(f"wrote {', '.join(str(out / n) for n in files)}")
+    if not quiet:
+        print(f"gravity {tuple(s['gravity'])}: {s['message']}; sag Δz = "
+              f"{s['sag_z_end_mm']:.3g} mm at t = {s['t_end']:.4g} s; certificate passed = "
+              f"{s['certificate']['passed']}")
+        print(f"wrote {', '.join(str(out / n) for n in files)}")
     if bad:
         raise RunFailed(f"spin: {len(bad)} of {len(table.runs)} runs ended with a status other "
                         f"than success ({', '.join(sorted({r.status for r in bad}))}); see "
@@ -545,5 +559,7 @@ def register(subparsers) -> None:
     p.add_argument("--out", default="results/spin", metavar="DIR",
                    help="output directory (default: results/spin)")
     p.add_argument("--overwrite", action="store_true", help="replace existing output files")
+    p.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS,
+                   help="no progress bar, no table on stdout")
     add_arguments(p)
     p.set_defaults(func=_cmd_spin)
