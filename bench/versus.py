@@ -57,6 +57,7 @@ print(json.dumps({"simulate_s": t_sim, "rhs_us": t_rhs * 1e6, "steps": int(r.sta
 
 def checkout(rev: str, into: Path) -> Path:
     """`git archive` of `rev` unpacked into `into` (no .git, no venv)."""
+    into.mkdir(parents=True)
     tar = into / "src.tar"
     subprocess.run(["git", "-C", str(ROOT), "archive", "--format=tar", "-o", str(tar), rev],
                    check=True)
