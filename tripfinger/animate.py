@@ -35,6 +35,7 @@ from .params import ObjectParams
 from .resultdir import add_file, locked
 from .results import load
 from .simulate import Result
+from .paramtypes import pack
 
 GIF = "fig5_animation.gif"
 MP4 = "fig5_animation.mp4"
@@ -145,7 +146,6 @@ class Pose:
 def poses(res: Result, indices: list[int]) -> list[Pose]:
     """The poses at the given sample indices, from the trajectory and the generated
     kinematics (`points_<finger>`)."""
-    from .params import pack
     model, params = res.model, res.params
     p = pack(params, model.manifest)
     X = res.x

@@ -13,15 +13,20 @@ import traceback
 from pathlib import Path
 from typing import Any
 
-from . import __version__
+from . import __version__, results
+from .animate import animate
+from .arguments import positive_int as _positive_int
 from .errors import (CONTRACT, EXIT_BAD_INPUT, EXIT_FAILED_RUN, EXIT_INTERRUPTED, ConfigError,
                      Interrupted, RunFailed, TripfingerError, exit_code, status_exit_code)
 from .figures import add_arguments as add_figure_arguments
 from .figures import from_args as figures_from_args
+from .model import load as load_model
+from .params import Params, flatten, from_dict, load_toml
 from .phases import pause_point
 from .resultdir import check_replaceable, describe_oserror, locked
-from .params import Params
-from .simulate import Result
+from .results import check_writable
+from .simulate import Result, check_sample_count, simulate
+from .state import initial_state
 
 PROG = "tripfinger"
 PLUGINS = ("tripfinger.sweep", "tripfinger.spin", "tripfinger.derive_command",
@@ -65,7 +70,6 @@ def build_params(config: str | None, sets: list[str], t_end: float | None,
     so large that a derived quantity overflows is bad input (named), not a traceback or inf."""
     import numpy as np
 
-    from .params import flatten, from_dict, load_toml
     data = load_toml(config) if config else None
     overrides = parse_set(sets)
     if t_end is not None:
@@ -100,7 +104,6 @@ def check_output(out: Path, overwrite: bool) -> None:
     `overwrite`, and then only one tripfinger wrote), or a place that cannot be written —
     before anything is created."""
     check_replaceable(out, overwrite)
-    from .results import check_writable
     check_writable(out)
 
 
@@ -149,10 +152,6 @@ def human_summary(res: Result, out: Path, files: list[Path]) -> str:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from . import results
-    from .model import load as load_model
-    from .simulate import check_sample_count, simulate
-    from .state import initial_state
 
     figures = figures_from_args(args)  # a bad --dpi is refused before the run
     params = build_params(args.config, args.set or [], args.t_end, args.fingers, args.model)
@@ -190,7 +189,6 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def cmd_animate(args: argparse.Namespace) -> int:
-    from .animate import animate
     folder = Path(args.dir)
     if not folder.is_dir():
         raise ConfigError(f"{str(folder)!r}: no such result folder")
@@ -205,16 +203,6 @@ def cmd_animate(args: argparse.Namespace) -> int:
 
 
 # ---------------------------------------------------------------------------------------------
-
-
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} must be >= 1")
-    return v
 
 
 def contract_text() -> str:

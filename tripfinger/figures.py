@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from .atomic import atomic_write
 from .errors import ConfigError
 
 FORMATS = ("png", "pdf", "svg")
@@ -57,7 +58,6 @@ class FigureOutput:
 
     def save(self, fig: Any, path: str | Path) -> Path:
         """Write a matplotlib Figure atomically in this format."""
-        from .resultdir import atomic_write
         return atomic_write(path, lambda tmp: fig.savefig(tmp, format=self.format,
                                                           dpi=self.dpi))
 

@@ -32,6 +32,10 @@ from scipy.spatial.transform import Rotation
 
 from .errors import ConfigError, InitialStateError, UnreachableGraspError
 from .model import Model, load
+from .paramtypes import GraspFinger, GraspParams, ParamValues, pack
+from .schema import DEFAULT_MODEL, schema
+from .state import check_validity, config_state, initial_state
+from .values import _fingers_word, _fmt, _matrix, _number, _vector
 
 # Convergence: |x_0j − target| ≤ TOL_X [m] and |(I − J⁺J)(q_ref − q)| ≤ TOL_Q [rad].
 TOL_X = 1e-13
@@ -59,7 +63,7 @@ class Face:
             return tuple(f"{a}_{self.finger}" for a in self.polyhedral)  # type: ignore
         return tuple(f"{'XYZ'[a]}_{self.finger}" for a in self.tangents)  # type: ignore
 
-    def geometry(self, params: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    def geometry(self, params: ParamValues) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
         """(n, t_u, t_v, c) in the object frame: outward normal, tangents, plane offset."""
         if self.polyhedral is not None:
             f = params.finger(self.finger)
@@ -227,11 +231,9 @@ def _param_slice(model: Model, name: str) -> slice:
 # ---------------------------------------------------------------------------------------------
 # Grasps in configurations (the `grasp.*` keys)
 
-def current_grasp(params: Any) -> dict[str, Any]:
+def current_grasp(params: ParamValues) -> dict[str, Any]:
     """The grasp realised by the configured joint angles and object pose (velocities zero):
     {"x", "R", "<finger>": (u, v) contact coordinates, "delta_r": {finger: Δr}}."""
-    from .params import pack
-    from .state import config_state
     model = load(params.model_name)
     p = pack(params, model.manifest)
     y = model.outputs_of(config_state(model, params), p)
@@ -246,7 +248,6 @@ def current_grasp(params: Any) -> dict[str, Any]:
 def _delta_r(value: Any, fingers: list[str], notes: list[str]) -> dict[str, float]:
     """grasp.delta_r: one number, one per finger, or (a two-finger model inside a shipped
     three-finger sweep) one per finger of the paper's hand, the extra ones ignored."""
-    from .params import DEFAULT_MODEL, _fmt, _fingers_word, _number, schema
     key = "grasp.delta_r"
     if not isinstance(value, (list, tuple, np.ndarray)):
         v = _number(key, value)
@@ -267,9 +268,8 @@ def _delta_r(value: Any, fingers: list[str], notes: list[str]) -> dict[str, floa
     return {f: _number(f"{key}[{f}]", vals[f]) for f in fingers}
 
 
-def parse_grasp(user: dict[str, Any], params: Any, notes: list[str]) -> dict[str, Any]:
+def parse_grasp(user: dict[str, Any], params: ParamValues, notes: list[str]) -> dict[str, Any]:
     """The requested grasp: user `grasp.*` values over the current grasp's (docs/model.md §9)."""
-    from .params import _matrix, _vector
     model = load(params.model_name)
     fingers = list(model.fingers)
     g = current_grasp(params)
@@ -294,14 +294,12 @@ def parse_grasp(user: dict[str, Any], params: Any, notes: list[str]) -> dict[str
     return g
 
 
-def resolve_grasp(params: Any, user: dict[str, Any]) -> Any:
+def resolve_grasp(params: ParamValues, user: dict[str, Any]) -> ParamValues:
     """Params whose initial joint angles realise the `grasp.*` request `user` by IK.
 
     The configured q0 of each finger is the reference posture; the object's x0 and R0 become
     the grasp's pose. Raises UnreachableGraspError or InitialStateError (a contact off its
     face, Δr outside (0, r)) naming the finger."""
-    from .params import GraspFinger, GraspParams, pack
-    from .state import check_validity, config_state
     notes = list(params.notes)
     g = parse_grasp(user, params, notes)
     model = load(params.model_name)
@@ -341,7 +339,6 @@ def grasp_params(params: Any, **grasp: Any) -> Any:
 def grasp_state(params: Any, **grasp: Any) -> np.ndarray:
     """The consistent initial state vector of `params` with the grasp `grasp` (see
     grasp_params); velocities from params, made consistent with the rolling constraints."""
-    from .state import initial_state
     P = grasp_params(params, **grasp) if grasp else params
     return initial_state(load(P.model_name), P).x
 

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from .errors import ConfigError
-from .params import _number, _positive, _vector
+from .values import _number, _positive, _vector
 
 # Geometric tolerance relative to the object's size (unit normals and orthonormal tangents are
 # checked to UNIT_TOL absolutely).

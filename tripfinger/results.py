@@ -25,11 +25,15 @@ from typing import Any
 import numpy as np
 
 from . import __version__
+from . import plots as tf_plots
 from .certificate import Certificate
 from .errors import ConfigError
+from .model import load as load_model
+from .params import from_dict
 from .phases import pause_point
 from .resultdir import (atomic_write, building, check_replaceable, locked, write_bytes_fully)
-from .simulate import STATUSES, Result, Status
+from .simulate import MAX_SAMPLES, STATUSES, Result, Status
+from .state import R_from_quat
 
 TRAJECTORY = "trajectory.h5"
 SUMMARY = "summary.json"
@@ -117,7 +121,6 @@ def final_values(res: Result) -> dict | None:
         return None
     model = res.model
     fingers = model.fingers
-    from .state import R_from_quat
     return {
         "t": float(res.t[-1]),
         "x": res.state("object.x")[-1],
@@ -212,7 +215,6 @@ def write_files(res: Result, folder: Path, command: str | None = None,
     names = [write_trajectory(res, folder / TRAJECTORY, command).name]
     pause_point("write.staged")
     if plots and len(res.t):
-        from . import plots as tf_plots
         names += [p.name for p in tf_plots.write_all(res, folder, figures)]
     names.append(SUMMARY)
     summ = summary(res, command)
@@ -329,7 +331,6 @@ def _read_h5(path: Path) -> tuple[dict, np.ndarray, dict[str, np.ndarray], dict]
         if "t" not in h5 or not isinstance(h5["t"], h5py.Dataset) or h5["t"].ndim != 1:
             raise _Bad("no 1-D dataset 't'")
         n = h5["t"].shape[0]
-        from .simulate import MAX_SAMPLES
         if n > MAX_SAMPLES:
             raise _Bad(f"{n} samples, more than {MAX_SAMPLES}")
         arrays, meta = {}, {}
@@ -367,8 +368,6 @@ def load(folder: str | Path) -> Result:
     Every file is checked: a malformed one is a ConfigError naming it and the problem."""
     from dataclasses import replace
 
-    from .model import load as load_model
-    from .params import from_dict
     folder = Path(folder)
     path = folder / TRAJECTORY
     if not path.is_file():

@@ -21,7 +21,7 @@ from . import certificate as cert
 from .errors import CallerError, ConfigError
 from .model import Model, load
 from .params import MAX_C_LONG, STEPS_PER_SECOND, Params, pack, table1
-from .state import InitialState, initial_state
+from .state import InitialState, R_from_quat, check_validity, initial_state, velocity_indices
 
 
 class Status(str, Enum):
@@ -150,7 +150,6 @@ class Result:
 
     @property
     def velocity(self) -> np.ndarray:
-        from .state import velocity_indices
         return self.x[:, velocity_indices(self.model)]
 
     @property
@@ -158,7 +157,6 @@ class Result:
         return self.output("speed")
 
     def rotation(self) -> np.ndarray:
-        from .state import R_from_quat
         return np.array([R_from_quat(q) for q in self.state("object.quat")])
 
 
@@ -189,7 +187,6 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
         initial_report = ini.report()
     else:
         x = np.array(x0, dtype=float)
-        from .state import check_validity
         check_validity(model, x, p)
         initial_report = "initial state given directly"
 

@@ -33,6 +33,8 @@ from .model import Model, load
 from .params import Params, from_dict, pack
 from .simulate import Result, simulate
 from .state import R_from_quat, mass_matrix, project_velocity, velocity_indices
+from .results import check_writable
+from .resultdir import building, check_replaceable, locked
 
 SETTLE_T = 10.0          # s, the settling run before a spin (issue 6)
 SPIN_T = 5.0             # s, the spin run
@@ -258,7 +260,6 @@ def _check_out(out_dir: Path, names: tuple[str, ...], overwrite: bool) -> None:
     if clash and not overwrite:
         raise ConfigError(f"--out {out_dir}: {', '.join(clash)} exist; pass --overwrite to "
                           "replace them")
-    from .results import check_writable
     check_writable(out_dir)
 
 
@@ -499,7 +500,6 @@ def run_gravity(out_dir: str | Path, *, overwrite: bool = False,
 
 def _check_folder(out: Path, overwrite: bool) -> None:
     """The whole --out folder is replaced: it may hold only spin's own files."""
-    from .resultdir import check_replaceable
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out {out}: exists and is not a directory")
     known = SPIN_FILES + GRAVITY_FILES + all_names("spin") + all_names("spin_gravity")
@@ -508,7 +508,6 @@ def _check_folder(out: Path, overwrite: bool) -> None:
 
 
 def _cmd_spin(args) -> int:
-    from .resultdir import building, locked
     out = Path(args.out)
     figures = from_args(args)
     files = spin_files(figures) + gravity_files(figures)

@@ -8,7 +8,7 @@ from scipy.linalg import block_diag
 
 from .errors import InitialStateError
 from .model import Model
-from .params import Params, pack
+from .paramtypes import ParamValues, pack
 
 
 def quat_from_R(R: np.ndarray) -> np.ndarray:
@@ -53,7 +53,7 @@ def velocity_indices(model: Model) -> np.ndarray:
     return np.array(idx)
 
 
-def mass_matrix(model: Model, kin: dict[str, np.ndarray], params: Params) -> np.ndarray:
+def mass_matrix(model: Model, kin: dict[str, np.ndarray], params: ParamValues) -> np.ndarray:
     """M = blockdiag(H_j, m I₃, I), from the generated kinematics."""
     blocks = [kin[f"H_{f}"] for f in model.fingers]
     blocks += [params.object.m * np.eye(3), np.array(params.object.I)]
@@ -83,7 +83,7 @@ class InitialState:
                 f"{self.constraint_residual_requested:.3g})")
 
 
-def config_state(model: Model, params: Params) -> np.ndarray:
+def config_state(model: Model, params: ParamValues) -> np.ndarray:
     """A state vector with the configuration and N̂ of `params`, all velocities zero."""
     x = np.zeros(model.nx)
     for f in params.hand:
@@ -112,7 +112,7 @@ def _explain(check: dict, val: float) -> str:
     return f"{check['finger']}: {what}, by {abs(val) * 1e3:.4g} mm"
 
 
-def initial_state(model: Model, params: Params) -> InitialState:
+def initial_state(model: Model, params: ParamValues) -> InitialState:
     """Table I-style initial state with the requested velocity made constraint-consistent."""
     p = pack(params, model.manifest)
     x = config_state(model, params)

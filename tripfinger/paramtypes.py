@@ -1,0 +1,251 @@
+"""A run's parameters as frozen, typed dataclasses, and their packing into the generated
+model's parameter vector (the manifest's order).
+
+The configuration side (defaults, TOML, `--set` overrides, the schema) is tripfinger/params.py,
+which builds these; `Params` there adds `with_values`. Units: SI (m, kg, kg·m², s, rad, N).
+"""
+from __future__ import annotations
+
+import ctypes
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import numpy as np
+
+from .errors import ConfigError
+from .values import Mat, Vec, _fmt, _nonnegative, _positive
+
+@dataclass(frozen=True)
+class FingerParams:
+    """One finger: Table I's links, fingertip and gains, and its initial state.
+
+    root [m], l (link lengths) [m], lg (mass-centre distances) [m], m [kg],
+    I1..I3 (centroidal, link frame) [kg m²], r [m], k [N/m²], xi [N s/m³], eta [N s/m]
+    (ξ_j = xi·π(2rΔr − Δr²), η_j = eta·π(2rΔr − Δr²)), C [N m s/rad], Gamma_N [N/m],
+    q0 [rad], qd0 [rad/s], N_hat0 [m] (the manifest's units, checked by tests/test_units.py).
+    Gamma_N and N_hat0 are None for a model without the adaptive law (pair).
+    """
+
+    name: str
+    root: Vec
+    l: Vec
+    lg: Vec
+    m: Vec
+    I1: Mat
+    I2: Mat
+    I3: Mat
+    r: float
+    k: float
+    xi: float
+    eta: float
+    C: Mat
+    Gamma_N: Mat | None   # None: the model has no adaptive law (pair controller)
+    q0: Vec
+    qd0: Vec
+    N_hat0: Vec | None
+    # The finger's face on a polyhedral object (tripfinger/polyhedron.py), object frame at the
+    # centre of mass: outward unit normal, tangents, plane offset [m] and the polygon's edge
+    # half-planes face_a u + face_b v <= face_c [m]. None on the box models.
+    face_normal: Vec | None = None
+    face_u: Vec | None = None
+    face_v: Vec | None = None
+    face_offset: float | None = None
+    face_a: Vec | None = None
+    face_b: Vec | None = None
+    face_c: Vec | None = None
+
+    def __post_init__(self) -> None:
+        n, p = len(self.C), self.name
+        if len(self.q0) != n or len(self.qd0) != n:
+            raise ConfigError(f"{p}.q0/qd0: expected {n} values for the {n}-joint {p}")
+
+
+@dataclass(frozen=True)
+class ObjectParams:
+    """The object: m [kg], I [kg m²], its initial pose and velocity: x0 [m], R0 (object→world),
+    xd0 [m/s], w0 [rad/s, object frame]; and the box's D_i, d, W_m, W_t (centre-to-face
+    distances) [m], h [m] (None on a polyhedral model, whose faces are its fingers' face_*
+    parameters, tripfinger/polyhedron.py)."""
+
+    m: float
+    I: Mat
+    x0: Vec
+    R0: Mat
+    xd0: Vec
+    w0: Vec
+    D_i: float | None = None
+    d: float | None = None
+    W_m: float | None = None
+    W_t: float | None = None
+    h: float | None = None
+
+    def __post_init__(self) -> None:
+        R = np.array(self.R0)
+        if not (np.allclose(R.T @ R, np.eye(3), atol=1e-9) and np.linalg.det(R) > 0):
+            raise ConfigError(f"object.R0 = {_fmt(self.R0)}: must be a rotation matrix "
+                              "(orthonormal, det +1)")
+
+
+METHODS = ("dop853", "dopri5")
+# Default step budget: Table I needs ~1,600 DOP853 steps per simulated second; a run that
+# needs 100× that is stopped as integrator_failed rather than left running for hours.
+STEPS_PER_SECOND = 200_000
+MAX_C_LONG = 2 ** (8 * ctypes.sizeof(ctypes.c_long) - 1) - 1   # max_steps is a C long
+MAX_CONFIG_BYTES = 1 << 20   # a config or sweep file is a few kB; refuse anything over 1 MiB
+
+
+@dataclass(frozen=True)
+class IntegratorOptions:
+    """rtol, atol (in (0, 1)), dt_out [s] between output samples, max_steps, h_max [s], and
+    method: "dop853" (Dormand–Prince 8(5,3), the default: fewest evaluations, measured in
+    `make bench`) or "dopri5" (Dormand–Prince 5(4))."""
+
+    rtol: float = 1e-8
+    atol: float = 1e-10
+    dt_out: float = 1e-3
+    max_steps: int | None = None   # None: STEPS_PER_SECOND per simulated second
+    h_max: float = 1e-2
+    method: str = "dop853"
+
+    def __post_init__(self) -> None:
+        for k in ("rtol", "atol"):
+            x = getattr(self, k)
+            if not 0 < x < 1:
+                raise ConfigError(f"integrator.{k} = {x!r}: must lie in (0, 1)")
+        _positive("integrator.dt_out", self.dt_out)
+        _positive("integrator.h_max", self.h_max)
+        if self.max_steps is not None and not 1 <= self.max_steps <= MAX_C_LONG:
+            raise ConfigError(f"integrator.max_steps = {self.max_steps!r}: must be an integer "
+                              f"in [1, {MAX_C_LONG}] (a C long)")
+        if self.method not in METHODS:
+            raise ConfigError(f"integrator.method = {self.method!r}: must be one of "
+                              f"{', '.join(METHODS)}")
+
+
+# --- initial grasp by inverse kinematics (issue 7, docs/model.md §9; see tripfinger/ik.py) --------
+@dataclass(frozen=True)
+class GraspFinger:
+    """One finger's requested contact: coords on its face [m] (along the face's tangents, the
+    manifest's finger "face"), penetration delta_r [m], the reference posture q_ref [rad] the IK
+    stayed closest to, and the fingertip-centre residual [m] of the solved joint angles."""
+
+    name: str
+    coords: Vec
+    delta_r: float
+    q_ref: Vec
+    residual: float
+
+
+@dataclass(frozen=True)
+class GraspParams:
+    """An initial grasp: object pose x [m], R (object→world) and one GraspFinger per finger."""
+
+    x: Vec
+    R: Mat
+    fingers: tuple[GraspFinger, ...]
+
+    def to_dict(self) -> dict:
+        """The [grasp] section that reproduces this grasp."""
+        out: dict[str, Any] = {"x": list(self.x), "R": _plain(self.R)}
+        for f in self.fingers:
+            out[f.name] = list(f.coords)
+        out["delta_r"] = [f.delta_r for f in self.fingers]
+        return out
+# --- end initial grasp -------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ParamValues:
+    """A whole run: the model, its hand, object, controller and integrator.
+
+    `model` is a shipped model's name or a model folder; f_d [N] (>= 0; zero turns the
+    controller's grasp off), alpha [1/s] (constraint drift damping), gravity [m/s²]. `notes`
+    records what the configuration implied (e.g. an inertia from the uniform-box formula,
+    ignored keys).
+    """
+
+    model: str
+    hand: tuple[FingerParams, ...]
+    object: ObjectParams
+    f_d: float = 1.0
+    alpha: float = 100.0
+    gravity: Vec = (0.0, 0.0, 0.0)
+    t_end: float = 5.0
+    integrator: IntegratorOptions = field(default_factory=IntegratorOptions)
+    notes: tuple[str, ...] = ()
+    grasp: GraspParams | None = None  # initial grasp (issue 7): q0 then solved by IK
+
+    def __post_init__(self) -> None:
+        _nonnegative("control.f_d", self.f_d)
+        _nonnegative("model.alpha", self.alpha)
+        _positive("t_end", self.t_end)
+
+    @property
+    def model_name(self) -> str:
+        """The model reference to load (a shipped model's name or a model folder)."""
+        return self.model
+
+    @property
+    def fingers(self) -> int:
+        """How many fingers the hand has."""
+        return len(self.hand)
+
+    def finger(self, name: str) -> FingerParams:
+        for f in self.hand:
+            if f.name == name:
+                return f
+        raise KeyError(name)
+
+    def to_dict(self) -> dict:
+        """The configuration as nested plain data (TOML/JSON), enough to rebuild it."""
+        out: dict[str, Any] = {"t_end": self.t_end}
+        for f in self.hand:
+            out[f.name] = {k.name: _plain(getattr(f, k.name)) for k in fields(f)
+                           if k.name != "name" and getattr(f, k.name) is not None}
+        out["object"] = {k.name: _plain(getattr(self.object, k.name)) for k in fields(self.object)
+                         if getattr(self.object, k.name) is not None}
+        out["control"] = {"f_d": self.f_d}
+        out["model"] = {"name": self.model, "alpha": self.alpha, "gravity": list(self.gravity)}
+        out["integrator"] = {k.name: getattr(self.integrator, k.name)
+                             for k in fields(self.integrator)
+                             if getattr(self.integrator, k.name) is not None}
+        # --- initial grasp (issue 7): the request, with q0 as the IK's reference posture ---
+        if self.grasp is not None:
+            out["grasp"] = self.grasp.to_dict()
+            for g in self.grasp.fingers:
+                out[g.name]["q0"] = list(g.q_ref)
+        return out
+
+
+def _plain(v):
+    if isinstance(v, tuple):
+        return [_plain(x) for x in v]
+    return v
+
+
+def block_value(params: ParamValues, name: str) -> Any:
+    """The value of the manifest's parameter block `name` ("index.C", "object.m", ...)."""
+    sec, key = name.split(".", 1)
+    if sec == "object":
+        return getattr(params.object, key)
+    top = {"control.f_d": params.f_d, "model.alpha": params.alpha, "model.gravity": params.gravity}
+    if name in top:
+        return top[name]
+    return getattr(params.finger(sec), key)
+
+
+def pack(params: ParamValues, manifest: dict) -> np.ndarray:
+    """The generated parameter vector, in the manifest's order."""
+    layout = manifest["parameters"]["layout"]
+    p = np.empty(manifest["parameters"]["size"])
+    for b in layout:
+        try:
+            value = block_value(params, b["name"])
+        except (KeyError, AttributeError):
+            raise ConfigError(f"{b['name']}: the model {manifest['model']!r} needs it but the "
+                              f"parameters (model {params.model!r}) have none") from None
+        arr = np.asarray(value, dtype=float).ravel()
+        if arr.size != b["size"]:
+            raise ConfigError(f"{b['name']}: expected {b['size']} values, got {arr.size}")
+        p[b["offset"]:b["offset"] + b["size"]] = arr
+    return p
