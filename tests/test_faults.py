@@ -386,7 +386,7 @@ def test_sweep_task_failing_after_retries_is_exit_3_and_keeps_parts(tmp_path, mo
         if any(i == 1 for i, _, _ in batch):
             raise OSError("worker lost its disk")
         return real(batch, ctx)
-    monkeypatch.setattr(sweep, "run_batch", dies_on_run_1)
+    monkeypatch.setattr(sweep.orchestrate, "run_batch", dies_on_run_1)
     with pytest.raises(EnvironmentFailure) as exc:
         sweep.run(sw, tmp_path / "sw", client=threaded_client, progress=False, maps=False)
     msg = str(exc.value)
@@ -411,7 +411,7 @@ def test_sweep_with_runs_that_raised_is_exit_1_with_the_table(tmp_path, monkeypa
             raise RuntimeError("a bug")
         return real(params, *a, **kw)
     monkeypatch.setattr(tf_simulate, "simulate", broken_for_f_d_1)
-    monkeypatch.setattr(sweep, "_client", lambda scheduler, workers: (threaded_client, None))
+    monkeypatch.setattr(sweep.orchestrate, "_client", lambda scheduler, workers: (threaded_client, None))
     rc = cli.main(["sweep", "--config", str(tmp_path / "tiny.toml"), "--out",
                    str(tmp_path / "sw"), "-q"])
     line = one_line(capsys.readouterr().err)

@@ -7,13 +7,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tripfinger import spin
+from tripfinger import gravity
 from tripfinger.errors import ConfigError
 from tripfinger.params import pack
 
 @pytest.fixture(scope="module")
 def grav():
-    return spin.gravity_run()
+    return gravity.gravity_run()
 
 
 def test_certificate_holds_with_gravity(grav):
@@ -54,7 +54,7 @@ def test_gravity_potential_independent(grav):
         assert V == pytest.approx(r.output("V_g")[i], rel=1e-12)
 
 
-# Measured with `tripfinger.spin.gravity_run()` at rtol 1e-8 (docs/README-spin.md, "Gravity").
+# Measured with `tripfinger.gravity.gravity_run()` at rtol 1e-8 (docs/README-spin.md, "Gravity").
 GRAVITY_LOST = ("middle", 0.15605444706052263)
 GRAVITY_SAG_Z_MM = -36.55065330322894
 
@@ -74,8 +74,8 @@ def test_gravity_outcome_pinned(grav):
 
 
 def test_run_gravity_writes_files(tmp_path):
-    s = spin.run_gravity(tmp_path)
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(spin.GRAVITY_FILES)
+    s = gravity.run_gravity(tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(gravity.GRAVITY_FILES)
     assert s["certificate"]["passed"] and "V_g" in (tmp_path / "gravity.md").read_text()
     with pytest.raises(ConfigError, match="--overwrite"):
-        spin.run_gravity(tmp_path)
+        gravity.run_gravity(tmp_path)

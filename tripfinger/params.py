@@ -11,15 +11,12 @@ in full or, where diagonal, as their diagonal. Units: SI throughout (m, kg, kg·
 """
 from __future__ import annotations
 
-import math
 import os
 import stat
 import tomllib
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from . import polyhedron
 from .errors import ConfigError

@@ -60,6 +60,18 @@ def check_writable(out: Path) -> None:
                           f"{str(base)!r} failed: {exc.strerror or exc})") from None
 
 
+def check_out_files(out_dir: Path, names: tuple[str, ...], overwrite: bool) -> None:
+    """Refuse `out_dir` if it is not a folder, holds one of `names` (unless `overwrite`) or
+    cannot be written."""
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ConfigError(f"--out {out_dir}: exists and is not a directory")
+    clash = [n for n in names if (out_dir / n).exists()]
+    if clash and not overwrite:
+        raise ConfigError(f"--out {out_dir}: {', '.join(clash)} exist; pass --overwrite to "
+                          "replace them")
+    check_writable(out_dir)
+
+
 def atomic_write_text(path: str | Path, text: str) -> Path:
     return atomic_write(path, lambda tmp: write_bytes_fully(tmp, text.encode()))
 

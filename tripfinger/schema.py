@@ -11,7 +11,6 @@ import functools
 import tomllib
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Any
 
 from .errors import ConfigError
 from .model import MODELS, model_dir, read_manifest

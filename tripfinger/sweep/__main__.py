@@ -1,0 +1,14 @@
+"""`python -m tripfinger.sweep ...`: the same as `tripfinger sweep ...`."""
+from __future__ import annotations
+
+import sys
+
+from ..cli import main as cli_main
+
+
+def main(argv: list[str] | None = None) -> int:
+    return cli_main(["sweep", *(sys.argv[1:] if argv is None else argv)])
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,70 @@
+"""`tripfinger sweep`: the subcommand (registered by tripfinger/cli.py's plug-in list)."""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..arguments import positive_int
+from ..errors import ConfigError, RunFailed
+from ..figures import add_arguments, from_args
+from .spec import TABLE
+from .sweepfile import load_sweep
+from .orchestrate import check_scheduler, run
+from .stats import summary_text
+
+
+# ---------------------------------------------------------------------------------------------
+# Command line
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    figures = from_args(args)  # a bad --dpi is refused before any run
+    try:
+        with np.errstate(over="raise"):
+            sw = load_sweep(args.config)
+    except (OverflowError, FloatingPointError) as exc:
+        raise ConfigError(f"sweep file {args.config!r}: a value is so large that a derived "
+                          f"quantity overflows ({exc}); give physical values") from None
+    out = Path(args.out) if args.out else Path("results") / f"sweep-{sw.name}"
+    if args.scheduler:
+        check_scheduler(args.scheduler)
+    quiet = getattr(args, "quiet", False)
+    res = run(sw, out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
+              overwrite=args.overwrite, progress=not quiet and sys.stderr.isatty(), figures=figures)
+    if not quiet:
+        print(summary_text(res.summary, out))
+    errors = int((res.table["class"] == "error").sum())
+    if errors:
+        raise RunFailed(f"sweep {sw.name!r}: {errors} of {sw.n} runs failed with an unexpected "
+                        f"error (class \"error\" in {out / TABLE}); the table is complete")
+    return 0
+
+
+def register(subparsers: Any) -> None:
+    """Add `tripfinger sweep` to an argparse subparsers object (called by tripfinger.cli)."""
+    p = subparsers.add_parser(
+        "sweep", help="map the stable region: many runs on Dask, classified",
+        description="Run every combination of a sweep file's axes (a grid or a Latin "
+        "hypercube) on Dask, classify each run (converged with its settling time, not "
+        "settled, contact lost, ...), and write runs.parquet, summary.json and maps. "
+        "See docs/README-sweep.md for the sweep-file format.")
+    p.add_argument("--config", required=True, metavar="SWEEP.toml", help="the sweep file")
+    p.add_argument("--out", metavar="DIR", help="output folder (default results/sweep-NAME)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="an existing Dask scheduler, e.g. tcp://host:8786 (default: a "
+                   "LocalCluster over the local cores)")
+    p.add_argument("--workers", type=positive_int, metavar="N",
+                   help="LocalCluster worker processes (default: the number of cores)")
+    p.add_argument("--resume", action="store_true",
+                   help="continue an interrupted sweep in --out (finished runs are kept)")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --out")
+    add_arguments(p)
+    # SUPPRESS: as tripfinger.cli's common options, given before or after the command
+    p.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS,
+                   help="no progress bar, no summary")
+    p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                   help="show tracebacks on errors")
+    p.set_defaults(func=cmd_sweep)

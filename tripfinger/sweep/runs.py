@@ -1,0 +1,137 @@
+"""One run of a sweep and its class (converged with its settling time, not settled, the simulator's statuses), and the table's columns."""
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import numpy as np
+
+from ..errors import ConfigError, InitialStateError, UnreachableGraspError
+from ..params import from_dict
+from ..simulate import simulate
+from ..state import R_from_quat
+from .design import FINGERS
+from .spec import Sweep
+from .overrides import _run_data
+
+
+# ---------------------------------------------------------------------------------------------
+# One run, classified (executed on the workers)
+
+def settling_time(t: np.ndarray, speed: np.ndarray, threshold: float) -> float | None:
+    """The first sample time after which |v| stays below `threshold` until the end, or None
+    if |v| is at or above it at the last sample."""
+    above = np.flatnonzero(~(np.asarray(speed) < threshold))
+    if len(above) == 0:
+        return float(t[0])
+    if above[-1] == len(speed) - 1:
+        return None
+    return float(t[above[-1] + 1])
+
+
+def _blank_row(run: int, point: dict, fingers: int) -> dict[str, Any]:
+    row: dict[str, Any] = {"run": run}
+    for k, v in point.items():
+        row[k] = v if isinstance(v, (int, float, str)) else json.dumps(v)
+    row.update({c: None for c, _ in RESULT_COLUMNS})
+    row["fingers"] = fingers
+    return row
+
+
+# Result columns and their dtypes (the axis columns come first, in the sweep's order).
+RESULT_COLUMNS = [
+    ("fingers", "int64"), ("class", "string"), ("status", "string"), ("message", "string"),
+    ("event_finger", "string"), ("event_time", "float64"), ("settling_time", "float64"),
+    ("t_final", "float64"), ("speed_initial", "float64"), ("speed_final", "float64"),
+    *[(f"xd_initial_{c}", "float64") for c in "XYZ"],
+    *[(f"w_initial_{c}", "float64") for c in "XYZ"],
+    *[(f"x_final_{c}", "float64") for c in "XYZ"],
+    *[(f"rotvec_final_{c}", "float64") for c in "XYZ"],
+    *[(f"f_{f}_final", "float64") for f in FINGERS],
+    *[(f"delta_r_{f}_initial", "float64") for f in FINGERS],
+    *[(f"delta_r_{f}_final", "float64") for f in FINGERS],
+    ("cert_passed", "boolean"), ("cert_max_dE_dt", "float64"),
+    ("cert_balance_residual", "float64"), ("cert_max_energy_increase", "float64"),
+    ("cert_max_constraint_residual", "float64"), ("E0", "float64"), ("steps", "Int64"),
+    ("notes", "string"),
+]
+
+
+def run_one(run: int, point: dict, ov: dict, ctx: dict) -> dict[str, Any]:
+    """Build, simulate and classify one run; a bad initial grasp is a row, not an error."""
+    from scipy.spatial.transform import Rotation
+    fingers = int(ov.get("fingers", ctx["base_data"].get("fingers", 3)))
+    row = _blank_row(run, point, fingers)
+    try:
+        P = from_dict(_run_data(ctx["base_data"], ov), ov)
+        row["notes"] = "; ".join(P.notes)
+        res = simulate(P)
+    except UnreachableGraspError as exc:
+        row.update({"class": "unreachable", "status": "unreachable", "message": str(exc)})
+        return row
+    except InitialStateError as exc:
+        row.update({"class": "invalid_initial", "status": "invalid_initial",
+                    "message": str(exc)})
+        return row
+    except ConfigError as exc:
+        row.update({"class": "invalid_config", "status": "invalid_config", "message": str(exc)})
+        return row
+    except Exception as exc:  # noqa: BLE001 - one broken run must not end a sweep of thousands
+        row.update({"class": "error", "status": "error",
+                    "message": f"{type(exc).__name__}: {exc}"})
+        return row
+    speed = res.speed
+    ts = settling_time(res.t, speed, ctx["threshold"]) if len(res.t) else None
+    cls = res.status if res.status != "success" else ("converged" if ts is not None
+                                                      else "not_settled")
+    ev = res.event or {}
+    row.update({"class": cls, "status": res.status, "message": res.message,
+                "event_finger": ev.get("finger"), "event_time": ev.get("t"),
+                "settling_time": ts if cls == "converged" else None,
+                "steps": res.stats["steps"]})
+    if len(res.t):
+        row.update({"t_final": float(res.t[-1]), "speed_initial": float(speed[0]),
+                    "speed_final": float(speed[-1])})
+        xf = res.state("object.x")[-1]
+        xd0, w0 = res.state("object.xd")[0], res.state("object.w")[0]  # achieved (§9)
+        rv = Rotation.from_matrix(R_from_quat(res.state("object.quat")[-1])).as_rotvec()
+        for i, c in enumerate("XYZ"):
+            row[f"x_final_{c}"] = float(xf[i])
+            row[f"rotvec_final_{c}"] = float(rv[i])
+            row[f"xd_initial_{c}"] = float(xd0[i])
+            row[f"w_initial_{c}"] = float(w0[i])
+        for f in res.model.fingers:
+            row[f"f_{f}_final"] = float(res.output(f"f_{f}")[-1])
+            row[f"delta_r_{f}_initial"] = float(res.output(f"delta_r_{f}")[0])
+            row[f"delta_r_{f}_final"] = float(res.output(f"delta_r_{f}")[-1])
+    c = res.certificate
+    row.update({"cert_passed": bool(c.passed), "cert_max_dE_dt": c.max_dE_dt,
+                "cert_balance_residual": c.balance_residual,
+                "cert_max_energy_increase": c.max_energy_increase,
+                "cert_max_constraint_residual": c.max_constraint_residual, "E0": c.E0})
+    return row
+
+
+def run_batch(batch: list[tuple[int, dict, dict]], ctx: dict) -> list[dict[str, Any]]:
+    """A Dask task: several runs in one worker process (the compiled library loads once)."""
+    return [run_one(i, point, ov, ctx) for i, point, ov in batch]
+
+
+def frame(rows: list[dict], axes: list[str]) -> Any:
+    """Rows as a DataFrame with fixed column order and dtypes (so parts concatenate)."""
+    import pandas as pd
+    cols = ["run"] + [a for a in axes if a != "fingers"] + [c for c, _ in RESULT_COLUMNS]
+    df = pd.DataFrame([{c: r.get(c) for c in cols} for r in rows], columns=cols)
+    df["run"] = df["run"].astype("int64")
+    for c, dt in RESULT_COLUMNS:
+        df[c] = df[c].astype(dt) if dt in ("int64", "Int64", "string", "boolean") \
+            else pd.to_numeric(df[c], errors="coerce").astype("float64")
+    return df
+
+
+def run_serial(sw: Sweep, runs: list[int] | None = None) -> Any:
+    """The sweep's runs one by one in this process (no Dask): the reference table."""
+    ids = range(sw.n) if runs is None else runs
+    ctx = sw.context()
+    rows = [run_one(i, sw.points[i], sw.overrides[i], ctx) for i in ids]
+    return frame(rows, [a.name for a in sw.axes])

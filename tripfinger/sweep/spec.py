@@ -1,0 +1,68 @@
+"""A parsed sweep: its base configuration, axes, points and per-run overrides, and its digest."""
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .. import __version__
+from ..model import load
+from .design import Axis
+
+
+@dataclass
+class Sweep:
+    """An expanded sweep: the base configuration, its axes and one entry per run."""
+
+    name: str
+    source: str
+    base_data: dict
+    axes: list[Axis]
+    design: str
+    samples: int | None
+    seed: int
+    max_runs: int
+    t_end: float
+    threshold: float
+    batch_size: int | None
+    steps_per_second: float
+    map_axes: tuple[str | None, str | None]
+    points: list[dict[str, Any]] = field(default_factory=list)     # run → {axis: value}
+    overrides: list[dict[str, Any]] = field(default_factory=list)  # run → dotted keys
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def n(self) -> int:
+        return len(self.points)
+
+    def context(self) -> dict[str, Any]:
+        """What a worker needs besides the runs (plain data)."""
+        return {"base_data": self.base_data, "threshold": self.threshold,
+                "axes": [a.name for a in self.axes]}
+
+    def digest(self) -> str:
+        """Identifies the sweep: same digest ⇔ same runs (so --resume may continue it)."""
+        body = {"base": self.base_data, "overrides": self.overrides, "points": self.points,
+                "threshold": self.threshold, "version": __version__,
+                # the compiled libraries' build keys: generated C, integrator C, compiler, flags
+                "models": sorted(load(m).library.name for m in ("three_finger", "two_finger"))}
+        return hashlib.sha256(json.dumps(body, sort_keys=True, default=_json_default)
+                              .encode()).hexdigest()
+
+
+def _json_default(v: Any) -> Any:
+    if isinstance(v, np.generic):
+        return v.item()
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    raise TypeError(type(v))
+
+
+MANIFEST = "sweep.json"
+PARTS = "parts"
+TABLE = "runs.parquet"
+SUMMARY = "summary.json"
+MAX_PART_BYTES = 256 << 20  # a part holds at most a batch of rows (a few kB each)
