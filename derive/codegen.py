@@ -478,12 +478,7 @@ def generate(hand: hd.Hand, target: Path) -> dict:
     main = ca.CodeGenerator("model.c", {"with_header": True})
     for f in (gen.rhs(), outputs, validity, gen.kinematics(), gen.terms()):
         main.add(f)
-    cwd = os.getcwd()
-    try:
-        os.chdir(target)
-        main.generate()
-    finally:
-        os.chdir(cwd)
+    main.generate(f"{target}{os.sep}")  # the prefix is the output folder (no chdir)
     (target / "tf_status.h").write_text(status_header())
     c_hash = hashlib.sha256()
     for fn in ("model.c", "model.h"):

@@ -144,3 +144,10 @@ class Derivatives:
 def derivatives(model_name: str = "three_finger", compiled: bool = False) -> Derivatives:
     """The Derivatives of `model_name`, one per process."""
     return Derivatives(model_name, compiled)
+
+
+def reset_caches() -> None:
+    """Forget the serialized functions, derivatives and compiled libraries this process
+    loaded (after `make derive` or a change of $TRIPFINGER_CACHE in a long-lived process)."""
+    for cached in (rhs_function, _function, derivatives):
+        cached.cache_clear()

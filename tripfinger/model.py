@@ -107,7 +107,9 @@ def _trusted_file(path: Path) -> bool:
     return stat.S_ISREG(st.st_mode) and st.st_uid == os.getuid() and not st.st_mode & 0o022
 
 
+@functools.lru_cache(maxsize=None)
 def _cpu_flags() -> set[str]:
+    """The CPU's feature flags (read once per process: the hardware does not change)."""
     try:
         text = Path("/proc/cpuinfo").read_text()
     except OSError:
@@ -118,9 +120,9 @@ def _cpu_flags() -> set[str]:
     return set()
 
 
-@functools.lru_cache(maxsize=None)
 def cflags() -> tuple[str, ...]:
-    """Compiler flags of the model library ($TRIPFINGER_PORTABLE=1: no CPU-specific ones)."""
+    """Compiler flags of the model library ($TRIPFINGER_PORTABLE=1: no CPU-specific ones; read
+    each call)."""
     if (platform.machine() == "x86_64" and not os.environ.get("TRIPFINGER_PORTABLE")
             and X86_64_V3 <= _cpu_flags()):
         return BASE_CFLAGS + ("-march=x86-64-v3",)
@@ -128,18 +130,25 @@ def cflags() -> tuple[str, ...]:
 
 
 def compiler() -> str:
+    """The C compiler: $CC (read each call), default gcc."""
     return os.environ.get("CC", "gcc")
 
 
-@functools.lru_cache(maxsize=None)
 def compiler_identity() -> str:
+    """The first line of `$CC --version` (part of a library's build key)."""
+    return _compiler_identity(compiler())
+
+
+@functools.lru_cache(maxsize=None)
+def _compiler_identity(cc: str) -> str:
+    """`cc --version`, run once per compiler per process (reset_caches() forgets it)."""
     try:
-        out = subprocess.run([compiler(), "--version"], capture_output=True, text=True,
+        out = subprocess.run([cc, "--version"], capture_output=True, text=True,
                              check=True).stdout
     except (OSError, subprocess.CalledProcessError) as exc:
-        raise CompileError(f"C compiler {compiler()!r} not usable ({exc}); install gcc or set "
+        raise CompileError(f"C compiler {cc!r} not usable ({exc}); install gcc or set "
                            "CC") from exc
-    return out.splitlines()[0] if out else compiler()
+    return out.splitlines()[0] if out else cc
 
 
 def _sha256(path: Path) -> str:
@@ -363,6 +372,14 @@ def load(name: str | os.PathLike = "three_finger") -> Model:
 def _load(folder: str) -> Model:
     name = Path(folder).name
     return Model(name if name in MODELS and Path(folder) == generated_dir() / name else folder)
+
+
+def reset_caches() -> None:
+    """Forget what this process cached: loaded models, CPU flags, compiler identities (the
+    libraries on disk stay; the next `load` reopens them, under the environment then)."""
+    _load.cache_clear()
+    _cpu_flags.cache_clear()
+    _compiler_identity.cache_clear()
 
 
 def clear_cache() -> None:

@@ -108,3 +108,7 @@ def table1_data() -> dict:
 def shipped_keys_sections() -> list[str]:
     return sorted({k.split(".", 1)[0] for k in shipped_keys() if "." in k})
 
+
+def reset_caches() -> None:
+    """Forget the schemas read from manifests (after a model folder was rewritten)."""
+    schema.cache_clear()
