@@ -8,6 +8,7 @@ import pytest
 
 from tripfinger import cli, params
 from tripfinger import tune as tu
+from tripfinger import tune_command as tc
 from tripfinger.errors import ConfigError
 from tripfinger.figures import FigureOutput
 
@@ -43,20 +44,20 @@ def test_tuning_improves_a_detuned_grasp(detuned, tmp_path):
     assert s["measured_factor"] > 1.3
     # the criterion: settling improves by the predicted factor within 20 %
     assert s["measured_factor"] == pytest.approx(s["predicted_factor"], rel=0.2)
-    files = tu.write(tn, tmp_path)
-    assert [p.name for p in files] == list(tu.TUNE_FILES)
+    files = tc.write(tn, tmp_path)
+    assert [p.name for p in files] == list(tc.TUNE_FILES)
     marker = json.loads((tmp_path / "tune.json").read_text())
     assert marker["parameters"] == ["scale.C"]
-    assert marker["format"] == "tripfinger-tune/1" and marker["files"] == list(tu.TUNE_FILES)
+    assert marker["format"] == "tripfinger-tune/1" and marker["files"] == list(tc.TUNE_FILES)
     # the folder is a result folder: replaced only with overwrite, only if all ours
     with pytest.raises(ConfigError, match="--overwrite"):
-        tu.write(tn, tmp_path)
-    svg = tu.write(tn, tmp_path, FigureOutput("svg"), overwrite=True)
+        tc.write(tn, tmp_path)
+    svg = tc.write(tn, tmp_path, FigureOutput("svg"), overwrite=True)
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(p.name for p in svg)
     assert "tune.svg" in [p.name for p in svg] and not (tmp_path / "tune.png").exists()
     (tmp_path / "notes.txt").write_text("mine")
     with pytest.raises(ConfigError, match="notes.txt"):
-        tu.write(tn, tmp_path, overwrite=True)
+        tc.write(tn, tmp_path, overwrite=True)
     assert (tmp_path / "notes.txt").read_text() == "mine"
     tuned = params.from_dict(params.load_toml(tmp_path / "tuned.toml"))
     np.testing.assert_allclose(np.diag(tuned.hand[0].C),
