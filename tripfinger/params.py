@@ -1,4 +1,4 @@
-"""Parameters and initial state as frozen, typed dataclasses (Table I by default).
+"""A run's parameters and initial state from configuration data (Table I by default).
 
 The model's manifest is the schema: its fingers, and every parameter block with shape, unit
 and constraint. Defaults come from the model folder's `table1.toml` (the hand file's values);
@@ -8,6 +8,10 @@ shipped model's name or a folder `tripfinger derive` wrote); `fingers = 2|3` is 
 `model.name = "two_finger"|"three_finger"`. Values are checked against the manifest's
 constraints; every error names the key, the value and what is allowed. Matrices may be given
 in full or, where diagonal, as their diagonal. Units: SI throughout (m, kg, kg·m², s, rad, N).
+
+Below this module: the checked values (values.py), the dataclasses and packing (paramtypes.py),
+the schema (schema.py) and the grasp's inverse kinematics (ik.py); their names used by
+callers are re-exported here.
 """
 from __future__ import annotations
 

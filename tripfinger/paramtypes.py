@@ -1,8 +1,9 @@
 """A run's parameters as frozen, typed dataclasses, and their packing into the generated
 model's parameter vector (the manifest's order).
 
-The configuration side (defaults, TOML, `--set` overrides, the schema) is tripfinger/params.py,
-which builds these; `Params` there adds `with_values`. Units: SI (m, kg, kg·m², s, rad, N).
+The configuration side (defaults, TOML, `--set` overrides) is tripfinger/params.py, which
+builds these from tripfinger/schema.py's keys; its `Params` adds `with_values`. Below it (ik,
+state) the run's parameters are typed as `ParamValues`. Units: SI (m, kg, kg·m², s, rad, N).
 """
 from __future__ import annotations
 

@@ -1,5 +1,6 @@
 """The grasped object as a convex polyhedron (docs/README-objects.md): faces, checks, mass
 properties and the face parameters of a polyhedral model (hands/three_finger_polyhedron.toml).
+One concept over ~400 lines: the polyhedral object, from its configuration to its faces.
 
 A configuration gives the object in one of three forms under [object]:
 

@@ -1,4 +1,5 @@
 """A result folder: trajectory.h5, summary.json and the plots, written atomically; read back.
+One concept over ~400 lines: the folder's format, whose writer and reader belong together.
 
 `write(result, folder)` stores a `simulate.Result`; `load(folder)` returns a `simulate.Result`
 again (the same class, with a real `Certificate`, plus `.folder`, `.summary` and `.attrs`),
