@@ -11,8 +11,6 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-import pytest
-
 PACKAGE = "tripfinger"
 ROOT = Path(__file__).resolve().parent.parent / PACKAGE
 
@@ -66,16 +64,13 @@ def graph_and_local_imports() -> tuple[dict[str, set[str]], list[str]]:
                     targets = imported(child, name, is_package, set(known))
                     if in_function and targets:
                         local.append(f"{path.relative_to(ROOT.parent)}:{child.lineno} "
-                                     f"imports {', '.join(targets)} inside a function")
+                                     f"imports {', '.join(sorted(set(targets)))} inside a "
+                                     "function")
                     graph[name].update(t for t in targets if t != name)
                 visit(child, in_function or isinstance(
                     child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)))
 
         visit(tree, False)
-    # A package's __init__ re-exporting its submodules is not a cycle with them.
-    for name in graph:
-        graph[name] = {t for t in graph[name] if not (name.startswith(t + ".")
-                                                       and known[t].name == "__init__.py")}
     return graph, local
 
 
@@ -134,8 +129,3 @@ def test_the_checks_can_fail() -> None:
     assert isinstance(node, ast.ImportFrom)
     assert imported(node, "tripfinger.sweep", True, {"tripfinger.sweep.results", "tripfinger"}) \
         == ["tripfinger.sweep.results"]
-
-
-@pytest.mark.parametrize("name", sorted(modules()))
-def test_module_parses(name: str) -> None:
-    ast.parse(modules()[name].read_text())
