@@ -13,8 +13,8 @@ controlled; the third finger adds it. This module measures that claim:
 3. run 5 s and measure θ(t) = ∫ (R w)·n(t) dt, n(t) from the kinematics at every sample.
 
 `run_spin_set` runs fingers {2, 3} × twist damping {on, off} × ω0 {0.5, 2} rad/s and writes
-a table and a plot; `register` adds `tripfinger spin`, which also runs tripfinger/gravity.py's experiment (Table I
-under gravity) into the same folder.
+a table and a plot; `register` adds `tripfinger spin`, which also runs the experiment of
+tripfinger/gravity.py (Table I under gravity) into the same folder.
 """
 from __future__ import annotations
 

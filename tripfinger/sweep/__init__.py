@@ -18,7 +18,7 @@ interrupted sweep continues with `--resume`; the final table `runs.parquet` is a
 the parts, one row per run, ordered by run number. The sweep file format is documented in
 docs/README-sweep.md.
 
-The package, one job per module (dependencies point down this list):
+The package, one job per module, each importing only modules before it in this list:
 design (axes, grid/zip/Latin-hypercube points), spec (a parsed `Sweep`, its folder's file
 names), overrides (per-run overrides, derived and grasp axes), sweepfile (reading and checking
 the sweep file), runs (one run and its class, the table's columns), stats (counts, paired
@@ -30,11 +30,11 @@ from __future__ import annotations
 from .command import cmd_sweep, register
 from .design import (CLASSES, HARD_MAX_RUNS, MAX_RUNS, STEPS_PER_SECOND, THRESHOLD, T_END, Axis,
                      Target, expand)
+from .maps import write_maps
 from .orchestrate import _client, _done_ids, assemble, check_out, check_scheduler, run
 from .runs import RESULT_COLUMNS, frame, run_batch, run_one, run_serial, settling_time
 from .spec import MANIFEST, PARTS, SUMMARY, TABLE, Sweep
 from .stats import summarise, summary_text
-from .maps import write_maps
 from .sweepfile import load_sweep, parse_sweep
 
 __all__ = ["CLASSES", "HARD_MAX_RUNS", "MANIFEST", "MAX_RUNS", "PARTS", "RESULT_COLUMNS",

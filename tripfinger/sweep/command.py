@@ -11,10 +11,10 @@ import numpy as np
 from ..arguments import positive_int
 from ..errors import ConfigError, RunFailed
 from ..figures import add_arguments, from_args
-from .spec import TABLE
-from .sweepfile import load_sweep
 from .orchestrate import check_scheduler, run
+from .spec import TABLE
 from .stats import summary_text
+from .sweepfile import load_sweep
 
 
 # ---------------------------------------------------------------------------------------------

@@ -1,4 +1,5 @@
-"""The axes of a sweep and its design: grid, zip or Latin-hypercube points (docs/README-sweep.md)."""
+"""The axes of a sweep and its design: grid, zip or Latin-hypercube points
+(docs/README-sweep.md)."""
 from __future__ import annotations
 
 import difflib

@@ -1,4 +1,4 @@
-"""Running a sweep on Dask: the output folder, Parquet part files, resume, and the final table."""
+"""Running a sweep on Dask: the output folder, Parquet part files, resume, the final table."""
 from __future__ import annotations
 
 import hashlib
@@ -18,10 +18,10 @@ from ..phases import pause_point
 from ..resultdir import SWEEP_FORMAT, building, check_replaceable, locked
 from ..results import atomic_write, atomic_write_text, check_writable, read_json, versions
 from .design import RETRIES
-from .spec import MANIFEST, MAX_PART_BYTES, PARTS, SUMMARY, Sweep, TABLE, _json_default
-from .runs import frame, run_batch
-from .stats import summarise
 from .maps import write_maps
+from .runs import frame, run_batch
+from .spec import MANIFEST, MAX_PART_BYTES, PARTS, SUMMARY, Sweep, TABLE, _json_default
+from .stats import summarise
 
 
 # ---------------------------------------------------------------------------------------------

@@ -1,4 +1,5 @@
-"""Per-run overrides: derived axes (box size, fingertip radius, gain scales) and grasp axes solved by IK."""
+"""Per-run overrides: derived axes (box size, fingertip radius, gain scales) and grasp axes
+solved by inverse kinematics."""
 from __future__ import annotations
 
 import copy

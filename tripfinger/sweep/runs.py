@@ -1,4 +1,5 @@
-"""One run of a sweep and its class (converged with its settling time, not settled, the simulator's statuses), and the table's columns."""
+"""One run of a sweep and its class (converged with its settling time, not settled, the
+simulator's statuses), and the columns of the runs table."""
 from __future__ import annotations
 
 import json
@@ -11,8 +12,8 @@ from ..params import from_dict
 from ..simulate import simulate
 from ..state import R_from_quat
 from .design import FINGERS
-from .spec import Sweep
 from .overrides import _run_data
+from .spec import Sweep
 
 
 # ---------------------------------------------------------------------------------------------

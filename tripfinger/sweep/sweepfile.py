@@ -7,9 +7,11 @@ from pathlib import Path
 from ..errors import ConfigError
 from ..params import MAX_C_LONG, from_dict, load_toml
 from ..simulate import check_sample_count
-from .design import HARD_MAX_RUNS, MAP_KEYS, MAX_RUNS, STEPS_PER_SECOND, SWEEP_KEYS, THRESHOLD, T_END, Target, _axis, _bounded, _count, _flatten_axes, _float, _fmt, _int, expand
-from .spec import Sweep
+from .design import (HARD_MAX_RUNS, MAP_KEYS, MAX_RUNS, STEPS_PER_SECOND, SWEEP_KEYS, THRESHOLD,
+                     T_END, Target, _axis, _bounded, _count, _flatten_axes, _float, _fmt, _int,
+                     expand)
 from .overrides import _Bases, _check_axis_values, run_overrides
+from .spec import Sweep
 
 
 def load_sweep(path: str | Path) -> Sweep:
