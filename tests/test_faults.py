@@ -399,19 +399,17 @@ def test_sweep_task_failing_after_retries_is_exit_3_and_keeps_parts(tmp_path, mo
 
 def test_sweep_with_runs_that_raised_is_exit_1_with_the_table(tmp_path, monkeypatch, capsys,
                                                               threaded_client):
-    import importlib
-
     from tripfinger import sweep
-    tf_simulate = importlib.import_module("tripfinger.simulate")  # the module, not the function
     (tmp_path / "tiny.toml").write_text(TINY_SWEEP)
-    real = tf_simulate.simulate
+    real = sweep.runs.simulate  # the name the sweep's run calls
 
     def broken_for_f_d_1(params, *a, **kw):
         if params.f_d == 1.0:
             raise RuntimeError("a bug")
         return real(params, *a, **kw)
-    monkeypatch.setattr(tf_simulate, "simulate", broken_for_f_d_1)
-    monkeypatch.setattr(sweep.orchestrate, "_client", lambda scheduler, workers: (threaded_client, None))
+    monkeypatch.setattr(sweep.runs, "simulate", broken_for_f_d_1)
+    monkeypatch.setattr(sweep.orchestrate, "_client",
+                        lambda scheduler, workers: (threaded_client, None))
     rc = cli.main(["sweep", "--config", str(tmp_path / "tiny.toml"), "--out",
                    str(tmp_path / "sw"), "-q"])
     line = one_line(capsys.readouterr().err)
