@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from .params import CheckOptions
+from .paramtypes import CheckOptions
 
 
 def crossing(t: np.ndarray, values: np.ndarray, limit: float) -> tuple[int, float] | None:

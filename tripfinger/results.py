@@ -1,4 +1,5 @@
 """A result folder: trajectory.h5, summary.json and the plots, written atomically; read back.
+One concept over ~400 lines: the folder's format, whose writer and reader belong together.
 
 `write(result, folder)` stores a `simulate.Result`; `load(folder)` returns a `simulate.Result`
 again (the same class, with a real `Certificate`, plus `.folder`, `.summary` and `.attrs`),
@@ -26,11 +27,15 @@ from typing import Any
 import numpy as np
 
 from . import __version__
+from . import plots as tf_plots
 from .certificate import Certificate
 from .errors import ConfigError
+from .model import load as load_model
+from .params import from_dict
 from .phases import pause_point
 from .resultdir import (atomic_write, building, check_replaceable, locked, write_bytes_fully)
-from .simulate import STATUSES, Result, Status
+from .simulate import MAX_SAMPLES, STATUSES, Result, Status
+from .state import R_from_quat
 from .units import SUMMARY_UNITS, TIME_ATTRS, dataset_attrs
 
 TRAJECTORY = "trajectory.h5"
@@ -56,6 +61,18 @@ def check_writable(out: Path) -> None:
     except OSError as exc:
         raise ConfigError(f"--out {str(out)!r}: cannot be written (creating a file in "
                           f"{str(base)!r} failed: {exc.strerror or exc})") from None
+
+
+def check_out_files(out_dir: Path, names: tuple[str, ...], overwrite: bool) -> None:
+    """Refuse `out_dir` if it is not a folder, holds one of `names` (unless `overwrite`) or
+    cannot be written."""
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ConfigError(f"--out {out_dir}: exists and is not a directory")
+    clash = [n for n in names if (out_dir / n).exists()]
+    if clash and not overwrite:
+        raise ConfigError(f"--out {out_dir}: {', '.join(clash)} exist; pass --overwrite to "
+                          "replace them")
+    check_writable(out_dir)
 
 
 def atomic_write_text(path: str | Path, text: str) -> Path:
@@ -119,7 +136,6 @@ def final_values(res: Result) -> dict | None:
         return None
     model = res.model
     fingers = model.fingers
-    from .state import R_from_quat
     return {
         "t": float(res.t[-1]),
         "x": res.state("object.x")[-1],
@@ -219,7 +235,6 @@ def write_files(res: Result, folder: Path, command: str | None = None,
     names = [write_trajectory(res, folder / TRAJECTORY, command).name]
     pause_point("write.staged")
     if plots and len(res.t):
-        from . import plots as tf_plots
         names += [p.name for p in tf_plots.write_all(res, folder, figures)]
     names.append(SUMMARY)
     summ = summary(res, command)
@@ -336,7 +351,6 @@ def _read_h5(path: Path) -> tuple[dict, np.ndarray, dict[str, np.ndarray], dict]
         if "t" not in h5 or not isinstance(h5["t"], h5py.Dataset) or h5["t"].ndim != 1:
             raise _Bad("no 1-D dataset 't'")
         n = h5["t"].shape[0]
-        from .simulate import MAX_SAMPLES
         if n > MAX_SAMPLES:
             raise _Bad(f"{n} samples, more than {MAX_SAMPLES}")
         arrays, meta = {}, {}
@@ -374,8 +388,6 @@ def load(folder: str | Path) -> Result:
     Every file is checked: a malformed one is a ConfigError naming it and the problem."""
     from dataclasses import replace
 
-    from .model import load as load_model
-    from .params import from_dict
     folder = Path(folder)
     path = folder / TRAJECTORY
     if not path.is_file():

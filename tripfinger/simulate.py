@@ -22,7 +22,7 @@ from . import limits
 from .errors import CallerError, ConfigError
 from .model import Model, load
 from .params import MAX_C_LONG, STEPS_PER_SECOND, Params, pack, table1
-from .state import InitialState, initial_state
+from .state import InitialState, R_from_quat, check_validity, initial_state, velocity_indices
 
 
 class Status(str, Enum):
@@ -159,7 +159,6 @@ class Result:
 
     @property
     def velocity(self) -> np.ndarray:
-        from .state import velocity_indices
         return self.x[:, velocity_indices(self.model)]
 
     @property
@@ -167,7 +166,6 @@ class Result:
         return self.output("speed")
 
     def rotation(self) -> np.ndarray:
-        from .state import R_from_quat
         return np.array([R_from_quat(q) for q in self.state("object.quat")])
 
 
@@ -198,7 +196,6 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
         initial_report = ini.report()
     else:
         x = np.array(x0, dtype=float)
-        from .state import check_validity
         check_validity(model, x, p)
         initial_report = "initial state given directly"
 
