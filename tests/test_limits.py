@@ -130,6 +130,6 @@ def test_cli_warns_on_stderr_and_records_in_summary(tmp_path, monkeypatch, capsy
 def test_every_run_status_has_a_sweep_class():
     """A sweep classifies a run by its status: each one needs a class and a map colour."""
     from tripfinger.simulate import STATUSES
-    from tripfinger.sweep import CLASSES, COLOURS
+    from tripfinger.sweep.design import CLASSES, COLOURS
     missing = [s for s in STATUSES if s != "success" and s not in CLASSES]
     assert not missing and set(CLASSES) == set(COLOURS), missing

@@ -15,12 +15,14 @@ from pathlib import Path
 from typing import Any
 
 from . import __version__, results
+from . import model as tf_model
 from .animate import animate
 from .arguments import positive_int as _positive_int
 from .errors import (CONTRACT, EXIT_BAD_INPUT, EXIT_FAILED_RUN, EXIT_INTERRUPTED, ConfigError,
                      Interrupted, RunFailed, TripfingerError, exit_code, status_exit_code)
 from .figures import add_arguments as add_figure_arguments
 from .figures import from_args as figures_from_args
+from .limits import describe
 from .model import load as load_model
 from .params import Params, flatten, from_dict, load_toml
 from .phases import pause_point
@@ -154,7 +156,6 @@ def human_summary(res: Result, out: Path, files: list[Path]) -> str:
 
 def warn_crossings(res: Any) -> None:
     """One line on stderr per output check crossed in "warn" mode (docs/model.md §12)."""
-    from .limits import describe
     for w in res.warnings:
         print(f"{PROG}: warning: {describe(w)}; checks.{w['kind']} = \"stop\" ends the run "
               "there, \"off\" silences this", file=sys.stderr)
@@ -342,7 +343,6 @@ def _quiet_compiles(quiet: bool):
     if not quiet:
         yield
         return
-    from . import model as tf_model
     saved, tf_model.compile_notes = tf_model.compile_notes, None
     try:
         yield
