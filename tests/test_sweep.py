@@ -296,3 +296,42 @@ def test_out_folder_refusals(small_file, tmp_path, capsys):
 def test_parse_errors_are_config_errors():
     with pytest.raises(ConfigError, match="map.x"):
         sweep.parse_sweep({"axes": {"control.f_d": [1.0]}, "map": {"x": "nope"}})
+
+
+def test_sweep_file_overrides_from_the_command_line(tmp_path):
+    """--set shrinks or changes a sweep without editing its file: a spec key of an axis
+    (its name may hold dots and brackets), a whole axis, a top-level key, a base key; a
+    key that names nothing, or a spec key of a list axis, is one clear error."""
+    path = tmp_path / "s.toml"
+    path.write_text('max_runs = 300\nt_end = 10.0\n[axes]\nfingers = [2, 3]\n'
+                    '"object.xd0[0]" = {start = -1.0, stop = 1.0, num = 11}\n')
+    full = sweep.load_sweep(path)
+    assert full.n == 22
+    small = sweep.load_sweep(path, {"axes.object.xd0[0].num": 3, "t_end": 2.0})
+    assert small.n == 6 and small.t_end == 2.0
+    xs = sorted({p["object.xd0[0]"] for p in small.points})
+    assert xs == [-1.0, 0.0, 1.0]
+    assert sweep.load_sweep(path, {"axes.fingers": [3]}).n == 11
+    based = sweep.load_sweep(path, {"base.control.f_d": 0.5, "axes.fingers": [3]})
+    assert based.base_data["control"]["f_d"] == 0.5
+    for sets, words in (({"axes.nope.num": 3}, ["no axis", "nope"]),
+                        ({"axes.fingers.num": 3}, ["list of values", "fingers"]),
+                        ({"t_end.x": 1}, ["not a table"])):
+        with pytest.raises(ConfigError) as e:
+            sweep.load_sweep(path, sets)
+        assert all(w in str(e.value) for w in words), str(e.value)
+
+
+def test_sweep_model_option_selects_the_runs_model(tmp_path, capsys):
+    """--model sets the base's model.name: an unknown model is bad input (exit 2, one line,
+    nothing written)."""
+    path = tmp_path / "s.toml"
+    path.write_text('[axes]\n"control.f_d" = [1.0]\n')
+    out = tmp_path / "out"
+    assert cli.main(["sweep", "--config", str(path), "--model", "no_such_model",
+                     "--out", str(out), "-q"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no_such_model" in err[0], err
+    assert not out.exists()
+    sw = sweep.load_sweep(path, {"base.model.name": "two_finger"})
+    assert sw.base_data["model"]["name"] == "two_finger"

@@ -9,7 +9,6 @@ import argparse
 import contextlib
 import importlib
 import sys
-import tomllib
 import traceback
 from pathlib import Path
 from typing import Any
@@ -17,6 +16,7 @@ from typing import Any
 from . import __version__, results
 from . import model as tf_model
 from .animate import animate
+from .arguments import parse_set
 from .arguments import positive_int as _positive_int
 from .errors import (CONTRACT, EXIT_BAD_INPUT, EXIT_FAILED_RUN, EXIT_INTERRUPTED, ConfigError,
                      Interrupted, RunFailed, TripfingerError, exit_code, status_exit_code)
@@ -47,24 +47,6 @@ class _Parser(argparse.ArgumentParser):
 
 # ---------------------------------------------------------------------------------------------
 # simulate
-
-
-def parse_set(items: list[str]) -> dict[str, Any]:
-    """--set KEY=VALUE pairs; VALUE is read as a TOML value (number, array, bool, string),
-    and a bare word that is not valid TOML is kept as a string. Nothing is evaluated."""
-    out: dict[str, Any] = {}
-    for item in items:
-        key, sep, text = item.partition("=")
-        key, text = key.strip(), text.strip()
-        if not sep or not key:
-            raise ConfigError(f"--set {item!r}: expected KEY=VALUE, e.g. --set object.m=0.06")
-        if not text:
-            raise ConfigError(f"--set {item!r}: no value after '='")
-        try:
-            out[key] = tomllib.loads(f"v = {text}")["v"]
-        except tomllib.TOMLDecodeError:
-            out[key] = text
-    return out
 
 
 def build_params(config: str | None, sets: list[str], t_end: float | None,

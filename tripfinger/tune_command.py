@@ -3,7 +3,6 @@ tripfinger/tune.py's optimiser."""
 from __future__ import annotations
 
 import argparse
-import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -11,6 +10,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from . import results
+from .arguments import parse_set
 from .errors import ConfigError
 from .figures import FigureOutput, add_arguments, all_names, from_args
 from .params import Params, from_dict, load_toml
@@ -110,17 +110,6 @@ def write(tn: Tuning, out: Path, figures: FigureOutput | None = None,
     return [out / n for n in names]
 
 
-def parse_set(text: str) -> tuple[str, Any]:
-    """KEY=VALUE with a TOML value."""
-    key, sep, val = text.partition("=")
-    try:
-        if not sep:
-            raise ValueError
-        return key.strip(), tomllib.loads(f"v = {val.strip()}")["v"]
-    except (ValueError, tomllib.TOMLDecodeError):
-        raise ConfigError(f"--set {text!r}: expected KEY=VALUE with a TOML value") from None
-
-
 def parse_param(text: str) -> tuple[str, tuple[float, float]]:
     """NAME=LO:HI."""
     name, sep, rng = text.partition("=")
@@ -139,7 +128,7 @@ def _fmt(v: float | None) -> str:
 
 def _cmd_tune(args: argparse.Namespace) -> int:
     data = load_toml(args.config) if args.config else None
-    sets = dict(parse_set(s) for s in args.set or [])
+    sets = parse_set(args.set or [])
     base = from_dict(data, sets)
     bounds = dict(parse_param(s) for s in args.param)
     check_names(base, bounds)

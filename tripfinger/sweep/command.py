@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from ..arguments import positive_int
+from ..arguments import parse_set, positive_int
 from ..errors import ConfigError, RunFailed
 from ..figures import add_arguments, from_args
 from .orchestrate import check_scheduler, run
@@ -24,7 +24,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     figures = from_args(args)  # a bad --dpi is refused before any run
     try:
         with np.errstate(over="raise"):
-            sw = load_sweep(args.config)
+            sets = parse_set(args.set or [])
+            if args.model:
+                sets["base.model.name"] = args.model
+            sw = load_sweep(args.config, sets)
     except (OverflowError, FloatingPointError) as exc:
         raise ConfigError(f"sweep file {args.config!r}: a value is so large that a derived "
                           f"quantity overflows ({exc}); give physical values") from None
@@ -52,6 +55,12 @@ def register(subparsers: Any) -> None:
         "settled, contact lost, ...), and write runs.parquet, summary.json and maps. "
         "See docs/README-sweep.md for the sweep-file format.")
     p.add_argument("--config", required=True, metavar="SWEEP.toml", help="the sweep file")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a key of the sweep file (repeatable; VALUE is TOML), e.g. "
+                   "--set samples=20, --set axes.control.f_d.num=3, --set max_runs=50, "
+                   "--set t_end=5, --set base.control.f_d=0.5")
+    p.add_argument("--model", metavar="NAME|DIR",
+                   help="the model the runs use (sets base.model.name; default: the base's)")
     p.add_argument("--out", metavar="DIR", help="output folder (default results/sweep-NAME)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="an existing Dask scheduler, e.g. tcp://host:8786 (default: a "

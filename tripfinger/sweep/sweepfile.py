@@ -2,22 +2,70 @@
 from __future__ import annotations
 
 import difflib
+from typing import Any
 from pathlib import Path
 
 from ..errors import ConfigError
 from ..params import MAX_C_LONG, from_dict, load_toml
 from ..simulate import check_sample_count
-from .design import (HARD_MAX_RUNS, MAP_KEYS, MAX_RUNS, STEPS_PER_SECOND, SWEEP_KEYS, THRESHOLD,
-                     T_END, Target, _axis, _bounded, _count, _flatten_axes, _float, _fmt, _int,
+from .design import (HARD_MAX_RUNS, MAP_KEYS, MAX_RUNS, SPEC_KEYS, STEPS_PER_SECOND, SWEEP_KEYS,
+                     THRESHOLD, T_END, Target, _axis, _bounded, _count, _flatten_axes, _float, _fmt, _int,
                      expand)
 from .overrides import _Bases, _check_axis_values, run_overrides
 from .spec import Sweep
 
 
-def load_sweep(path: str | Path) -> Sweep:
-    """Read and check a sweep file; expand its runs. Raises ConfigError (one line)."""
+def override(data: dict, sets: dict[str, Any], base_dir: Path) -> dict:
+    """The sweep-file data with dotted-key overrides applied (`--set samples=20`,
+    `--set axes.control.f_d.num=3`, `--set base.model.name=two_finger`): each key names a
+    table path of the file; a `base` given as a file name is read first. The result is checked
+    by parse_sweep like the file itself."""
+    data = dict(data)
+    for key, value in sets.items():
+        if key.startswith("axes."):
+            data["axes"] = _override_axis(data.get("axes", {}), key, value)
+            continue
+        parts = key.split(".")
+        if parts[0] == "base" and isinstance(data.get("base"), str):
+            bpath = Path(data["base"])
+            data["base"] = load_toml(bpath if bpath.is_absolute() else base_dir / bpath)
+        table = data
+        for k in parts[:-1]:
+            nxt = table.get(k, {})
+            if not isinstance(nxt, dict):
+                raise ConfigError(f"--set {key}: {k!r} is a value in the sweep file, not a table")
+            table[k] = nxt = dict(nxt)
+            table = nxt
+        table[parts[-1]] = value
+    return data
+
+
+def _override_axis(axes: Any, key: str, value: Any) -> dict:
+    """`axes.<axis>.<spec key>` (e.g. axes.object.xd0[0].num) or `axes.<axis>` (the whole
+    axis, e.g. axes.control.f_d=[0.5, 1])."""
+    if not isinstance(axes, dict):
+        raise ConfigError(f"--set {key}: the sweep file's axes must be a table")
+    flat = _flatten_axes(axes)
+    name, _, last = key[len("axes."):].rpartition(".")
+    if last in SPEC_KEYS and name:
+        spec = flat.get(name)
+        if spec is None:
+            raise ConfigError(f"--set {key}: the sweep file has no axis {name!r} (axes: "
+                              f"{', '.join(flat) or 'none'})")
+        if not isinstance(spec, dict):
+            raise ConfigError(f"--set {key}: axis {name!r} is a list of values; give the whole "
+                              f"axis, e.g. --set axes.{name}=[...]")
+        flat[name] = {**spec, last: value}
+    else:
+        flat[key[len("axes."):]] = value
+    return flat
+
+
+def load_sweep(path: str | Path, sets: dict[str, Any] | None = None) -> Sweep:
+    """Read and check a sweep file, with dotted-key overrides `sets` (see override); expand its
+    runs. Raises ConfigError (one line)."""
     path = Path(path)
-    data = load_toml(path)
+    data = override(load_toml(path), sets or {}, path.parent)
     sw = parse_sweep(data, name=path.stem, base_dir=path.parent)
     sw.source = str(path)
     return sw
