@@ -408,7 +408,9 @@ ALL = [(c[0], ["simulate", *c[1]], c[2], None) for c in CASES] + MORE
 
 
 @pytest.fixture(scope="module")
-def good(tmp_path_factory) -> Path:
+def good(tmp_path_factory, model3, model2) -> Path:
+    """A valid result folder. The shipped models are compiled first (model3, model2), so a
+    first-use compile's progress lines never land inside a case's captured stderr."""
     from tripfinger.simulate import simulate
     folder = tmp_path_factory.mktemp("good") / "r"
     results.write(simulate(from_dict(), t_end=0.003), folder, command="good", plots=False)
