@@ -151,3 +151,19 @@ def test_four_finger_static_equations_close(run4, model4):
         assert np.abs(res).max() <= 1e-4 * largest, (f, np.abs(res).max() / largest)
         col += n
     assert abs(g("Q")[0] - P.f_d / (4 * sum(h.r for h in P.hand))) <= 1e-15
+
+
+@pytest.mark.slow
+def test_four_finger_sweep_has_a_column_per_finger(model4, tmp_path):
+    """A sweep over the derived hand (sweep --model DIR) writes each of its four fingers'
+    final force and penetrations, and labels the runs with four fingers."""
+    import pandas as pd
+    path = tmp_path / "s.toml"
+    path.write_text('t_end = 0.05\n[axes]\n"control.f_d" = [0.9, 1.0]\n')
+    out = tmp_path / "out"
+    assert cli.main(["sweep", "--config", str(path), "--model", str(model4.dir), "--workers",
+                     "1", "--out", str(out), "-q"]) == 0
+    df = pd.read_parquet(out / "runs.parquet")
+    assert (df["fingers"] == 4).all()
+    for f in ("index", "middle", "thumb", "ring"):
+        assert df[f"f_{f}_final"].notna().all() and df[f"delta_r_{f}_final"].gt(0).all()

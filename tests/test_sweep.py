@@ -335,3 +335,14 @@ def test_sweep_model_option_selects_the_runs_model(tmp_path, capsys):
     assert not out.exists()
     sw = sweep.load_sweep(path, {"base.model.name": "two_finger"})
     assert sw.base_data["model"]["name"] == "two_finger"
+
+
+def test_runs_table_has_a_column_per_finger_of_the_models_it_runs():
+    """The per-finger columns follow the models a sweep runs (Sweep.fingers): a pair-only
+    sweep has no index columns, a 2-and-3 sweep has the paper's three, in its order."""
+    pair = sweep.parse_sweep({"base": {"model": {"name": "two_finger"}},
+                              "axes": {"control.f_d": [1.0]}})
+    both = sweep.parse_sweep({"axes": {"fingers": [2, 3]}})
+    assert pair.fingers == ("middle", "thumb") and both.fingers == ("index", "middle", "thumb")
+    cols = list(sweep.frame([], ["control.f_d"], pair.fingers).columns)
+    assert "f_middle_final" in cols and not any("index" in c for c in cols)

@@ -102,7 +102,7 @@ def assemble(out: Path, sw: Sweep) -> Any:
     """The final table from the part files: one row per run, ordered by run number."""
     import pandas as pd
     parts = [_read_part(p).to_pandas() for p in _part_files(out)]
-    df = pd.concat(parts, ignore_index=True) if parts else frame([], [a.name for a in sw.axes])
+    df = pd.concat(parts, ignore_index=True) if parts else frame([], [a.name for a in sw.axes], sw.fingers)
     dup = df["run"][df["run"].duplicated()].tolist()
     if dup:  # cannot happen by construction; never hand back a table with doubled runs
         raise ConfigError(f"{out / PARTS}: runs {dup[:5]} appear in more than one part file")
@@ -110,7 +110,7 @@ def assemble(out: Path, sw: Sweep) -> Any:
     if missing:
         raise ConfigError(f"{out / PARTS}: runs {missing[:5]} are missing")
     extra = sorted(set(df["run"]) - set(range(sw.n)))
-    if extra or list(df.columns) != list(frame([], [a.name for a in sw.axes]).columns):
+    if extra or list(df.columns) != list(frame([], [a.name for a in sw.axes], sw.fingers).columns):
         raise ConfigError(f"{out / PARTS}: part files that do not belong to this sweep (runs "
                           f"{extra[:5]} or other columns); use --overwrite")
     return df.sort_values("run", kind="stable").reset_index(drop=True)
@@ -241,7 +241,7 @@ def _run_in(sw: Sweep, work: Path, out: Path, client: Any, scheduler: str | None
                         f"a sweep task failed after {RETRIES} retries ({type(exc).__name__}: "
                         f"{' '.join(str(exc).split())[:300]}); {n} of {sw.n} runs are stored in "
                         f"{out / PARTS}, continue with --resume") from exc
-                path = _write_part(work, frame(rows, axes))
+                path = _write_part(work, frame(rows, axes, sw.fingers))
                 bar.update(len(rows))
                 pause_point("sweep.part")
                 if on_part is not None:

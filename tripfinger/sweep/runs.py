@@ -34,28 +34,33 @@ def _blank_row(run: int, point: dict, fingers: int) -> dict[str, Any]:
     row: dict[str, Any] = {"run": run}
     for k, v in point.items():
         row[k] = v if isinstance(v, (int, float, str)) else json.dumps(v)
-    row.update({c: None for c, _ in RESULT_COLUMNS})
+    row.update({c: None for c, _ in RESULT_COLUMNS if c not in row})
     row["fingers"] = fingers
     return row
 
 
-# Result columns and their dtypes (the axis columns come first, in the sweep's order).
-RESULT_COLUMNS = [
-    ("fingers", "int64"), ("class", "string"), ("status", "string"), ("message", "string"),
-    ("event_finger", "string"), ("event_time", "float64"), ("settling_time", "float64"),
-    ("t_final", "float64"), ("speed_initial", "float64"), ("speed_final", "float64"),
-    *[(f"xd_initial_{c}", "float64") for c in "XYZ"],
-    *[(f"w_initial_{c}", "float64") for c in "XYZ"],
-    *[(f"x_final_{c}", "float64") for c in "XYZ"],
-    *[(f"rotvec_final_{c}", "float64") for c in "XYZ"],
-    *[(f"f_{f}_final", "float64") for f in FINGERS],
-    *[(f"delta_r_{f}_initial", "float64") for f in FINGERS],
-    *[(f"delta_r_{f}_final", "float64") for f in FINGERS],
-    ("cert_passed", "boolean"), ("cert_max_dE_dt", "float64"),
-    ("cert_balance_residual", "float64"), ("cert_max_energy_increase", "float64"),
-    ("cert_max_constraint_residual", "float64"), ("E0", "float64"), ("steps", "Int64"),
-    ("notes", "string"),
-]
+def result_columns(fingers: tuple[str, ...] = FINGERS) -> list[tuple[str, str]]:
+    """Result columns and their dtypes for a sweep whose runs use `fingers` (the union of its
+    models' fingers, Sweep.fingers); the axis columns come first, in the sweep's order."""
+    return [
+        ("fingers", "int64"), ("class", "string"), ("status", "string"), ("message", "string"),
+        ("event_finger", "string"), ("event_time", "float64"), ("settling_time", "float64"),
+        ("t_final", "float64"), ("speed_initial", "float64"), ("speed_final", "float64"),
+        *[(f"xd_initial_{c}", "float64") for c in "XYZ"],
+        *[(f"w_initial_{c}", "float64") for c in "XYZ"],
+        *[(f"x_final_{c}", "float64") for c in "XYZ"],
+        *[(f"rotvec_final_{c}", "float64") for c in "XYZ"],
+        *[(f"f_{f}_final", "float64") for f in fingers],
+        *[(f"delta_r_{f}_initial", "float64") for f in fingers],
+        *[(f"delta_r_{f}_final", "float64") for f in fingers],
+        ("cert_passed", "boolean"), ("cert_max_dE_dt", "float64"),
+        ("cert_balance_residual", "float64"), ("cert_max_energy_increase", "float64"),
+        ("cert_max_constraint_residual", "float64"), ("E0", "float64"), ("steps", "Int64"),
+        ("notes", "string"),
+    ]
+
+
+RESULT_COLUMNS = result_columns()   # the paper's hand (three_finger)
 
 
 def run_one(run: int, point: dict, ov: dict, ctx: dict) -> dict[str, Any]:
@@ -65,6 +70,7 @@ def run_one(run: int, point: dict, ov: dict, ctx: dict) -> dict[str, Any]:
     row = _blank_row(run, point, fingers)
     try:
         P = from_dict(_run_data(ctx["base_data"], ov), ov)
+        row["fingers"] = P.fingers   # the run's model, whatever selected it
         row["notes"] = "; ".join(P.notes)
         res = simulate(P)
     except UnreachableGraspError as exc:
@@ -118,13 +124,15 @@ def run_batch(batch: list[tuple[int, dict, dict]], ctx: dict) -> list[dict[str, 
     return [run_one(i, point, ov, ctx) for i, point, ov in batch]
 
 
-def frame(rows: list[dict], axes: list[str]) -> Any:
-    """Rows as a DataFrame with fixed column order and dtypes (so parts concatenate)."""
+def frame(rows: list[dict], axes: list[str], fingers: tuple[str, ...] = FINGERS) -> Any:
+    """Rows as a DataFrame with fixed column order and dtypes (so parts concatenate); one
+    force and penetration column per finger of `fingers` (Sweep.fingers)."""
     import pandas as pd
-    cols = ["run"] + [a for a in axes if a != "fingers"] + [c for c, _ in RESULT_COLUMNS]
+    columns = result_columns(fingers)
+    cols = ["run"] + [a for a in axes if a != "fingers"] + [c for c, _ in columns]
     df = pd.DataFrame([{c: r.get(c) for c in cols} for r in rows], columns=cols)
     df["run"] = df["run"].astype("int64")
-    for c, dt in RESULT_COLUMNS:
+    for c, dt in columns:
         df[c] = df[c].astype(dt) if dt in ("int64", "Int64", "string", "boolean") \
             else pd.to_numeric(df[c], errors="coerce").astype("float64")
     return df
@@ -135,4 +143,4 @@ def run_serial(sw: Sweep, runs: list[int] | None = None) -> Any:
     ids = range(sw.n) if runs is None else runs
     ctx = sw.context()
     rows = [run_one(i, sw.points[i], sw.overrides[i], ctx) for i in ids]
-    return frame(rows, [a.name for a in sw.axes])
+    return frame(rows, [a.name for a in sw.axes], sw.fingers)

@@ -10,7 +10,7 @@ import numpy as np
 
 from .. import __version__
 from ..model import load
-from .design import Axis
+from .design import FINGERS, Axis
 
 
 @dataclass
@@ -33,6 +33,8 @@ class Sweep:
     points: list[dict[str, Any]] = field(default_factory=list)     # run → {axis: value}
     overrides: list[dict[str, Any]] = field(default_factory=list)  # run → dotted keys
     notes: list[str] = field(default_factory=list)
+    # the fingers of the models its runs use, in order (their result columns)
+    fingers: tuple[str, ...] = FINGERS
 
     @property
     def n(self) -> int:

@@ -8,7 +8,7 @@ from pathlib import Path
 from ..errors import ConfigError
 from ..params import MAX_C_LONG, from_dict, load_toml
 from ..simulate import check_sample_count
-from .design import (HARD_MAX_RUNS, MAP_KEYS, MAX_RUNS, SPEC_KEYS, STEPS_PER_SECOND, SWEEP_KEYS,
+from .design import (FINGERS, HARD_MAX_RUNS, MAP_KEYS, MAX_RUNS, SPEC_KEYS, STEPS_PER_SECOND, SWEEP_KEYS,
                      THRESHOLD, T_END, Target, _axis, _bounded, _count, _flatten_axes, _float, _fmt, _int,
                      expand)
 from .overrides import _Bases, _check_axis_values, run_overrides
@@ -150,11 +150,21 @@ def parse_sweep(data: dict, name: str = "sweep", base_dir: Path | None = None) -
     bases = _Bases(base, base_params)
     sw.overrides = [run_overrides(p, axes, bases, t_end, sps) for p in sw.points]
     _check_axis_values(sw, bases)
+    sw.fingers = run_fingers(sw, bases)
     if any(2 == bases.fingers_of(o) for o in sw.overrides):
         index_axes = [a.name for a in axes if any(_is_index_key(t) for t in a.targets)]
         if index_axes:
             sw.notes.append("two-finger runs ignore the index axes: " + ", ".join(index_axes))
     return sw
+
+
+def run_fingers(sw: Sweep, bases: _Bases) -> tuple[str, ...]:
+    """The fingers of every model the sweep's runs use (each run's model from its overrides
+    and the base), in order of first appearance: the runs table's per-finger columns."""
+    out: list[str] = []
+    for n in dict.fromkeys(bases.fingers_of(o) for o in sw.overrides):
+        out += [f.name for f in bases.params(n).hand if f.name not in out]
+    return tuple([f for f in FINGERS if f in out] + [f for f in out if f not in FINGERS])
 
 
 def _is_index_key(t: Target) -> bool:
