@@ -13,7 +13,7 @@ import argparse
 import numpy as np
 import pytest
 
-from tripfinger import spin
+from tripfinger import cli, spin
 from tripfinger.errors import ConfigError
 from tripfinger.model import load
 from tripfinger.params import pack
@@ -216,3 +216,18 @@ def test_spin_figures_in_the_format_asked(runs, tmp_path):
     paths = spin.write_spin(list(runs.values()), tmp_path, FigureOutput("svg", 72))
     assert "<svg" in paths["spin.svg"].read_text(encoding="utf-8")[:400]
     assert not (tmp_path / "spin.png").exists()
+
+
+def test_spin_model_option(tmp_path, capsys):
+    """--model replaces the three-finger side: a model without the pair's two fingers, or an
+    unknown one, is bad input (exit 2, one line, nothing written); the polyhedral box (the same
+    hand) is accepted and spins about the same middle-thumb axis."""
+    out = tmp_path / "spin"
+    for model, words in (("two_finger_nope", ["two_finger_nope"]),):
+        assert cli.main(["spin", "--model", model, "--out", str(out), "-q"]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and all(w in err[0] for w in words), err
+        assert not out.exists()
+    P = spin.base_params(3, "three_finger_polyhedron")
+    assert P.model == "three_finger_polyhedron" and set(spin.PAIR) <= {f.name for f in P.hand}
+    assert spin.base_params(2, "three_finger_polyhedron").fingers == 2

@@ -32,6 +32,7 @@ from .errors import ConfigError, RunFailed
 from .figures import FigureOutput, add_arguments, all_names, from_args
 from .model import Model, load
 from .params import Params, from_dict, pack
+from .schema import FINGERS_ALIAS, schema
 from .simulate import Result, simulate
 from .state import R_from_quat, mass_matrix, project_velocity, velocity_indices
 from .gravity import GRAVITY_FILES, gravity_files, run_gravity
@@ -62,9 +63,22 @@ class NotSettledError(RunFailed):
 
 # ---------------------------------------------------------------- parameters and states
 
-def base_params(fingers: int) -> Params:
-    """Table I for three fingers; Table I's middle and thumb for two (docs/model.md §9)."""
-    return from_dict({"fingers": fingers})
+# The opposing pair whose centre line is the opposition axis: the pair model's two fingers.
+PAIR = schema(FINGERS_ALIAS[2]).fingers
+
+
+def base_params(fingers: int, model: str | None = None) -> Params:
+    """Table I for three fingers; Table I's middle and thumb for two (docs/model.md §9).
+    `model` (a shipped name or a model folder) replaces the three-finger side: its defaults,
+    and it must hold the pair's two fingers, whose tips define the opposition axis."""
+    if model is None or fingers == 2:
+        return from_dict({"fingers": fingers})
+    P = from_dict({"model": {"name": model}})
+    missing = [f for f in PAIR if f not in {g.name for g in P.hand}]
+    if missing:
+        raise ConfigError(f"--model {model!r}: spin turns the object about the axis through the "
+                          f"{' and '.join(PAIR)} tips; the model has no {', '.join(missing)}")
+    return P
 
 
 def twist_damping_off(params: Params) -> Params:
@@ -94,7 +108,7 @@ def settled_state(params: Params, t_end: float = SETTLE_T,
 
 def opposition_axis(kin: dict[str, np.ndarray]) -> np.ndarray:
     """n = (x_0m − x_0t)/|x_0m − x_0t|: unit vector from the thumb's to the middle tip centre."""
-    d = np.ravel(kin["x0_middle"]) - np.ravel(kin["x0_thumb"])
+    d = np.ravel(kin[f"x0_{PAIR[0]}"]) - np.ravel(kin[f"x0_{PAIR[1]}"])
     return d / np.linalg.norm(d)
 
 
@@ -102,7 +116,7 @@ def opposition_axes(model: Model, X: np.ndarray, p: np.ndarray) -> np.ndarray:
     """n(t) for every row of X (samples × nx), in one mapped call of the kinematics."""
     f = model.function("kinematics").map(X.shape[0], "serial")
     res = f.call({"x": np.ascontiguousarray(X.T), "p": p})
-    d = np.asarray(res["x0_middle"]) - np.asarray(res["x0_thumb"])
+    d = np.asarray(res[f"x0_{PAIR[0]}"]) - np.asarray(res[f"x0_{PAIR[1]}"])
     return (d / np.linalg.norm(d, axis=0)).T
 
 
@@ -228,12 +242,13 @@ def run_spin(params: Params, x_settled: np.ndarray, omega0: float,
 
 def spin_runs(settled: dict[int, np.ndarray] | None = None,
               omegas: tuple[float, ...] = OMEGAS,
-              progress=None) -> list[SpinRun]:
-    """fingers {3, 2} × twist damping {on, off} × ω0; settled[fingers] reuses a settled state."""
+              progress=None, model: str | None = None) -> list[SpinRun]:
+    """fingers {3, 2} × twist damping {on, off} × ω0; settled[fingers] reuses a settled state;
+    `model` replaces the three-finger side (base_params)."""
     settled = dict(settled or {})
     runs = []
     for fingers in FINGER_COUNTS:
-        base = base_params(fingers)
+        base = base_params(fingers, model)
         if fingers not in settled:
             settled[fingers] = settled_state(base)
         for damped in (True, False):
@@ -299,7 +314,7 @@ def plot_spin(runs: list[SpinRun], path: Path, figures: FigureOutput | None = No
                  f"{'on' if r.twist_damping else 'off'}")
         color = colors.get((r.fingers, r.omega0))
         ax_all.plot(r.t, r.theta, style, color=color, label=label, lw=1.4)
-        if r.fingers == 3:
+        if r.fingers != 2:
             ax_three.plot(r.t, 1e3 * r.theta, style, color=color, label=label, lw=1.4)
     ax_all.set(xlabel="t [s]", ylabel="θ about the opposition axis [rad]",
                title="spin ω0 about n: all eight runs")
@@ -333,13 +348,13 @@ def write_spin(runs: list[SpinRun], out_dir: Path,
 
 def run_spin_set(out_dir: str | Path, *, overwrite: bool = False,
                  settled: dict[int, np.ndarray] | None = None, progress=None,
-                 figures: FigureOutput | None = None) -> SpinTable:
+                 figures: FigureOutput | None = None, model: str | None = None) -> SpinTable:
     """The eight spin runs; writes spin.csv, spin.md and spin.png (or the format of
     `figures`) into out_dir."""
     out_dir = Path(out_dir)
     figures = figures or FigureOutput()
     _check_out(out_dir, spin_files(figures), overwrite)
-    runs = spin_runs(settled, progress=progress)
+    runs = spin_runs(settled, progress=progress, model=model)
     return SpinTable(runs=runs, paths=write_spin(runs, out_dir, figures))
 
 
@@ -358,6 +373,9 @@ def _cmd_spin(args) -> int:
     out = Path(args.out)
     figures = from_args(args)
     files = spin_files(figures) + gravity_files(figures)
+    model = getattr(args, "model", None)
+    if model:
+        base_params(3, model)   # an unknown model or one without the pair: exit 2 now
     _check_folder(out, args.overwrite)
 
     quiet = getattr(args, "quiet", False)
@@ -377,7 +395,8 @@ def _cmd_spin(args) -> int:
     with bar, locked(out):  # built beside --out, renamed into place when complete
         _check_folder(out, args.overwrite)
         with building(out) as staged:
-            table = run_spin_set(staged, overwrite=True, progress=progress, figures=figures)
+            table = run_spin_set(staged, overwrite=True, progress=progress, figures=figures,
+                                 model=model)
             s = run_gravity(staged, overwrite=True, figures=figures)
             bar.update(1)
     bad = [r for r in table.runs if r.status != "success"]
@@ -403,6 +422,9 @@ def register(subparsers) -> None:
     p.add_argument("--out", default="results/spin", metavar="DIR",
                    help="output directory (default: results/spin)")
     p.add_argument("--overwrite", action="store_true", help="replace existing output files")
+    p.add_argument("--model", metavar="NAME|DIR",
+                   help="the hand to spin against the pair instead of three_finger (it must "
+                        "have the pair's two fingers; the gravity run stays Table I's)")
     p.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS,
                    help="no progress bar, no table on stdout")
     add_arguments(p)
