@@ -39,6 +39,7 @@ from .jacobians import derivatives
 from .linearize import zero_tolerance
 from .model import Model, load
 from .params import Params, flatten, pack
+from .settling import settling_time as settled_from
 from .simulate import Result, simulate
 from .stability import linearise, slowest_index
 
@@ -222,12 +223,8 @@ def optimise(base: Params, bounds: dict[str, tuple[float, float]], x_settled: np
 # ---------------------------------------------------------------- settling: model and measurement
 
 def settling_time(res: Result, threshold: float = THRESHOLD) -> float | None:
-    """The first sample time after which |v| stays below threshold (None if never)."""
-    above = np.nonzero(res.speed >= threshold)[0]
-    if above.size == 0:
-        return float(res.t[0])
-    k = above[-1] + 1
-    return float(res.t[k]) if k < len(res.t) else None
+    """A run's settling time (tripfinger/settling.py)."""
+    return settled_from(res.t, res.speed, threshold)
 
 
 def predicted_settling(rate: float, t0: float, speed_t0: float,

@@ -19,7 +19,7 @@ import numpy as np
 from tripfinger import cli
 from tripfinger import params as tp
 from tripfinger.simulate import simulate
-from tripfinger.sweep import settling_time
+from tripfinger.settling import settling_time
 
 HAND = Path(__file__).resolve().parent / "four_finger.toml"
 T_END = 10.0

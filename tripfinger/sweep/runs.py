@@ -10,6 +10,7 @@ import numpy as np
 from ..errors import ConfigError, InitialStateError, UnreachableGraspError
 from ..params import from_dict
 from ..simulate import simulate
+from ..settling import settling_time
 from ..state import R_from_quat
 from .design import FINGERS
 from .overrides import _run_data
@@ -18,17 +19,6 @@ from .spec import Sweep
 
 # ---------------------------------------------------------------------------------------------
 # One run, classified (executed on the workers)
-
-def settling_time(t: np.ndarray, speed: np.ndarray, threshold: float) -> float | None:
-    """The first sample time after which |v| stays below `threshold` until the end, or None
-    if |v| is at or above it at the last sample."""
-    above = np.flatnonzero(~(np.asarray(speed) < threshold))
-    if len(above) == 0:
-        return float(t[0])
-    if above[-1] == len(speed) - 1:
-        return None
-    return float(t[above[-1] + 1])
-
 
 def _blank_row(run: int, point: dict, fingers: int) -> dict[str, Any]:
     row: dict[str, Any] = {"run": run}
