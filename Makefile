@@ -5,7 +5,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-$(shell sha256sum pyproject.toml | cut -c1-12)
 
-.PHONY: simulate test test-slow derive equations check-generated bench bench-versus venv clean mutants
+.PHONY: simulate test test-slow derive equations docs docs-check check-generated bench bench-versus venv clean mutants
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -31,6 +31,14 @@ derive: $(STAMP)
 
 equations: $(STAMP)
 	$(BIN)/python -m derive.printing
+
+# Every number and figure of README.md and docs/ from runs (docs/numbers/*.json, docs/img/;
+# several minutes). `python -m docsgen --only SOURCE` re-runs one source; bench figures excepted.
+docs: $(STAMP)
+	$(BIN)/python -m docsgen
+
+docs-check: $(STAMP)
+	$(BIN)/python -m docsgen --check
 
 bench: $(STAMP)
 	$(BIN)/python bench/bench.py

@@ -1,0 +1,15 @@
+"""make docs: the numbers and figures the README and docs/ show, regenerated from runs.
+
+Each module in docsgen/sources/ is one source: a run (or a few) of tripfinger whose
+machine-readable outputs become `docs/numbers/<source>.json` and whose figures go to
+docs/img/. In the markdown, a number taken from a source is written between markers,
+
+    <!--n:table1.speed_1s:.3g-->0.161<!--/n-->
+
+(key `<source>.<name>`, then a format), and a block of program output between
+`<!--block:KEY-->` and `<!--/block-->`. `make docs` runs the sources and rewrites every
+marked number and block from the JSON; tests/test_docs_numbers.py fails when a marked number
+differs from the JSON it came from, when a key is missing, or when a decimal number outside
+the markers is neither marked nor declared an input (docs/numbers/literals.toml).
+Not part of the installed package: a tool of the repository, like bench/ and mutants/.
+"""

@@ -1,0 +1,107 @@
+"""Numbers and blocks in markdown, written between markers, and how they are formatted.
+
+A number: `<!--n:KEY-->TEXT<!--/n-->` or `<!--n:KEY:FORMAT-->TEXT<!--/n-->`. KEY is
+`<source>.<name>`; FORMAT is a Python format spec (default `.3g`), printed the way the docs
+write numbers: a minus sign (−) rather than a hyphen, exponents without padding (1.9e-3,
+not 1.9e-03), and NaN/inf refused. A block: a line `<!--block:KEY-->`, a fenced code block,
+a line `<!--/block-->`; its text is the string stored under KEY.
+"""
+from __future__ import annotations
+
+import json
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+NUMBER = re.compile(r"<!--n:(?P<key>[\w.\-]+)(?::(?P<fmt>[^>]*?))?-->(?P<text>.*?)<!--/n-->")
+BLOCK = re.compile(r"^<!--block:(?P<key>[\w.\-]+)-->\n(?P<text>.*?)^<!--/block-->$",
+                   re.M | re.S)
+DEFAULT_FORMAT = ".3g"
+MINUS = "\u2212"
+
+
+class DocsError(ValueError):
+    """A marker that names no number, a malformed format, or a value that cannot be shown."""
+
+
+@dataclass(frozen=True)
+class Mark:
+    key: str
+    fmt: str
+    text: str      # what the document shows now
+    line: int      # 1-based line of the marker
+
+
+def format_number(value: float | int | str, fmt: str = DEFAULT_FORMAT) -> str:
+    """`value` as the docs print it (see the module docstring). Strings are shown as they are."""
+    if isinstance(value, str):
+        return value
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise DocsError(f"not a number: {value!r}")
+    if not math.isfinite(value):
+        raise DocsError(f"not a finite number: {value!r}")
+    try:
+        s = format(value, fmt)
+    except ValueError as e:
+        raise DocsError(f"bad format {fmt!r}: {e}") from None
+    s = re.sub(r"e([+-])0*(\d)", lambda m: "e" + ("-" if m.group(1) == "-" else "") + m.group(2), s)
+    if s.startswith("-"):
+        s = MINUS + s[1:]
+    return s
+
+
+def number_marks(text: str) -> list[Mark]:
+    """Every number marker of a document, in order."""
+    return [Mark(m.group("key"), m.group("fmt") or DEFAULT_FORMAT, m.group("text"),
+                 text.count("\n", 0, m.start()) + 1) for m in NUMBER.finditer(text)]
+
+
+def block_marks(text: str) -> list[Mark]:
+    return [Mark(m.group("key"), "", m.group("text"), text.count("\n", 0, m.start()) + 1)
+            for m in BLOCK.finditer(text)]
+
+
+def fenced(text: str) -> str:
+    """A stored block as the document shows it: a fenced code block."""
+    return "```text\n" + text.rstrip("\n") + "\n```\n"
+
+
+def lookup(numbers: dict[str, dict], key: str):
+    """numbers[source][name] for KEY = `source.name`."""
+    source, _, name = key.partition(".")
+    if source not in numbers:
+        raise DocsError(f"no source {source!r} (docs/numbers/{source}.json)")
+    if name not in numbers[source]:
+        raise DocsError(f"{source}.json has no number {name!r}")
+    return numbers[source][name]
+
+
+def render(text: str, numbers: dict[str, dict]) -> str:
+    """`text` with every marked number and block rewritten from `numbers`."""
+    def number(m: re.Match) -> str:
+        fmt = m.group("fmt") or DEFAULT_FORMAT
+        shown = format_number(lookup(numbers, m.group("key")), fmt)
+        head = m.group(0)[:m.start("text") - m.start()]
+        return f"{head}{shown}<!--/n-->"
+
+    def block(m: re.Match) -> str:
+        value = lookup(numbers, m.group("key"))
+        if not isinstance(value, str):
+            raise DocsError(f"block {m.group('key')} is not text")
+        return f"<!--block:{m.group('key')}-->\n{fenced(value)}<!--/block-->"
+
+    return BLOCK.sub(block, NUMBER.sub(number, text))
+
+
+def load_numbers(folder: Path) -> dict[str, dict]:
+    """{source: record} from every docs/numbers/<source>.json (its `numbers`, `figures`,
+    `command`, `generated`)."""
+    out = {}
+    for path in sorted(folder.glob("*.json")):
+        data = json.loads(path.read_text(encoding="utf-8"))
+        if (data.get("source") != path.stem or not isinstance(data.get("numbers"), dict)
+                or not isinstance(data.get("figures"), list)):
+            raise DocsError(f"{path}: not a docs numbers file (source, numbers, figures)")
+        out[path.stem] = data
+    return out
