@@ -14,11 +14,9 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from .markers import BLOCK, NUMBER
+from .markers import BLOCK, FENCE, INLINE_CODE, NUMBER
 
 DECIMAL = re.compile(r"(?<![\w.])(?:\d+\.\d+(?:e[−-]?\d+)?|\d+e[−-]?\d+)(?![\w]|\.\d)")
-FENCE = re.compile(r"^```.*?^```[ \t]*$", re.M | re.S)
-INLINE_CODE = re.compile(r"`[^`\n]*`")
 COMMENT = re.compile(r"<!--.*?-->", re.S)
 LINK_TARGET = re.compile(r"\]\([^)]*\)")
 HEADING = re.compile(r"^(#+)\s+(.*?)\s*$", re.M)

@@ -17,6 +17,8 @@ from pathlib import Path
 NUMBER = re.compile(r"<!--n:(?P<key>[\w.\-]+)(?::(?P<fmt>[^>]*?))?-->(?P<text>.*?)<!--/n-->")
 BLOCK = re.compile(r"^<!--block:(?P<key>[\w.\-]+)-->\n(?P<text>.*?)^<!--/block-->$",
                    re.M | re.S)
+FENCE = re.compile(r"^```.*?^```[ \t]*$", re.M | re.S)
+INLINE_CODE = re.compile(r"`[^`\n]*`")
 DEFAULT_FORMAT = ".3g"
 MINUS = "\u2212"
 
@@ -51,10 +53,21 @@ def format_number(value: float | int | str, fmt: str = DEFAULT_FORMAT) -> str:
     return s
 
 
+def in_code(text: str):
+    """A test: does a match start inside inline code or a code fence (an example of the
+    syntax, not a marker)? A fenced block inside a block marker is the block's text."""
+    spans = [m.span() for m in INLINE_CODE.finditer(text)]
+    spans += [m.span() for m in FENCE.finditer(text)
+              if not re.search(r"<!--block:[\w.\-]+-->\n\Z", text[:m.start()])]
+    return lambda m: any(a <= m.start() < b for a, b in spans)
+
+
 def number_marks(text: str) -> list[Mark]:
-    """Every number marker of a document, in order."""
+    """Every number marker of a document, in order (not those shown as code)."""
+    code = in_code(text)
     return [Mark(m.group("key"), m.group("fmt") or DEFAULT_FORMAT, m.group("text"),
-                 text.count("\n", 0, m.start()) + 1) for m in NUMBER.finditer(text)]
+                 text.count("\n", 0, m.start()) + 1)
+            for m in NUMBER.finditer(text) if not code(m)]
 
 
 def block_marks(text: str) -> list[Mark]:
@@ -79,7 +92,11 @@ def lookup(numbers: dict[str, dict], key: str):
 
 def render(text: str, numbers: dict[str, dict]) -> str:
     """`text` with every marked number and block rewritten from `numbers`."""
+    code = in_code(text)
+
     def number(m: re.Match) -> str:
+        if code(m):
+            return m.group(0)
         fmt = m.group("fmt") or DEFAULT_FORMAT
         shown = format_number(lookup(numbers, m.group("key")), fmt)
         head = m.group(0)[:m.start("text") - m.start()]

@@ -116,6 +116,8 @@ def test_render_rewrites_marks_and_detects_a_planted_stale_number():
     marks = number_marks(new)
     assert [(m.key, m.fmt, m.text, m.line) for m in marks] == [
         ("s.a", ".3g", "0.161", 1), ("s.b", ".2g", "−2.5e-7", 2)]
+    example = "write `<!--n:KEY:FMT-->` before, `<!--/n-->` after\n```\n<!--n:s.a-->9<!--/n-->\n```\n"
+    assert render(example, numbers) == example and number_marks(example) == []
     with pytest.raises(DocsError, match="no number 'c'"):
         render("<!--n:s.c-->1<!--/n-->", numbers)
     with pytest.raises(DocsError, match="no source"):
