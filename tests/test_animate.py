@@ -3,13 +3,15 @@ fingertips drawn where the trajectory puts them (the geometry is rebuilt here fr
 stored state and outputs, not from the animation's own code)."""
 from __future__ import annotations
 
+import math
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
 from PIL import Image
 
-from tripfinger import animate, cli, figures, results
+from tripfinger import animate, cli, figures, from_dict, results, simulate, table1
 
 T_END = 1.0
 EVERY = 50
@@ -205,3 +207,94 @@ def test_broken_ffmpeg_leaves_the_gif(run_dir, tmp_path, monkeypatch, capsys):
     assert (folder / animate.GIF).is_file() and not (folder / animate.MP4).exists()
     assert sorted(p.name for p in folder.iterdir()) == [animate.GIF, animate.STILL,
                                                         "trajectory.h5"]
+
+
+# --- polyhedral objects ----------------------------------------------------------------
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def wedge_dir(tmp_path_factory):
+    """examples/objects/wedge.toml through the CLI: simulate (with its plots) and animate."""
+    out = tmp_path_factory.mktemp("wedge") / "run"
+    cfg = ROOT / "examples" / "objects" / "wedge.toml"
+    assert cli.main(["simulate", "--config", str(cfg), "--t-end", "0.3", "--out", str(out),
+                     "-q", "--set", "checks.rim=off"]) == 0
+    assert cli.main(["animate", str(out), "--every", "100", "-q"]) == 0
+    return out
+
+
+def _wedge_corners(angle_deg: float, D_i: float, d: float, W: float, h: float) -> np.ndarray:
+    """The wedge's 8 corners about its centre of mass, from its definition: Table I's box
+    with the ±Y faces turned by angle/2 each about their mid-lines (X = 0), closing in
+    towards −X; the centre of mass is the trapezoid's centroid (shoelace formula), at z = 0."""
+    t = math.tan(math.radians(angle_deg) / 2)
+    sec = np.array([[D_i, -(W + D_i * t)], [D_i, W + D_i * t], [-d, W - d * t],
+                    [-d, -(W - d * t)]])
+    x, y = sec[:, 0], sec[:, 1]
+    cross = x * np.roll(y, -1) - np.roll(x, -1) * y
+    area = cross.sum() / 2
+    com = np.array([((x + np.roll(x, -1)) * cross).sum(), ((y + np.roll(y, -1)) * cross).sum()]
+                   ) / (6 * area)
+    return np.array([[*(p - com), z] for p in sec for z in (-h / 2, h / 2)])
+
+
+def _same_points(a: np.ndarray, b: np.ndarray, atol: float = 1e-12) -> None:
+    a, b = np.unique(np.round(a, 14), axis=0), np.unique(np.round(b, 14), axis=0)
+    assert len(a) == len(b), (len(a), len(b))
+    for p in a:
+        assert np.linalg.norm(b - p, axis=1).min() < atol, p
+
+
+def test_a_wedge_is_drawn_from_its_configuration(wedge_dir):
+    """Every vertex drawn is a corner of the wedge the configuration defines (computed here
+    from its definition), at the pose of the trajectory; the visible faces face the camera."""
+    for name in ("fig6_delta_D.png", "fig7_velocity.png", "energy.png", "contact_forces.png",
+                 animate.GIF, animate.STILL):
+        assert (wedge_dir / name).is_file(), name
+    res = results.load(wedge_dir)
+    n = len(res.t)
+    _, scene, ps = animate.render_frames(res, [0, n - 1])
+    local = _wedge_corners(20.0, 0.0175, 0.0175, 0.01, 0.035)
+    _, _, towards = scene.camera.basis()
+    for pose, k in zip(ps, (0, n - 1)):
+        R = res.rotation()[k]
+        _same_points(pose.corners, res.state("object.x")[k] + local @ R.T)
+        assert len(pose.faces) == 6
+        centre = pose.corners.mean(axis=0)
+        for idx, normal in pose.faces:  # outward unit normals, planar faces
+            pts = pose.corners[list(idx)]
+            assert abs(np.linalg.norm(normal) - 1) < 1e-12
+            assert np.ptp(pts @ normal) < 1e-12 and (pts.mean(axis=0) - centre) @ normal > 0
+            _ordered_round(pts, normal)
+    scene.draw(ps[-1])
+    shown = [p for p, (_, n_) in zip(scene.faces, ps[-1].faces) if p.get_visible()]
+    assert 1 <= len(shown) <= 3
+    assert all((n_ @ towards > 0) == p.get_visible() for p, (_, n_) in zip(scene.faces, ps[-1].faces))
+
+
+def _ordered_round(pts: np.ndarray, normal: np.ndarray) -> None:
+    """The vertices go once round a convex polygon, counter-clockwise about `normal`."""
+    e = np.roll(pts, -1, axis=0) - pts
+    turns = np.cross(e, np.roll(e, -1, axis=0)) @ normal
+    assert (turns > 0).all(), turns
+
+
+def test_default_polyhedral_faces_are_the_touched_faces_of_table1s_box():
+    """With no shape in the configuration, the polyhedral model runs on its default faces
+    (Table I's box); animate then draws just those three faces: their corners are the box's
+    +X, +Y and −Y faces (from Table I's face distances, here), at the trajectory's pose."""
+    res = simulate(from_dict({"model": {"name": "three_finger_polyhedron"}}), t_end=0.01)
+    assert res.status == "success"
+    o = table1().object
+    X, Y, Z = (-o.d, o.D_i), (-o.W_t, o.W_m), (-o.h / 2, o.h / 2)
+    box = {"+X": [(X[1], y, z) for y in Y for z in Z], "+Y": [(x, Y[1], z) for x in X for z in Z],
+           "-Y": [(x, Y[0], z) for x in X for z in Z]}
+    assert animate.partial(res.params)
+    (pose,) = animate.poses(res, [len(res.t) - 1])
+    R, x = res.rotation()[-1], res.state("object.x")[-1]
+    assert len(pose.faces) == 3
+    for (idx, normal), key in zip(pose.faces, ("+X", "+Y", "-Y")):  # index, middle, thumb
+        _same_points(pose.corners[list(idx)], x + np.array(box[key]) @ R.T)
+        _ordered_round(pose.corners[list(idx)], normal)

@@ -1,8 +1,10 @@
 """Fig. 5: the hand and the box drawn from a result folder — an animation and a still.
 
 The scene is projected orthographically by a fixed `Camera` and drawn in 2-D with
-matplotlib (Agg, no pyplot), depth-sorted by the painter's algorithm: the box's visible faces
-(its 8 corners from x, R and the face distances D_i, d, W_m, W_t, h), each finger's three
+matplotlib (Agg, no pyplot), depth-sorted by the painter's algorithm: the object's visible
+faces (the box's 8 corners from x, R and the face distances D_i, d, W_m, W_t, h; a polyhedron's
+faces as its configuration gave them, or only the faces the fingers touch when the run used
+the polyhedral model's default faces), each finger's three
 links as segments between the joint origins of `model.kinematics` (`points_<finger>`), and
 each fingertip as the silhouette of a hemisphere of radius r centred at x_0j, its dome along
 link 3 (the dome axis; docs/model.md §12), and each contact patch — the disc of radius
@@ -32,6 +34,7 @@ from scipy.spatial import ConvexHull
 from .errors import ConfigError
 from .figures import FigureOutput, finger_colors
 from .params import ObjectParams
+from .polyhedron import parse_faces
 from .resultdir import add_file, locked
 from .results import load
 from .simulate import Result
@@ -77,9 +80,73 @@ class Camera:
 
 def box_corners(x: np.ndarray, R: np.ndarray, obj: ObjectParams) -> np.ndarray:
     """The box's 8 corners in world coordinates (see FACES for their order)."""
+    return np.asarray(x, float) + box_solid(obj).vertices @ np.asarray(R, float).T
+
+
+@dataclass(frozen=True)
+class Solid:
+    """The object's surface in its own frame: vertices (N × 3) and faces, each its vertex
+    indices in order round the polygon and its outward unit normal."""
+
+    vertices: np.ndarray
+    faces: tuple[tuple[tuple[int, ...], np.ndarray], ...]
+
+
+def box_solid(obj: ObjectParams) -> Solid:
+    """The box from its face distances D_i, d, W_m, W_t and height h."""
     local = np.array([[obj.D_i if i & 1 else -obj.d, obj.W_m if i & 2 else -obj.W_t,
                        obj.h / 2 if i & 4 else -obj.h / 2] for i in range(8)])
-    return np.asarray(x, float) + local @ np.asarray(R, float).T
+    return Solid(local, tuple((idx, np.array(n, float)) for idx, n in FACES))
+
+
+def face_polygon(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """The convex polygon {a u + b v <= c} (rows with a = b = 0 are padding), its vertices
+    counter-clockwise in (u, v): the pairwise intersections of the edge lines that satisfy
+    every row."""
+    rows = [(ai, bi, ci) for ai, bi, ci in zip(a, b, c) if abs(ai) + abs(bi) > 0]
+    scale = max(abs(ci) for _, _, ci in rows) or 1.0
+    pts = []
+    for i in range(len(rows)):
+        for j in range(i + 1, len(rows)):
+            M = np.array([rows[i][:2], rows[j][:2]])
+            if abs(np.linalg.det(M)) < 1e-12:
+                continue
+            p = np.linalg.solve(M, [rows[i][2], rows[j][2]])
+            if all(ai * p[0] + bi * p[1] <= ci + 1e-9 * scale for ai, bi, ci in rows):
+                pts.append(p)
+    pts = np.unique(np.round(np.array(pts), 12), axis=0)
+    centre = pts.mean(axis=0)
+    return pts[np.argsort(np.arctan2(pts[:, 1] - centre[1], pts[:, 0] - centre[0]))]
+
+
+def polyhedron_solid(params: Any) -> Solid:
+    """A polyhedral object: all its faces when the configuration gave the shape
+    (`object.faces`), else only the faces the fingers touch (their face_* parameters)."""
+    if params.object.faces is not None:
+        faces = [(f.points(), f.normal) for f in parse_faces(list(params.object.faces))]
+    else:
+        faces = []
+        for f in params.hand:
+            n, t_u, t_v = (np.asarray(v, float) for v in (f.face_normal, f.face_u, f.face_v))
+            uv = face_polygon(np.asarray(f.face_a), np.asarray(f.face_b), np.asarray(f.face_c))
+            faces.append((f.face_offset * n + uv[:, :1] * t_u + uv[:, 1:] * t_v, n))
+    vertices, out, k = [], [], 0
+    for pts, n in faces:
+        vertices.append(pts)
+        out.append((tuple(range(k, k + len(pts))), np.asarray(n, float)))
+        k += len(pts)
+    return Solid(np.concatenate(vertices), tuple(out))
+
+
+def partial(params: Any) -> bool:
+    """Is the drawn object only the faces the fingers touch (a polyhedral model run on its
+    default faces, with no shape in the configuration)?"""
+    return params.object.D_i is None and params.object.faces is None
+
+
+def solid(params: Any) -> Solid:
+    """The drawn object of a run's parameters: the box, or a polyhedron."""
+    return box_solid(params.object) if params.object.D_i is not None else polyhedron_solid(params)
 
 
 def hemisphere_outline(centre: np.ndarray, axis: np.ndarray, r: float, camera: Camera,
@@ -120,7 +187,8 @@ class Pose:
     """What one frame draws, in world coordinates."""
 
     t: float
-    corners: np.ndarray                       # 8 × 3
+    corners: np.ndarray                       # the object's vertices, N × 3 (box: FACES order)
+    faces: tuple[tuple[tuple[int, ...], np.ndarray], ...]  # vertex indices, outward normal
     links: dict[str, np.ndarray]              # finger → 4 × 3 (root, joint 2, joint 3, x_0j)
     radius: dict[str, float]
     normals: dict[str, np.ndarray]            # finger → outward normal of its face (world)
@@ -151,26 +219,36 @@ def poses(res: Result, indices: list[int]) -> list[Pose]:
     X = res.x
     Rs = res.rotation()
     xs = res.state("object.x")
-    faces = {f["name"]: f["face"] for f in model.manifest["fingers"]}
-    local_n = {name: face["sign"] * np.eye(3)["XYZ".index(face["normal"])]
-               for name, face in faces.items()}
+    body = solid(params)
     out = []
     for k in indices:
         kin = model.kinematics(X[k], p)
         links = {f: np.asarray(kin[f"points_{f}"]).T.copy() for f in model.fingers}
-        out.append(Pose(float(res.t[k]), box_corners(xs[k], Rs[k], params.object), links,
+        R = Rs[k]
+        out.append(Pose(float(res.t[k]), xs[k] + body.vertices @ R.T,
+                        tuple((idx, R @ n) for idx, n in body.faces), links,
                         {f.name: f.r for f in params.hand},
-                        {f: Rs[k] @ local_n[f] for f in model.fingers},
+                        {f: R @ contact_normal(params, model, f) for f in model.fingers},
                         {f: float(np.ravel(res.output(f"delta_r_{f}")[k])[0])
                          for f in model.fingers}))
     return out
+
+
+def contact_normal(params: Any, model: Any, finger: str) -> np.ndarray:
+    """The outward unit normal, object frame, of the face `finger` touches: the box face the
+    hand file names, or the finger's face_normal parameter on a polyhedral model."""
+    f = params.finger(finger)
+    if f.face_normal is not None:
+        return np.asarray(f.face_normal, float)
+    face = next(m["face"] for m in model.manifest["fingers"] if m["name"] == finger)
+    return face["sign"] * np.eye(3)["XYZ".index(face["normal"])]
 
 
 class Scene:
     """One axes drawing poses from a fixed camera; `draw(pose)` updates its artists."""
 
     def __init__(self, ax: Axes, camera: Camera, model: Any, limits: tuple,
-                 label: str = "") -> None:
+                 label: str = "", n_faces: int = len(FACES)) -> None:
         """The model's fingers, coloured by the face each touches (figures.finger_colors)."""
         fingers = finger_colors(model)
         tips = finger_colors(model, tips=True)
@@ -180,7 +258,7 @@ class Scene:
         ax.set_ylim(limits[2], limits[3])
         ax.set_axis_off()
         self.faces = [ax.add_patch(Polygon(np.zeros((4, 2)), closed=True, fc=BOX_COLOR,
-                                           ec=BOX_EDGE, lw=1.2)) for _ in FACES]
+                                           ec=BOX_EDGE, lw=1.2)) for _ in range(n_faces)]
         self.links = {f: ax.plot([], [], "-o", color=c, lw=4, ms=4,
                                  solid_capstyle="round", label=f)[0] for f, c in fingers.items()}
         self.tips = {f: ax.add_patch(Polygon(np.zeros((3, 2)), closed=True, fc=tips[f],
@@ -200,10 +278,9 @@ class Scene:
         _, _, towards = cam.basis()
         xy, _ = cam.project(pose.corners)
         centre = pose.corners.mean(axis=0)
-        for patch, (idx, _normal) in zip(self.faces, FACES):
-            face_c = pose.corners[list(idx)].mean(axis=0)
+        for patch, (idx, normal) in zip(self.faces, pose.faces):
             patch.set_xy(xy[list(idx)])
-            patch.set_visible(float((face_c - centre) @ towards) > 0)
+            patch.set_visible(float(normal @ towards) > 0)  # convex: a face seen from outside
             patch.set_zorder(10)
         for f in self.fingers:
             pts = pose.links[f]
@@ -259,7 +336,8 @@ def render_frames(res: Result, indices: list[int], camera: Camera | None = None
     camera = camera or Camera()
     ps = poses(res, indices)
     fig = _figure()
-    scene = Scene(fig.add_subplot(1, 1, 1), camera, res.model, limits(ps, camera))
+    scene = Scene(fig.add_subplot(1, 1, 1), camera, res.model, limits(ps, camera),
+                  n_faces=len(ps[0].faces))
     frames = []
     for pose in ps:
         scene.draw(pose)
@@ -312,10 +390,15 @@ def still(res: Result, path: str | Path, camera: Camera | None = None,
     fig.subplots_adjust(left=0.07, right=0.99, bottom=0.07, top=0.92, wspace=0.12)
     scenes = []
     for i, (pose, label) in enumerate(zip(ps, ("initial  ", "final  "))):
-        sc = Scene(fig.add_subplot(1, 2, i + 1), camera, res.model, lim, label)
+        sc = Scene(fig.add_subplot(1, 2, i + 1), camera, res.model, lim, label,
+                   n_faces=len(pose.faces))
         sc.draw(pose)
         annotate(sc, pose)
         scenes.append(sc)
+    if partial(res.params):
+        fig.text(0.5, 0.005, "object: only the faces the fingers touch (the configuration "
+                 "gives no polyhedron, so the model's default faces were used)",
+                 ha="center", va="bottom", fontsize=7, color="0.3")
     out = add_file(path, lambda tmp: fig.savefig(tmp, format=figures.format, dpi=figures.dpi))
     return out, scenes
 
@@ -363,9 +446,6 @@ def animate(folder: str | Path, fps: float = 20.0, every: int | None = None,
 
 def _animate(res: Result, folder: Path, fps: float, every: int | None, camera: Camera,
              mp4: bool | None, figures: FigureOutput) -> dict:
-    if res.params.object.D_i is None:
-        raise ConfigError(f"{str(folder)!r}: animate draws the box only; this result's object "
-                          f"is a polyhedron (model {res.params.model!r})")
     if len(res.t) == 0:
         raise ConfigError(f"{str(folder)!r}: the trajectory has no samples to draw")
     idx = frame_indices(len(res.t), every)

@@ -24,10 +24,17 @@ TIP_COLORS = {"+X": "#6fa0f0", "+Y": "#70d688", "-Y": "#f07a6e", "-X": "#c79be0"
 SPARE_COLORS = ("#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf")
 
 
+def face_key(face: dict) -> str:
+    """A manifest face record as "+X", "-Y", ...: a box face by its normal, a polyhedral
+    model's face by the default face its hand file names."""
+    if face.get("kind") == "polyhedron":
+        return str(face["default"])
+    return ("+" if face["sign"] > 0 else "-") + face["normal"]
+
+
 def face_keys(model: Any) -> dict[str, str]:
     """Each finger's face as "+X", "-Y", ... (the manifest's finger records), in model order."""
-    return {f["name"]: ("+" if f["face"]["sign"] > 0 else "-") + f["face"]["normal"]
-            for f in model.manifest["fingers"]}
+    return {f["name"]: face_key(f["face"]) for f in model.manifest["fingers"]}
 
 
 def finger_colors(model: Any, tips: bool = False) -> dict[str, str]:

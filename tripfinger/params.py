@@ -185,6 +185,7 @@ def from_dict(data: dict | None = None, overrides: dict[str, Any] | None = None)
     values = {**_raw_flatten(sch.defaults(), sections), **user}
     obj_geometry = {"object.D_i", "object.d", "object.W_m", "object.W_t", "object.h", "object.m"}
     polyhedral = sch.manifest.get("object") == "polyhedron"
+    shape = None
     if polyhedral:
         shape = polyhedron.resolve(values, sch.manifest, set(user))
         if shape is not None:
@@ -218,7 +219,10 @@ def from_dict(data: dict | None = None, overrides: dict[str, Any] | None = None)
     obj = ObjectParams(**o, x0=_vector("object.x0", values["object.x0"], 3),
                        R0=_matrix("object.R0", values["object.R0"], 3),
                        xd0=_vector("object.xd0", values["object.xd0"], 3),
-                       w0=_vector("object.w0", values["object.w0"], 3))
+                       w0=_vector("object.w0", values["object.w0"], 3),
+                       **({} if shape is None else {
+                           "faces": tuple(f.to_dict() for f in shape.faces),
+                           "contacts": dict(shape.contacts)}))
     integ = {}
     for k in _INTEGRATOR_KEYS:
         key = f"integrator.{k}"

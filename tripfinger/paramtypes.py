@@ -80,6 +80,12 @@ class ObjectParams:
     W_m: float | None = None
     W_t: float | None = None
     h: float | None = None
+    # A polyhedral object as the configuration gave it, moved to the object frame (centre of
+    # mass at the origin): [[object.faces]] tables (Face.to_dict), and the face each finger
+    # touches. None on the box models, and on a polyhedral model whose configuration gives no
+    # shape (its fingers' face_* parameters then stand alone). Drawn by tripfinger animate.
+    faces: tuple[dict, ...] | None = None
+    contacts: dict[str, str] | None = None
 
     def __post_init__(self) -> None:
         R = np.array(self.R0)
@@ -248,6 +254,8 @@ class ParamValues:
                            if k.name != "name" and getattr(f, k.name) is not None}
         out["object"] = {k.name: _plain(getattr(self.object, k.name)) for k in fields(self.object)
                          if getattr(self.object, k.name) is not None}
+        if self.object.faces is not None:  # the faces are in the object frame already
+            out["object"]["com"] = [0.0, 0.0, 0.0]
         out["control"] = {"f_d": self.f_d}
         out["model"] = {"name": self.model, "alpha": self.alpha, "gravity": list(self.gravity)}
         out["integrator"] = {k.name: getattr(self.integrator, k.name)

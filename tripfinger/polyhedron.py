@@ -65,6 +65,14 @@ class Face:
         ab = np.stack([d[:, 1], -d[:, 0]], axis=1) / np.linalg.norm(d, axis=1)[:, None]
         return np.column_stack([ab, np.sum(ab * p, axis=1)])
 
+    def to_dict(self) -> dict[str, Any]:
+        """The face as a [[object.faces]] table (plain floats); parse_faces reads it back
+        exactly."""
+        return {"name": self.name, "normal": [float(x) for x in self.normal],
+                "offset": float(self.offset),
+                "polygon": [[float(u), float(v)] for u, v in self.polygon],
+                "tangents": [[float(x) for x in t] for t in self.tangents]}
+
     def moved(self, shift: np.ndarray) -> "Face":
         """The same face in a frame whose origin is at `shift` (old frame)."""
         t_u, t_v = self.tangents
