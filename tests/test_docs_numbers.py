@@ -128,7 +128,7 @@ def test_lint_finds_unmarked_decimals_and_skips_code_marks_and_exempt_sections(t
     (tmp_path / "docs").mkdir()
     (tmp_path / "README.md").write_text(
         "# T\nrate 1.147 s⁻¹, marked <!--n:s.a-->0.161<!--/n-->, `code 2.5`, input 1e-8,\n"
-        "```\n3.25 in a fence\n```\nversion 3.8.2, §12, (45), DOP853, [l](docs/x1.5.md)\n"
+        "```\n3.25 in a fence\n```\nversion 3.8.2, §12, (45), DOP853, [l](https://example.org/v1.5)\n"
         "## Speed\nbench 0.350 s\n## After\nlast 2.0e-3\n", encoding="utf-8")
     cfg = {"files": {"README.md": {"literals": ["1e-8"], "sections": {
         "Speed": {"exempt": True}, "After": {"literals": ["1.147"]}}}}}

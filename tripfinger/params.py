@@ -15,8 +15,6 @@ callers are re-exported here.
 """
 from __future__ import annotations
 
-import os
-import stat
 import tomllib
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -29,6 +27,7 @@ from .model import MODELS, model_dir
 from .paramtypes import (_CHECK_KEYS, MAX_C_LONG, MAX_CONFIG_BYTES, METHODS,  # noqa: F401
                          STEPS_PER_SECOND, CheckOptions, FingerParams, GraspFinger, GraspParams, IntegratorOptions, ObjectParams,
                          ParamValues, block_value, pack)
+from .textfile import read_text
 from .schema import (_INTEGRATOR_KEYS, DEFAULT_MODEL, FINGERS_ALIAS, Schema,  # noqa: F401
                      _unknown, all_keys, schema, shipped_keys, shipped_keys_sections,
                      table1_data)
@@ -256,26 +255,8 @@ def from_dict(data: dict | None = None, overrides: dict[str, Any] | None = None)
 def load_toml(path: str | Path) -> dict:
     """Read a TOML file (a regular file of at most MAX_CONFIG_BYTES, UTF-8 with or without a
     BOM); errors name the file: syntax errors with line and column."""
-    p = Path(path)
-    where = f"config file {str(p)!r}"
-    try:
-        fd = os.open(p, os.O_RDONLY | os.O_NONBLOCK)  # a FIFO must not block the open
-        if not stat.S_ISREG(os.fstat(fd).st_mode):
-            os.close(fd)
-            raise ConfigError(f"{where}: not a regular file (a pipe, device or folder); "
-                              "give the file itself")
-        with open(fd, "rb") as f:
-            data = f.read(MAX_CONFIG_BYTES + 1)
-    except OSError as exc:
-        raise ConfigError(f"{where}: cannot be read ({exc.strerror or exc})") from None
-    if len(data) > MAX_CONFIG_BYTES:
-        raise ConfigError(f"{where}: larger than {MAX_CONFIG_BYTES >> 10} KiB; a configuration "
-                          "is a few kB")
-    try:
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"{where}: not UTF-8 text (byte {exc.start}: "
-                          f"{data[exc.start:exc.start + 1]!r}); save it as UTF-8") from None
+    where = f"config file {str(Path(path))!r}"
+    text = read_text(path, MAX_CONFIG_BYTES, where, "a configuration is a few kB")
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -36,6 +36,7 @@ from .phases import pause_point
 from .resultdir import (atomic_write, building, check_replaceable, locked, write_bytes_fully)
 from .simulate import MAX_SAMPLES, STATUSES, Result, Status
 from .state import R_from_quat
+from .textfile import read_text
 from .units import SUMMARY_UNITS, TIME_ATTRS, dataset_attrs
 
 TRAJECTORY = "trajectory.h5"
@@ -272,18 +273,9 @@ class _Bad(Exception):
 
 def read_json(path: Path, max_bytes: int = MAX_SUMMARY_BYTES) -> Any:
     """A JSON file, bounded in size, UTF-8 (a BOM allowed); ConfigError naming the file."""
+    text = read_text(path, max_bytes, repr(str(path)), "not a tripfinger file")
     try:
-        with open(path, "rb") as f:
-            data = f.read(max_bytes + 1)
-    except OSError as exc:
-        raise ConfigError(f"{str(path)!r}: cannot be read ({exc.strerror or exc})") from None
-    if len(data) > max_bytes:
-        raise ConfigError(f"{str(path)!r}: larger than {max_bytes >> 20} MiB; not a tripfinger "
-                          "file")
-    try:
-        return json.loads(data.decode("utf-8-sig"))
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"{str(path)!r}: not UTF-8 text (byte {exc.start})") from None
+        return json.loads(text)
     except ValueError as exc:
         raise ConfigError(f"{str(path)!r}: not valid JSON ({exc})") from None
 
