@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from .figures import FigureOutput
-from .params import table1
+from .params import Params, table1
 from .results import check_out_files
 from .simulate import Result, simulate
 
@@ -93,8 +93,9 @@ class GravityRun:
 
 
 def gravity_run(gravity: tuple[float, float, float] = GRAVITY,
-                t_end: float = GRAVITY_T) -> GravityRun:
-    base = table1()
+                t_end: float = GRAVITY_T, params: Params | None = None) -> GravityRun:
+    """`params` (Table I by default) with and without `gravity` for t_end seconds."""
+    base = table1() if params is None else params
     with_g = simulate(base.with_values(**{"model.gravity": list(gravity)}), t_end=t_end)
     t_ref = float(with_g.t[-1]) if len(with_g.t) else t_end
     without_g = simulate(base, t_end=max(t_ref, base.integrator.dt_out))
