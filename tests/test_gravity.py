@@ -1,13 +1,18 @@
 """Table I under gravity (0, 0, −9.81) m/s² (issue 6): the certificate with V_g in E, V_g by
-an independent formula, and the outcome pinned (docs/README-spin.md states it in prose; the
-test used to parse that prose, which a test must not: issue 17 generates the docs from files,
-after which this pin should read the outcome from that file)."""
+an independent formula, and the outcome, event time, sag and energies docs/README-spin.md
+shows, recomputed from a fresh run and compared with docs/numbers/gravity.json (written from
+the runs by `python -m docsgen --only gravity`, docsgen/sources/gravity.py)."""
 from __future__ import annotations
+
+import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from docsgen.sources import gravity as gravity_doc
 from tripfinger import gravity
+from tripfinger.certificate import DRIFT_FACTOR
 from tripfinger.errors import ConfigError
 from tripfinger.params import pack
 
@@ -54,23 +59,62 @@ def test_gravity_potential_independent(grav):
         assert V == pytest.approx(r.output("V_g")[i], rel=1e-12)
 
 
-# Measured with `tripfinger.gravity.gravity_run()` at rtol 1e-8 (docs/README-spin.md, "Gravity").
-GRAVITY_LOST = ("middle", 0.15605444706052263)
-GRAVITY_SAG_Z_MM = -36.55065330322894
+STORED = Path(__file__).resolve().parents[1] / "docs" / "numbers" / "gravity.json"
+
+# A fresh run against docs/numbers/gravity.json. The runs are deterministic; another platform
+# may differ by rounding, which the integrator keeps at its local error (rtol 1e-8, atol 1e-10)
+# and the certificate lets grow to DRIFT_FACTOR = 100 times that: 1e-6 relative on any sample,
+# energy or time of an event. A sag is a difference of two object positions (|x| < 0.1 m), so
+# 1e-6 of 0.1 m = 1e-4 mm absolute; the free fall and its ratio follow the event time.
+RTOL, ATOL = 1e-8, 1e-10
+REL = DRIFT_FACTOR * RTOL
+SAG_ABS_MM = 1e3 * REL * 0.1
 
 
-@pytest.mark.pin
-def test_gravity_outcome_pinned(grav):
-    """The middle fingertip loses contact; event time to 1e-6 s and the sag to 1e-4 mm, far
-    above the run's global error (< 1e-9 relative at rtol 1e-8), far below a model change."""
-    r = grav.with_g
-    assert not grav.holds
-    assert r.status == "contact_lost", r.message
-    assert r.event["finger"] == GRAVITY_LOST[0]
-    assert r.event["t"] == pytest.approx(GRAVITY_LOST[1], abs=1e-6)
-    assert 1e3 * grav.displacement[-1, 2] == pytest.approx(GRAVITY_SAG_Z_MM, abs=1e-4)
+def stored_numbers() -> dict:
+    return json.loads(STORED.read_text(encoding="utf-8"))["numbers"]
+
+
+def assert_matches_stored(fresh: dict, stored: dict) -> None:
+    """Text exactly; a certificate residual (accumulated rounding: its size reproduces, not its
+    digits) within a factor 10 and below the tolerance; numbers to REL (sags: SAG_ABS_MM)."""
+    wrong = []
+    for k, v in fresh.items():
+        if k not in stored:
+            wrong.append(f"{k}: not in {STORED.name} (python -m docsgen --only gravity)")
+        elif isinstance(v, str) or isinstance(stored[k], str):
+            if v != stored[k]:
+                wrong.append(f"{k}: {v!r}, stored {stored[k]!r}")
+        elif "residual" in k:
+            if not (v <= 1e-6 and stored[k] <= 1e-6 and v <= 10 * stored[k] + 1e-15
+                    and stored[k] <= 10 * v + 1e-15):
+                wrong.append(f"{k}: {v:.3g}, stored {stored[k]:.3g}")
+        elif v != pytest.approx(stored[k], rel=REL,
+                                abs=SAG_ABS_MM if ("sag" in k or "sink" in k) else 0.0):
+            wrong.append(f"{k}: {v!r}, stored {stored[k]!r}")
+    assert not wrong, "fresh run differs from docs/numbers/gravity.json:\n" + "\n".join(wrong)
+
+
+def test_gravity_outcome_matches_the_docs(grav):
+    """The outcome, event, sag and energies of docs/README-spin.md and the README (docsgen's
+    gravity source, from gravity.json's summary) recomputed from this run."""
+    opts = grav.with_g.params.integrator
+    assert (opts.rtol, opts.atol) == (RTOL, ATOL)
     assert grav.without_g.status == "success"
-    assert grav.without_g.t[-1] == pytest.approx(r.t[-1])
+    assert grav.without_g.t[-1] == pytest.approx(grav.with_g.t[-1])
+    fresh = gravity_doc.summary_numbers(grav.summary())
+    stored = stored_numbers()
+    variants = {k for k in stored if k.split("_")[0] in ("light", "fd5", "g001", "g03", "g1")}
+    assert set(stored) - set(fresh) == variants
+    assert_matches_stored(fresh, stored)
+
+
+@pytest.mark.slow
+def test_gravity_variants_match_the_docs():
+    """The lighter object, f_d = 5 N and the small gravities of docs/README-spin.md (runs up
+    to 10 s each), against gravity.json."""
+    fresh = gravity_doc.variant_numbers(gravity_doc.variant_runs())
+    assert_matches_stored(fresh, stored_numbers())
 
 
 def test_run_gravity_writes_files(tmp_path):

@@ -9,11 +9,16 @@ numerics, and is justified where it is used.
 from __future__ import annotations
 
 import argparse
+import json
+import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from docsgen.sources import spin as spin_doc
 from tripfinger import cli, spin
+from tripfinger.certificate import DRIFT_FACTOR
 from tripfinger.errors import ConfigError
 from tripfinger.model import load
 from tripfinger.params import pack
@@ -135,8 +140,8 @@ def test_two_fingers_never_turn_back(runs, damped):
 
 def test_two_fingers_without_twist_damping_keep_spinning(runs):
     """η = 0: the spin goes on for the whole run, close to the achieved rate. Only the joint
-    and normal damping drain it; over 5 s they take < 25 % of the rate (measured: 10 % at
-    0.5 rad/s, 20 % at 2 rad/s), so the mean rate θ(5)/5 stays within 20 % of it."""
+    and normal damping drain it; over 5 s they take < 25 % of the rate (docs/README-spin.md's
+    table: final rate against achieved rate), so the mean rate θ(5)/5 stays within 20 % of it."""
     for w0 in OMEGAS:
         r = runs[(2, False, w0)]
         assert r.t_stop is None                          # never below 5 % of the rate
@@ -147,8 +152,8 @@ def test_two_fingers_without_twist_damping_keep_spinning(runs):
 
 def test_two_fingers_with_all_damping_off_spin_at_the_achieved_rate(undamped_pair):
     """With η = ξ = C = 0 nothing drains the spin: the mean rate equals the achieved one up
-    to the energy the spin trades with the fingers' motion (θ̇ oscillates within ±6 % of it);
-    5 % on the mean."""
+    to the energy the spin trades with the fingers' motion (θ̇ swings by a few per cent about
+    it, docs/README-spin.md; bounded here by 10 %); 5 % on the mean."""
     for w0, r in undamped_pair.items():
         assert r.max_turn_back <= angle_noise(r)
         assert r.final_angle / r.t[-1] == pytest.approx(r.achieved_rate, rel=0.05)
@@ -231,3 +236,85 @@ def test_spin_model_option(tmp_path, capsys):
     P = spin.base_params(3, "three_finger_polyhedron")
     assert P.model == "three_finger_polyhedron" and set(spin.PAIR) <= {f.name for f in P.hand}
     assert spin.base_params(2, "three_finger_polyhedron").fingers == 2
+
+
+# ---------------------------------------------------------------- the docs' numbers
+
+STORED = Path(__file__).resolve().parents[1] / "docs" / "numbers" / "spin.json"
+
+# Tolerances of a fresh run against docs/numbers/spin.json. The runs are deterministic; what
+# may differ (another libm, BLAS or compiler) is rounding, which the integrator keeps at its
+# local error rtol·|x| + atol and the certificate lets grow to DRIFT_FACTOR times that. So:
+RTOL = 1e-8                               # the runs' rtol (checked below)
+ATOL = 1e-10                              # and atol
+REL = DRIFT_FACTOR * RTOL                 # 1e-6: any sample, and a product or quotient of a few
+DT = 1e-3                                 # the output grid
+THETA_ABS = spin.SPIN_T * DRIFT_FACTOR * ATOL + REL * 0.015   # θ: T·100·atol + 1e-6 of the peak
+ABS = {                                   # absolute floors, by the quantity a key names
+    "t_peak": DT, "t_stop": DT, "t_stop_max": DT,           # sample times: one sample
+    "efold_s": DT, "t_peak_ms_max": 1e3 * DT,
+    "final_rate": DRIFT_FACTOR * ATOL, "min_rate": DRIFT_FACTOR * ATOL,   # rates near 0
+    "speed": DRIFT_FACTOR * ATOL,
+    "angle_5s": THETA_ABS, "max_turn_back": THETA_ABS,
+    # θ(5 s) / peak of three fingers: θ(5 s)'s error over the smallest peak (3.6e-3 rad), in %
+    "back_pct": 100 * THETA_ABS / 3.5e-3,
+    # 100 (a/b − 1) of two peaks (or of τ and its estimate), each within REL + THETA_ABS/peak
+    "larger_pct": 200 * (REL + THETA_ABS / 3.5e-3), "gap_pct": 200 * (REL + THETA_ABS / 3.5e-3),
+    "off_axis_deg": math.degrees(REL),    # the angle between two unit vectors near 0
+}
+
+
+def stored_numbers() -> dict:
+    return json.loads(STORED.read_text(encoding="utf-8"))["numbers"]
+
+
+def abs_tol(key: str) -> float:
+    return max((v for k, v in ABS.items() if key.endswith(k)), default=0.0)
+
+
+def assert_matches_stored(fresh: dict, stored: dict) -> None:
+    """Every number of `fresh` against docs/numbers/spin.json: text exactly, a certificate
+    residual (accumulated rounding: its size reproduces, not its digits) within a factor 10
+    and below the tolerance, everything else to REL and the key's absolute floor."""
+    wrong = []
+    for k, v in fresh.items():
+        if k not in stored:
+            wrong.append(f"{k}: not in {STORED.name} (python -m docsgen --only spin)")
+        elif isinstance(v, str) or isinstance(stored[k], str):
+            if v != stored[k]:
+                wrong.append(f"{k}: {v!r}, stored {stored[k]!r}")
+        elif "residual" in k:
+            if not (v <= 1e-6 and stored[k] <= 1e-6 and v <= 10 * stored[k] + 1e-15
+                    and stored[k] <= 10 * v + 1e-15):
+                wrong.append(f"{k}: {v:.3g}, stored {stored[k]:.3g}")
+        elif v != pytest.approx(stored[k], rel=REL, abs=abs_tol(k)):
+            wrong.append(f"{k}: {v!r}, stored {stored[k]!r}")
+    assert not wrong, "fresh run differs from docs/numbers/spin.json:\n" + "\n".join(wrong)
+
+
+def test_docs_numbers_match_a_fresh_run(settled, runs, undamped_pair):
+    """Every number docs/README-spin.md and the README show (docsgen/sources/spin.py computes
+    them from the runs) recomputed from this module's runs, against docs/numbers/spin.json."""
+    ordered = list(runs.values())
+    opts = ordered[0].result.params.integrator
+    assert (opts.rtol, opts.atol, opts.dt_out) == (RTOL, ATOL, DT)
+    fresh = (spin_doc.table_numbers(ordered) | spin_doc.settle_numbers(settled)
+             | spin_doc.physics_numbers(ordered, settled)
+             | spin_doc.undamped_numbers(undamped_pair))
+    stored = stored_numbers()
+    assert set(stored) - set(fresh) == {k for k in stored if k.startswith("poly_")}
+    assert_matches_stored(fresh, stored)
+
+
+@pytest.mark.slow
+def test_docs_polyhedron_numbers_match_a_fresh_run(settled, runs):
+    """`spin --model three_finger_polyhedron`: its angles and their difference from the box
+    model's, against docs/numbers/spin.json (same tolerances)."""
+    poly = spin.spin_runs({2: settled[2]}, model=spin_doc.POLYHEDRON)
+    fresh = spin_doc.polyhedron_numbers(poly, list(runs.values()))
+    assert set(fresh) == {k for k in stored_numbers() if k.startswith("poly_")}
+    stored = stored_numbers()
+    # the largest relative difference of the two models is itself rounding-sized: compare its
+    # size (it must stay far below the display precision of the angles), not its digits
+    assert fresh.pop("poly_max_rel_diff") <= 1e-4 and stored["poly_max_rel_diff"] <= 1e-4
+    assert_matches_stored(fresh, stored)
