@@ -15,6 +15,7 @@ import shutil
 
 import numpy as np
 
+from docsgen.markers import DocsError
 from tripfinger import spin
 from tripfinger.model import load
 from tripfinger.params import pack
@@ -93,6 +94,8 @@ def physics_numbers(runs, settled: dict) -> dict:
     out["achieved_pct_f3"] = 100 * rk[(3, True, lo)].achieved_rate / lo
     out["achieved_pct_f2"] = 100 * rk[(2, True, lo)].achieved_rate / lo
     out["f3_t_peak_ms_max"] = 1e3 * max(r.t_peak for r in three)
+    if any(r.t_stop is None for r in three):
+        raise DocsError("spin: a three-finger run never stops the spin; the docs say all do")
     out["f3_t_stop_max"] = max(r.t_stop for r in three)
     for d in (True, False):
         s = "on" if d else "off"
