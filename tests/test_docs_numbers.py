@@ -15,7 +15,7 @@ import pytest
 
 from docsgen import lint
 from docsgen.__main__ import documents
-from docsgen.markers import (DocsError, block_marks, format_number, load_numbers,
+from docsgen.markers import (DocsError, block_marks, fenced, format_number, load_numbers,
                              number_marks, render)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -46,8 +46,7 @@ def test_every_marked_number_prints_its_stored_value(records):
             wrong.append(f"{rel}:{m.line}: {m.key} is not in docs/numbers/{source}.json")
             continue
         value = numbers[source][name]
-        want = format_number(value, m.fmt) if kind == "n" else render(
-            f"<!--block:{m.key}-->\n<!--/block-->", numbers).split("\n", 1)[1].rsplit("\n", 1)[0]
+        want = format_number(value, m.fmt) if kind == "n" else fenced(value)
         if m.text != want:
             wrong.append(f"{rel}:{m.line}: {m.key} shows {m.text!r}, its output is {want!r}"
                          " (make docs, or python -m docsgen --render)")
@@ -113,6 +112,8 @@ def test_render_rewrites_marks_and_detects_a_planted_stale_number():
     assert new == ("| x | <!--n:s.a-->0.161<!--/n--> |\nb = <!--n:s.b:.2g-->−2.5e-7<!--/n--> m\n"
                    "<!--block:s.out-->\n```text\nline 1\nline 2\n```\n<!--/block-->\n")
     assert render(new, numbers) == new
+    (b,) = block_marks(new)
+    assert b.text == fenced(numbers["s"]["out"])  # what the test above compares a block with
     marks = number_marks(new)
     assert [(m.key, m.fmt, m.text, m.line) for m in marks] == [
         ("s.a", ".3g", "0.161", 1), ("s.b", ".2g", "−2.5e-7", 2)]
