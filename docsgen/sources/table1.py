@@ -1,0 +1,179 @@
+"""Table I through the Python API: the numbers of README "What the simulation shows (Table I)",
+"The energy certificate", "The model, briefly" and "Exit codes ..." (memory per sample), and
+of docs/model.md (§2's initial contacts, §8's ΔD∞ reading, §9's creep, §12's rim and friction).
+
+Every number is taken from the Result objects of the runs below (their samples, outputs,
+certificate and warnings) or from the model's manifest; nothing is typed in.
+"""
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+
+COMMAND = ('python -c "from tripfinger import simulate, table1; simulate(table1(), t_end=10)" '
+           "(also t_end=20, and t_end=10 with integrator.method = 'dopri5')")
+
+FINGERS = ("index", "middle", "thumb")
+SPEED_SETTLED = 1e-3       # README's threshold for "settled" (docs/model.md §9)
+
+
+def at(r, t: float) -> int:
+    """The sample index of time t (samples every dt_out from 0)."""
+    return int(np.searchsorted(r.t, t - 1e-9))
+
+
+def scalar(r, name: str, i: int) -> float:
+    return float(np.ravel(r[name][i])[0])
+
+
+def finger_equation_closure(r, model, params) -> float:
+    """docs/model.md §8's static finger equations at the last sample: the largest residual of
+    −J_0ᵀ n Δf + (rows_q)ᵀ Δλ + r Q ΔN over the fingers, relative to that finger's largest term."""
+    from tripfinger import params as tp
+    from tripfinger.state import R_from_quat
+    x, y = r.x[-1], r.y[-1]
+    kin = model.kinematics(x, tp.pack(params, model.manifest))
+    R = R_from_quat(x[model.state["object.quat"].slice])
+    g = lambda n: y[model.outputs[n].slice]  # noqa: E731
+    worst, col = 0.0, 0
+    for j, (f, fm) in enumerate(zip(model.fingers, model.manifest["fingers"])):
+        fc, n = fm["face"], model.dof[f]
+        n_out = fc["sign"] * R[:, "XYZ".index(fc["normal"])]
+        rows = kin["A"][2 * j:2 * j + 2, col:col + n]
+        dl = np.array([g(f"Delta_lambda_{a}_{f}")[0] for a in fc["tangents"]])
+        lam = np.array([g(f"lambda_{a}_{f}")[0] for a in fc["tangents"]])
+        res = (-kin[f"J0_{f}"].T @ n_out * g(f"Delta_f_{f}")[0] + rows.T @ dl
+               + params.finger(f).r * g("Q")[0] * g(f"Delta_N_{f}"))
+        largest = max(np.abs(kin[f"J0_{f}"].T @ n_out * g(f"f_{f}")[0]).max(),
+                      np.abs(rows.T @ lam).max())
+        worst = max(worst, float(np.abs(res).max() / largest))
+        col += n
+    return worst
+
+
+# ΔD∞ components as README's table groups them: (key, output, component or None for all)
+DELTA = [("Df_i", "Delta_f_index", 0), ("Df_m", "Delta_f_middle", 0),
+         ("Df_t", "Delta_f_thumb", 0),
+         ("Dl_Yi", "Delta_lambda_Y_index", 0), ("Dl_Zi", "Delta_lambda_Z_index", 0),
+         ("Dl_Xm", "Delta_lambda_X_middle", 0), ("Dl_Xt", "Delta_lambda_X_thumb", 0),
+         ("Dl_Zm", "Delta_lambda_Z_middle", 0), ("Dl_Zt", "Delta_lambda_Z_thumb", 0),
+         ("DN_i", "Delta_N_index", None), ("DN_m1", "Delta_N_middle", 0),
+         ("DN_t1", "Delta_N_thumb", 0), ("DN_t2", "Delta_N_thumb", 1)]
+
+
+def component(r, name: str, k) -> np.ndarray:
+    a = np.asarray(r[name]).reshape(len(r.t), -1)
+    return a if k is None else a[:, k]
+
+
+def delta_D(out, r, r20) -> None:
+    """Peaks, 10 s values (signed; for a vector, its largest |entry|), end/peak ratios, and how
+    much the 20 s run moved them (relative to each peak)."""
+    change = 0.0
+    for key, name, k in DELTA:
+        a, b = component(r, name, k), component(r20, name, k)
+        peak = float(np.abs(a).max())
+        end = a[-1] if k is not None else np.abs(a[-1]).max()
+        end20 = b[-1] if k is not None else np.abs(b[-1]).max()
+        out.set(f"{key}_peak", peak)
+        out.set(f"{key}_end", float(end))
+        out.set(f"{key}_end_pct", 100 * abs(float(end)) / peak)
+        change = max(change, abs(float(end20) - float(end)) / peak)
+    out.set("DD_change_10_20_of_peak", change)
+
+
+def rim_and_mu(out, r) -> None:
+    for t, tag in ((0.0, "0"), (1.0, "1s"), (10.0, "10s")):
+        i = at(r, t)
+        for f in FINGERS:
+            out.set(f"rim_{f}_{tag}", math.degrees(scalar(r, f"rim_angle_{f}", i)))
+            out.set(f"mu_{f}_{tag}", scalar(r, f"mu_{f}", i))
+    rim = [w for w in r.warnings if w["kind"] == "rim"]
+    assert [w["finger"] for w in rim] == ["middle"], rim
+    out.set("rim_cross_t", rim[0]["t"])
+    past = np.degrees(np.asarray(r["rim_angle_middle"]).ravel()[at(r, 1.0):]) - 90.0
+    out.set("rim_middle_past_deg_from_1s_min", float(past.min()))
+    out.set("rim_middle_past_deg_from_1s_max", float(past.max()))
+    f0 = [scalar(r, f"f_{f}", 0) for f in FINGERS]
+    out.set("f0_min", min(f0))
+    out.set("f0_max", max(f0))
+
+
+def initial_geometry(out, r, model, params) -> None:
+    """docs/model.md §2: fingertip centres relative to their roots, penetrations and contact
+    coordinates at t = 0 (mm)."""
+    from tripfinger import params as tp
+    kin = model.kinematics(r.x[0], tp.pack(params, model.manifest))
+    for f in FINGERS:
+        c = (np.ravel(kin[f"x0_{f}"]) - np.asarray(params.finger(f).root)) * 1e3
+        for axis, v in zip("xyz", c):
+            out.set(f"x0_{f}_{axis}_mm", float(v))
+        out.set(f"dr0_{f}_mm", 1e3 * scalar(r, f"delta_r_{f}", 0))
+    for name in ("Y_index", "Z_index", "X_middle", "Z_middle", "X_thumb", "Z_thumb"):
+        out.set(f"{name}_0_mm", 1e3 * scalar(r, name, 0))
+    out.set("dr0_max_mm", max(out.numbers[f"dr0_{f}_mm"] for f in FINGERS))
+
+
+def model_sizes(out, model) -> None:
+    """State, output and parameter counts from the manifests; bytes per output sample."""
+    from pathlib import Path
+    import generated
+    two = json.loads((Path(generated.__file__).parent / "two_finger" / "manifest.json")
+                     .read_text(encoding="utf-8"))
+    out.set("n_states", model.nx)
+    out.set("n_states_two_finger", int(two["state"]["size"]))
+    out.set("n_outputs", model.ny)
+    out.set("n_params", int(model.manifest["parameters"]["size"]))
+    doubles = 1 + model.nx + model.ny
+    out.set("sample_doubles", doubles)
+    out.set("sample_bytes", 8 * doubles)
+    dt_out = 1e-3
+    out.set("MB_per_simulated_s", 8 * doubles / dt_out / 1e6)
+
+
+def produce(out) -> None:
+    from tripfinger import simulate, table1
+    P = table1()
+    r = simulate(P, t_end=10.0)
+    assert r.status == "success", r.message
+    model = r.model
+    r20 = simulate(P, t_end=20.0)
+    assert r20.status == "success", r20.message
+    r5 = simulate(P.with_values(**{"integrator.method": "dopri5"}), t_end=10.0)
+    assert r5.status == "success", r5.message
+
+    v = r.speed
+    out.set("speed_1s", v[at(r, 1.0)])
+    out.set("speed_5s", v[at(r, 5.0)])
+    out.set("speed_10s", v[-1])
+    out.set("speed_20s", r20.speed[-1])
+    out.set("speed_5s_pct_of_1s", 100 * v[at(r, 5.0)] / v[at(r, 1.0)])
+    above = np.nonzero(v >= SPEED_SETTLED)[0]
+    out.set("t_settled", r.t[above[-1] + 1])           # from then on |v| < 1e-3
+
+    for f in FINGERS:
+        out.set(f"f_{f}_end", scalar(r, f"f_{f}", -1))
+        out.set(f"dr_{f}_end_mm", 1e3 * scalar(r, f"delta_r_{f}", -1))
+    dr_end = max(scalar(r, f"delta_r_{f}", -1) for f in FINGERS)
+    rr = P.finger("middle").r
+    out.set("patch_radius_end_mm", 1e3 * math.sqrt(2 * rr * dr_end - dr_end ** 2))
+
+    c = r.certificate
+    out.set("balance_residual", c.balance_residual)
+    out.set("balance_residual_dopri5", r5.certificate.balance_residual)
+    out.set("max_dE_dt", c.max_dE_dt)
+    dE = np.asarray(r["dE_dt"]).ravel()
+    out.set("t_max_dE_dt", float(r.t[int(np.argmax(dE))]))
+    out.set("max_dE_dt_after_0", float(dE[1:].max()))
+    out.set("max_constraint_residual", c.max_constraint_residual)
+    for k in ("object_force", "object_torque"):
+        a = np.asarray(r[k])
+        out.set(f"{k}_end_over_peak", float(np.abs(a[-1]).max() / np.abs(a).max()))
+    out.set("finger_eq_closure", finger_equation_closure(r, model, P))
+
+    delta_D(out, r, r20)
+    rim_and_mu(out, r)
+    initial_geometry(out, r, model, P)
+    model_sizes(out, model)
