@@ -163,6 +163,8 @@ def produce(out) -> None:
     c = r.certificate
     out.set("balance_residual", c.balance_residual)
     out.set("balance_residual_dopri5", r5.certificate.balance_residual)
+    worst = max(c.balance_residual, r5.certificate.balance_residual)
+    out.set("balance_orders_below", math.floor(math.log10(c.balance_tolerance / worst)))
     out.set("max_dE_dt", c.max_dE_dt)
     dE = np.asarray(r["dE_dt"]).ravel()
     out.set("t_max_dE_dt", float(r.t[int(np.argmax(dE))]))
