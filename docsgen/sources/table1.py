@@ -63,6 +63,9 @@ DELTA = [("Df_i", "Delta_f_index", 0), ("Df_m", "Delta_f_middle", 0),
          ("DN_t1", "Delta_N_thumb", 0), ("DN_t2", "Delta_N_thumb", 1)]
 
 
+PCT_SHOWN = ("Df_m", "Df_t", "Dl_Zm", "Dl_Zt", "DN_m1", "DN_t1", "DN_t2")
+
+
 def component(r, name: str, k) -> np.ndarray:
     a = np.asarray(r[name]).reshape(len(r.t), -1)
     return a if k is None else a[:, k]
@@ -79,7 +82,8 @@ def delta_D(out, r, r20) -> None:
         end20 = b[-1] if k is not None else np.abs(b[-1]).max()
         out.set(f"{key}_peak", peak)
         out.set(f"{key}_end", float(end))
-        out.set(f"{key}_end_pct", 100 * abs(float(end)) / peak)
+        if key in PCT_SHOWN:
+            out.set(f"{key}_end_pct", 100 * abs(float(end)) / peak)
         change = max(change, abs(float(end20) - float(end)) / peak)
     out.set("DD_change_10_20_of_peak", change)
 
