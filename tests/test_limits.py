@@ -2,7 +2,9 @@
 against an independent formula, and the checks on them (warn by default, stop, off)."""
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,6 +19,11 @@ from tripfinger.state import R_from_quat
 # Table I's middle fingertip passes its rim at t ≈ 0.1009 s (measured by the runs below):
 # 0.2 s covers the crossing at a fraction of a second of wall time.
 T_SHORT = 0.2
+
+
+def table1_numbers() -> dict:
+    path = Path(__file__).resolve().parents[1] / "docs" / "numbers" / "table1.json"
+    return json.loads(path.read_text(encoding="utf-8"))["numbers"]
 
 
 def independent(model, x: np.ndarray, p: np.ndarray) -> tuple[dict, dict]:
@@ -78,7 +85,10 @@ def test_rim_warns_by_default_at_the_first_crossing(warned, model3, table1):
     after, _ = independent(model3, warned.x[i], p)
     assert before["middle"] < math.pi / 2 < after["middle"]
     assert warned.t[i - 1] < w["t"] <= warned.t[i]
-    assert round(w["t"], 2) == 0.10   # README, "The rim and the friction"
+    # README and docs/model.md §12 show this time from docs/numbers/table1.json (make docs):
+    # the same crossing of the same run (identical up to T_SHORT; across machines the
+    # rtol-1e-8 runs differ by < 1e-11 here, measured against rtol 1e-11), so 1e-9 relative
+    assert w["t"] == pytest.approx(table1_numbers()["rim_cross_t"], rel=1e-9)
 
 
 def test_rim_stop_ends_the_run_there(warned):

@@ -1,11 +1,15 @@
 """docs/model.md §12 against the run it describes: the rim angle and the friction rolling needs.
 
-The tables in §12 are parsed from the document, so the test fails when either the model or
-the document changes without the other.
+The tables of §12 (and README, "The rim and the friction") show numbers that `make docs`
+takes from the run's outputs `rim_angle_<finger>` and `mu_<finger>` into
+docs/numbers/table1.json (docsgen/sources/table1.py). Here they are recomputed from the
+session's Table I run by an independent formula (the dome axis from the link frames, the
+face normal from R, λ and f from the outputs) and compared with that file.
 """
 from __future__ import annotations
 
-import re
+import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -13,36 +17,15 @@ import numpy as np
 from tripfinger import params as tp
 from tripfinger.state import R_from_quat
 
-MODEL_MD = Path(__file__).resolve().parents[1] / "docs" / "model.md"
+ROOT = Path(__file__).resolve().parents[1]
+MODEL_MD = ROOT / "docs" / "model.md"
+TABLE1_JSON = ROOT / "docs" / "numbers" / "table1.json"
 FINGERS = ("index", "middle", "thumb")
+TIMES = ((0.0, "0"), (1.0, "1s"), (10.0, "10s"))
 
 
-def section(n: int) -> str:
-    text = MODEL_MD.read_text(encoding="utf-8")
-    m = re.search(rf"^## {n}\. .*?(?=^## |\Z)", text, re.M | re.S)
-    assert m, f"docs/model.md has no section {n}"
-    return m.group(0)
-
-
-def tables(text: str) -> list[list[tuple[float, list[str]]]]:
-    """Each markdown table of `text` whose first column starts with a time: [(t, cells)]."""
-    out, current = [], []
-    for line in text.splitlines() + [""]:
-        m = re.match(r"\|\s*(\d+(?:\.\d+)?)\s*(?:s\b|\(|\|)", line)
-        if m:
-            cells = [c.strip() for c in line.strip().strip("|").split("|")]
-            current.append((float(m.group(1)), cells[1:]))
-        elif current:
-            out.append(current)
-            current = []
-    return out
-
-
-def printed(cell: str) -> tuple[float, float]:
-    """The number in a cell and half a unit of its last printed digit."""
-    s = re.search(r"-?\d+(?:\.\d+)?", cell).group(0)
-    decimals = len(s.split(".")[1]) if "." in s else 0
-    return float(s), 0.5 * 10.0 ** -decimals
+def stored() -> dict:
+    return json.loads(TABLE1_JSON.read_text(encoding="utf-8"))["numbers"]
 
 
 def rim_and_friction(run, model, params, i: int) -> tuple[list[float], list[float]]:
@@ -63,22 +46,24 @@ def rim_and_friction(run, model, params, i: int) -> tuple[list[float], list[floa
 
 
 def test_rim_angle_and_friction_as_documented(table1_run, model3, table1):
-    """The run is accurate far beyond the printed digits (rtol 1e-8), so each measured value
-    must round to the printed one: within half a unit of its last digit."""
-    angle_table, mu_table = tables(section(12))
-    assert [t for t, _ in angle_table] == [0.0, 1.0, 10.0] == [t for t, _ in mu_table]
-    for (t, angle_cells), (_, mu_cells) in zip(angle_table, mu_table):
+    """Tolerance: the JSON comes from a run at the same defaults (rtol 1e-8), bit-identical on
+    one machine; elsewhere the runs differ by at most their global error, which at these
+    samples is below 1e-9 relative (measured against rtol 1e-11). 1e-6 = 100·rtol relative
+    bounds that with room, far below the printed digits (0.1°, 0.01). The arccos formula
+    here and the run's atan2 output agree to rounding at these angles (20°–105°)."""
+    want = stored()
+    for t, tag in TIMES:
         i = int(np.searchsorted(table1_run.t, t - 1e-9))
+        assert abs(table1_run.t[i] - t) < 1e-12
         angles, mus = rim_and_friction(table1_run, model3, table1, i)
-        for f, a, cell in zip(FINGERS, angles, angle_cells):
-            want, tol = printed(cell)
-            assert abs(a - want) <= tol, (t, f, a, cell)
-        for f, mu, cell in zip(FINGERS, mus, mu_cells):
-            want, tol = printed(cell)
-            assert abs(mu - want) <= tol, (t, f, mu, cell)
+        for f, a, mu in zip(FINGERS, angles, mus):
+            assert math.isclose(a, want[f"rim_{f}_{tag}"], rel_tol=1e-6), (t, f, a)
+            assert math.isclose(mu, want[f"mu_{f}_{tag}"], rel_tol=1e-6), (t, f, mu)
     # what §12 says in words: the middle tip is past the rim from 1 s on, the others are not
-    _, end = angle_table[-1]
-    assert printed(end[1])[0] > 90 and all(printed(c)[0] < 90 for c in (end[0], end[2]))
+    for tag in ("1s", "10s"):
+        assert want[f"rim_middle_{tag}"] > 90
+        assert want[f"rim_index_{tag}"] < 90 and want[f"rim_thumb_{tag}"] < 90
+    assert want["rim_middle_0"] < 90
 
 
 def test_readme_cites_the_paper_as_model_md_does():
@@ -90,6 +75,6 @@ def test_readme_cites_the_paper_as_model_md_does():
     cite = ("Kenji Tahara, Suguru Arimoto and Morio Yoshida, *Dynamic Force/Torque Equilibrium "
             "for Stable Grasping by a Triple Robotic Fingers System* (the paper's own text "
             "names no venue or year)")
-    readme = MODEL_MD.parents[1] / "README.md"
+    readme = ROOT / "README.md"
     assert cite in flat(MODEL_MD.read_text(encoding="utf-8"))
     assert cite in flat(readme.read_text(encoding="utf-8"))

@@ -1,6 +1,10 @@
 """The closed loop and its certificate (issue 3): Table I, no slip, conservation, equilibrium."""
 from __future__ import annotations
 
+import json
+import math
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -158,6 +162,64 @@ def test_delta_D_components(table1_run):
         assert end[n] <= 1e-3 * peak[n], n
     for n in ("Delta_lambda_X_middle", "Delta_lambda_X_thumb", "Delta_N_middle", "Delta_N_thumb"):
         assert end[n] >= 0.05 * peak[n], n
+
+
+# --- the README's Table I numbers (docs/numbers/table1.json, written by `make docs`) ---------
+
+TABLE1_JSON = Path(__file__).resolve().parents[1] / "docs" / "numbers" / "table1.json"
+
+# How far a re-run may move each number. The JSON comes from a run at the same defaults
+# (rtol 1e-8, atol 1e-10): bit-identical on one machine, elsewhere apart by at most the global
+# error of both. Measured against an rtol 1e-11 run (docsgen.sources.table1.from_run on both):
+# regular values (forces, angles, peaks, offsets, |v| at 1 s and 5 s) < 1e-8 relative, so
+# 1e-6 = 100·rtol; the small end values of decaying quantities (|v| at 10 s, Δf_i, Δλ_i, ΔN_i,
+# the static closure, dE/dt after 0) < 3e-5, so 1e-3; the net force/torque ratios at 10 s
+# (a 1e-9 remainder of O(1) terms) < 1e-2, so 0.1. The energy balance and |A v| residuals
+# measure the integration error itself (rtol 1e-11 gives 10–1000× smaller): only their
+# decade is compared. Integers and the 1 ms output grid are exact.
+NOISE = ("balance_residual", "max_constraint_residual", "balance_residual_dopri5",
+         "DD_change_10_20_of_peak")
+LOOSE = {"object_force_end_over_peak": 0.1, "object_torque_end_over_peak": 0.1}
+SMALL = ("speed_10s", "speed_20s", "Df_i_end", "Dl_Yi_end", "Dl_Zi_end", "DN_i_end",
+         "finger_eq_closure", "max_dE_dt_after_0")
+
+
+def _agrees(name: str, got, want) -> bool:
+    if isinstance(want, int) or name in ("t_settled", "max_dE_dt", "t_max_dE_dt"):
+        return got == want
+    if name in NOISE:
+        return want > 0 and got > 0 and abs(math.log10(got / want)) <= 1
+    rel = LOOSE.get(name, 1e-3 if name in SMALL else 1e-6)
+    return math.isclose(got, want, rel_tol=rel)
+
+
+def _compare_with_json(measured: dict) -> None:
+    want = json.loads(TABLE1_JSON.read_text(encoding="utf-8"))["numbers"]
+    wrong = [f"{k}: measured {v!r}, docs/numbers/table1.json {want.get(k)!r}"
+             for k, v in measured.items() if k not in want or not _agrees(k, v, want[k])]
+    assert not wrong, "\n".join(wrong) + "\n(make docs, or python -m docsgen --only table1)"
+
+
+def test_readme_table1_numbers_match_the_run(table1_run, table1):
+    """Every number README and docs/model.md show from the 10 s run, re-measured on the session
+    run by the source's own code (docsgen/sources/table1.py::from_run)."""
+    from docsgen.output import Output
+    from docsgen.sources import table1 as source
+    out = Output("table1", Path("."), Path("."))
+    source.from_run(out, table1_run, table1)
+    assert len(out.numbers) > 90
+    _compare_with_json(out.numbers)
+
+
+@pytest.mark.slow
+def test_readme_table1_numbers_from_all_its_runs(tmp_path):
+    """The whole source: its 10 s, 20 s and DOPRI5 runs, every number."""
+    from docsgen.output import Output
+    from docsgen.sources import table1 as source
+    out = Output("table1", tmp_path, tmp_path)
+    source.produce(out)
+    _compare_with_json(out.numbers)
+    assert set(out.numbers) == set(json.loads(TABLE1_JSON.read_text())["numbers"])
 
 
 # Table I at 10 s, rtol 1e-8 (this machine); rtol 1e-11 differs from these by < 1e-11.

@@ -71,21 +71,16 @@ def component(r, name: str, k) -> np.ndarray:
     return a if k is None else a[:, k]
 
 
-def delta_D(out, r, r20) -> None:
-    """Peaks, 10 s values (signed; for a vector, its largest |entry|), end/peak ratios, and how
-    much the 20 s run moved them (relative to each peak)."""
-    change = 0.0
+def delta_D(out, r) -> None:
+    """Peaks and 10 s values (signed; for a vector, its largest |entry|) and end/peak ratios."""
     for key, name, k in DELTA:
-        a, b = component(r, name, k), component(r20, name, k)
+        a = component(r, name, k)
         peak = float(np.abs(a).max())
         end = a[-1] if k is not None else np.abs(a[-1]).max()
-        end20 = b[-1] if k is not None else np.abs(b[-1]).max()
         out.set(f"{key}_peak", peak)
         out.set(f"{key}_end", float(end))
         if key in PCT_SHOWN:
             out.set(f"{key}_end_pct", 100 * abs(float(end)) / peak)
-        change = max(change, abs(float(end20) - float(end)) / peak)
-    out.set("DD_change_10_20_of_peak", change)
 
 
 def rim_and_mu(out, r) -> None:
@@ -141,18 +136,21 @@ def produce(out) -> None:
     from tripfinger import simulate, table1
     P = table1()
     r = simulate(P, t_end=10.0)
-    assert r.status == "success", r.message
-    model = r.model
     r20 = simulate(P, t_end=20.0)
-    assert r20.status == "success", r20.message
     r5 = simulate(P.with_values(**{"integrator.method": "dopri5"}), t_end=10.0)
-    assert r5.status == "success", r5.message
+    from_run(out, r, P)
+    from_other_runs(out, r, r20, r5)
 
+
+def from_run(out, r, P) -> None:
+    """Everything the 10 s run (DOP853, defaults) gives (tests/test_simulate.py re-measures
+    these on its session run)."""
+    assert r.status == "success" and r.t[-1] == 10.0, r.message
+    model = r.model
     v = r.speed
     out.set("speed_1s", v[at(r, 1.0)])
     out.set("speed_5s", v[at(r, 5.0)])
     out.set("speed_10s", v[-1])
-    out.set("speed_20s", r20.speed[-1])
     out.set("speed_5s_pct_of_1s", 100 * v[at(r, 5.0)] / v[at(r, 1.0)])
     above = np.nonzero(v >= SPEED_SETTLED)[0]
     out.set("t_settled", r.t[above[-1] + 1])           # from then on |v| < 1e-3
@@ -166,9 +164,6 @@ def produce(out) -> None:
 
     c = r.certificate
     out.set("balance_residual", c.balance_residual)
-    out.set("balance_residual_dopri5", r5.certificate.balance_residual)
-    worst = max(c.balance_residual, r5.certificate.balance_residual)
-    out.set("balance_orders_below", math.floor(math.log10(c.balance_tolerance / worst)))
     out.set("max_dE_dt", c.max_dE_dt)
     dE = np.asarray(r["dE_dt"]).ravel()
     out.set("t_max_dE_dt", float(r.t[int(np.argmax(dE))]))
@@ -179,7 +174,24 @@ def produce(out) -> None:
         out.set(f"{k}_end_over_peak", float(np.abs(a[-1]).max() / np.abs(a).max()))
     out.set("finger_eq_closure", finger_equation_closure(r, model, P))
 
-    delta_D(out, r, r20)
+    delta_D(out, r)
     rim_and_mu(out, r)
     initial_geometry(out, r, model, P)
     model_sizes(out, model)
+
+
+def from_other_runs(out, r, r20, r5) -> None:
+    """What needs the 20 s run and the DOPRI5 run (tests/test_simulate.py, slow)."""
+    assert r20.status == "success" and r5.status == "success", (r20.message, r5.message)
+    out.set("speed_20s", r20.speed[-1])
+    change = 0.0
+    for key, name, k in DELTA:
+        a, b = component(r, name, k), component(r20, name, k)
+        end = a[-1] if k is not None else np.abs(a[-1]).max()
+        end20 = b[-1] if k is not None else np.abs(b[-1]).max()
+        change = max(change, abs(float(end20) - float(end)) / float(np.abs(a).max()))
+    out.set("DD_change_10_20_of_peak", change)
+    c = r.certificate
+    out.set("balance_residual_dopri5", r5.certificate.balance_residual)
+    worst = max(c.balance_residual, r5.certificate.balance_residual)
+    out.set("balance_orders_below", math.floor(math.log10(c.balance_tolerance / worst)))
