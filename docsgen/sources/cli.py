@@ -38,7 +38,6 @@ def column(r, name: str, k: int | None = 0) -> np.ndarray:
 
 def produce(out) -> None:
     from tripfinger import model, results
-    from tripfinger.state import R_from_quat
     model.load("three_finger")            # compile (if the cache is cold) before the timing
     load = os.getloadavg()[0]
     t0 = time.perf_counter()
@@ -57,8 +56,15 @@ def produce(out) -> None:
     summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
     out.set("wall_time_s", summary["wall_time_s"])
     out.set("samples", summary["samples"])
-    out.set("t_end", summary["t_end"])
     out.set("trajectory_MB", (folder / "trajectory.h5").stat().st_size / 1e6)
+    from_result(out, results.load(folder), summary)
+
+
+def from_result(out, r, summary: dict) -> None:
+    """The numbers of one 5 s Table I result: `r` (results.load of the folder) and its
+    summary.json (tests/test_docs_cli.py feeds it the session's run, cut at 5 s)."""
+    from tripfinger.state import R_from_quat
+    out.set("t_end", summary["t_end"])
     cert, final = summary["certificate"], summary["final"]
     out.set("balance_residual", cert["balance_residual"])
     out.set("speed_end", final["speed"])
@@ -68,7 +74,6 @@ def produce(out) -> None:
     out.set("lambda_X_thumb_end", final["lambda"]["X_thumb"])
     out.set("lambda_Y_index_end", final["lambda"]["Y_index"])
 
-    r = results.load(folder)
     rim = np.degrees(column(r, "rim_angle_middle"))
     out.set("rim_middle_0", rim[0])
     out.set("rim_middle_end", rim[-1])

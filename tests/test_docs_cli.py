@@ -1,0 +1,89 @@
+"""The numbers docs/README-cli.md and README show from `make simulate` (docs/numbers/cli.json,
+written by docsgen/sources/cli.py from a 5 s `tripfinger simulate` and `tripfinger animate`)
+against what the code computes now.
+
+Fast: the session's 10 s Table I run cut at 5 s stands in for the CLI's 5 s run (its samples
+up to 5 s agree with a 5 s run to 3e-12 in every state: only the last steps before the end
+differ), fed to the source's own from_result. Slow: the whole source, through the CLI.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+CLI_JSON = Path(__file__).resolve().parents[1] / "docs" / "numbers" / "cli.json"
+# measurements of the tool (wall times, load, file size) and the printed text are not
+# results of the model; the text is compared in the slow test with its wall time masked
+MEASURED = ("summary", "load_average", "simulate_wall_s", "animate_wall_s", "wall_time_s",
+            "trajectory_MB")
+# Tolerances, from the same argument as tests/test_simulate.py's (runs at rtol 1e-8 apart
+# by their global error): regular values < 1e-8 relative, so 1e-6 = 100·rtol; the largest
+# index component of ΔD∞ at 5 s (7.8e-5, still decaying) 1e-3; the times when a component
+# comes within 5 % of its final value lie on the 1 ms output grid: one sample either way.
+SMALL = ("DD_vanishing_max_end",)
+GRID = ("DD_offsets_flat_from", "DD_f_flat_from")
+NOISE = ("balance_residual",)     # the integration error itself: its decade
+
+
+def stored() -> dict:
+    return json.loads(CLI_JSON.read_text(encoding="utf-8"))["numbers"]
+
+
+def agrees(name: str, got, want) -> bool:
+    if isinstance(want, int):
+        return got == want
+    if name in GRID:
+        return abs(got - want) <= 1.5e-3
+    if name in NOISE:
+        return want > 0 and got > 0 and abs(math.log10(got / want)) <= 1
+    return math.isclose(got, want, rel_tol=1e-3 if name in SMALL else 1e-6)
+
+
+def compare(measured: dict, skip=()) -> None:
+    want = stored()
+    wrong = [f"{k}: measured {v!r}, docs/numbers/cli.json {want.get(k)!r}"
+             for k, v in measured.items()
+             if k not in MEASURED and k not in skip and (k not in want or not agrees(k, v, want[k]))]
+    assert not wrong, "\n".join(wrong) + "\n(make docs, or python -m docsgen --only cli)"
+
+
+def test_cli_numbers_match_the_first_5_s_of_table1(table1_run):
+    from docsgen.output import Output
+    from docsgen.sources import cli as source
+    from tripfinger import results
+    from tripfinger.certificate import certify
+    r = table1_run
+    n = int(np.searchsorted(r.t, 5.0 + 1e-9))
+    cut = dataclasses.replace(r, t=r.t[:n], x=r.x[:n], y=r.y[:n],
+                              params=dataclasses.replace(r.params, t_end=5.0))
+    Av = np.column_stack([np.ravel(cut[f"Av_{c}"]) for c in cut.model.manifest["constraints"]])
+    cert = certify(*(np.ravel(a) for a in (cut["E"], cut["dE_dt"], cut.state("dissipated"))),
+                   Av, np.ravel(cut.speed),
+                   r.params.integrator.rtol, r.params.integrator.atol)
+    summary = {"t_end": cut.params.t_end, "final": results.final_values(cut),
+               "certificate": cert.to_dict()}
+    out = Output("cli", Path("."), Path("."))
+    source.from_result(out, cut, summary)
+    assert len(out.numbers) > 20
+    compare(out.numbers)
+
+
+@pytest.mark.slow
+def test_cli_source_reproduces_its_numbers_and_output(tmp_path):
+    from docsgen.output import Output
+    from docsgen.sources import cli as source
+    out = Output("cli", tmp_path / "img", tmp_path / "work")
+    out.img.mkdir()
+    out.work.mkdir()
+    source.produce(out)
+    compare(out.numbers)
+    assert set(out.numbers) == set(stored())
+    assert sorted(out.figures) == sorted(json.loads(CLI_JSON.read_text())["figures"])
+    wall = re.compile(r"in \d+(\.\d+)? s wall")
+    assert wall.sub("", out.numbers["summary"]) == wall.sub("", stored()["summary"])
