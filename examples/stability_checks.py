@@ -78,25 +78,37 @@ def table1() -> None:
         print(f"    {k}: {v[0]:.3g}, {v[1]:.3g}")
 
 
-def opposition() -> None:
+def opposition_rows() -> list[dict]:
+    """Two and three fingers, settled (10 s) and at the end of a 2 rad/s spin (5 s): the zero
+    count, and the rotation about the opposition axis at the nearby Newton equilibrium."""
+    from tripfinger.model import load
+    rows = []
     for fingers in (2, 3):
         P = base_params(fingers)
         x = settled_state(P)
-        from tripfinger.model import load
         m = load(P.model_name)
         p = params.pack(P, m.manifest)
-        for label, state in (("settled (10 s)", x), ("end of a 2 rad/s spin (5 s)",
-                                                       run_spin(P, x, 2.0).result.x[-1])):
+        spin = run_spin(P, x, 2.0).result
+        for label, state, speed in (("settled", x, None), ("spin", spin.x[-1], spin.speed[-1])):
             d = stability.analyse(m, state, p)
             eq = eqm.find(m, derivatives(m.name), state, p)
             lin = stability.linearise(m, eq.x, p)
             n = opposition_axis(m.kinematics(eq.x, p))
             rot = stability.rotation_about(lin, n)
-            print(f"{fingers} fingers, {label}: n_zero {d['n_zero']}, predicted "
-                  f"{d['n_zero_predicted']}, slowest decay {d['slowest_decay_rate']:.4g} 1/s; "
-                  f"rotation about the opposition axis: static residual "
-                  f"{rot['static_residual']:.3g}, angle to the manifold "
-                  f"{rot['angle_to_manifold']:.3g} rad")
+            rows.append({"fingers": fingers, "state": label, "analysis": d,
+                         "n_zero": d["n_zero"], "n_zero_predicted": d["n_zero_predicted"],
+                         "slowest_decay_rate": d["slowest_decay_rate"],
+                         "speed": None if speed is None else float(speed), **rot})
+    return rows
+
+
+def opposition() -> None:
+    for r in opposition_rows():
+        print(f"{r['fingers']} fingers, {r['state']}: n_zero {r['n_zero']}, predicted "
+              f"{r['n_zero_predicted']}, slowest decay {r['slowest_decay_rate']:.4g} 1/s; "
+              f"rotation about the opposition axis: static residual "
+              f"{r['static_residual']:.3g}, angle to the manifold "
+              f"{r['angle_to_manifold']:.3g} rad")
 
 
 if __name__ == "__main__":

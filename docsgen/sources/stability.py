@@ -1,0 +1,248 @@
+"""docs/README-stability.md and the README's stability section: `tripfinger stability` on
+Table I result folders (10 s, and a 25 s run for the creep), the ΔD∞ components along the
+equilibrium manifold and the two-finger / three-finger rotation about the opposition axis
+(the Python API, as examples/stability_checks.py runs it).
+
+Every number is read from the runs' machine-readable output: stability.json, summary.json,
+trajectory.h5 (through `tripfinger.results.load`), or the API's return values."""
+from __future__ import annotations
+
+import importlib.util
+import json
+import re
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+from docsgen.markers import DocsError
+from docsgen.output import Output, run_cli
+
+COMMAND = ("tripfinger simulate --t-end 10 --out R && tripfinger stability R && "
+           "tripfinger stability R --time 4; tripfinger simulate --t-end 25 --out R25 && "
+           "tripfinger stability R25 --time 20 && tripfinger stability R25; "
+           "tripfinger simulate --t-end 14 --set integrator.rtol=1e-10 "
+           "--set integrator.atol=1e-12 --out R14; python examples/stability_checks.py "
+           "(ΔD∞ along the manifold, the opposition axis)")
+
+ROOT = Path(__file__).resolve().parents[2]
+DOP853_BOUND = 6.19   # |hλ| on the ray Re/Im ≈ −0.045 (docs/README-bench.md), an input
+
+
+def checks_module():
+    """examples/stability_checks.py, whose functions the docs' API numbers come from."""
+    spec = importlib.util.spec_from_file_location("stability_checks",
+                                                  ROOT / "examples" / "stability_checks.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def read(folder: Path, name: str = "stability.json") -> dict:
+    return json.loads((folder / name).read_text(encoding="utf-8"))
+
+
+def why_numbers(d: dict) -> dict:
+    """The manifold term's numbers, from the `why` text stability.json gives them in."""
+    why = d["n_zero_predicted_terms"]["equilibrium_manifold"]["why"]
+    m = re.search(r"(\d+) unknowns at v = 0.*?minus rank (\d+) .*?= ([\d.e+-]+); .*?"
+                  r"at the gap: ([\d.e+-]+) / ([\d.e+-]+)\)", why)
+    if not m:
+        raise DocsError(f"stability.json: cannot read the manifold term: {why!r}")
+    return {"unknowns": int(m.group(1)), "rank": int(m.group(2)),
+            "rank_threshold": float(m.group(3)), "sv_kept": float(m.group(4))}
+
+
+def pct(x: float) -> float:
+    return 100.0 * float(x)
+
+
+def at(res, T: float) -> int:
+    k = int(np.argmin(np.abs(res.t - T)))
+    if abs(res.t[k] - T) > 1e-6:
+        raise DocsError(f"no sample at {T} s")
+    return k
+
+
+def produce(out: Output) -> None:
+    from tripfinger import equilibrium as eqm
+    from tripfinger import params, results, stability
+    from tripfinger.jacobians import derivatives
+
+    w = out.work
+    R = w / "R"
+    run_cli("-q", "simulate", "--t-end", "10", "--out", str(R), cwd=w)
+    run_cli("-q", "stability", str(R), cwd=w)
+    d = read(R)
+    summ = read(R, "summary.json")
+    res = results.load(R)
+    shutil.copyfile(R / "eigenvalues.png", out.figure("stability-eigenvalues.png"))
+
+    # ---- the spectrum at 10 s
+    lam = np.array([complex(*e) for e in d["eigenvalues"]])
+    tol = d["zero_tolerance"]
+    nonzero = lam[np.abs(lam) >= tol]
+    real = np.sort(nonzero[np.abs(nonzero.imag) < tol].real)[::-1]
+    cplx = nonzero[np.abs(nonzero.imag) >= tol]
+    if cplx.size % 2:
+        raise DocsError("complex eigenvalues without their conjugates")
+    out.set("n_eigenvalues", len(lam))
+    out.set("n_zero", d["n_zero"])
+    out.set("n_zero_predicted", d["n_zero_predicted"])
+    out.set("zero_tolerance", tol)
+    out.set("n_real_negative", int(real.size))
+    for k, v in enumerate(real):
+        out.set(f"real_eigenvalue_{k + 1}", float(v))
+    out.set("n_complex_pairs", int(cplx.size // 2))
+    out.set("zero_largest_sample", float(np.abs(lam[np.abs(lam) < tol]).max()))
+    near = np.array([complex(*e) for e in d["equilibrium"]["eigenvalues_near_zero"]])
+    out.set("zero_largest_equilibrium", float(np.abs(near).max()))
+    terms = d["n_zero_predicted_terms"]
+    out.set("manifold_dimension", terms["equilibrium_manifold"]["value"])
+    out.set("jordan_partners", terms["jordan_partners"]["value"])
+    wn = why_numbers(d)
+    out.set("manifold_unknowns", wn["unknowns"])
+    out.set("static_rank", wn["rank"])
+    out.set("static_rank_threshold", wn["rank_threshold"])
+    out.set("static_sv_smallest_kept", wn["sv_kept"])
+    n_static = wn["unknowns"]
+    out.set("n_velocity_coordinates", len(lam) - n_static)
+
+    rate = d["slowest_decay_rate"]
+    out.set("slowest_decay_rate", rate)
+    sm = d["slowest_mode"]
+    out.set("slowest_q_pct", pct(sm["participation"]["q"]))
+    out.set("slowest_object_pct", pct(sm["participation"]["object"]))
+    out.set("slowest_velocity_participation_pct", pct(sm["participation"]["velocity"]))
+    out.set("slowest_velocity_share_10s_pct", pct(sm["velocity_share"]))
+    m = (res.t >= 2.0) & (res.t <= 6.0)
+    fit = float(-np.polyfit(res.t[m], np.log(res.speed[m]), 1)[0])
+    out.set("fit_rate", fit)
+    out.set("fit_rate_error_pct", (rate / fit - 1) * 100)
+
+    f = d["fastest_mode"]
+    out.set("fastest_re", f["re"])
+    out.set("fastest_im", abs(f["im"]))
+    out.set("fastest_velocity_pct", pct(f["participation"]["velocity"]))
+    out.set("fastest_N_hat_pct", pct(f["participation"]["N_hat"]))
+    out.set("fastest_re_over_im", f["re"] / abs(f["im"]))
+    mod = abs(complex(f["re"], f["im"]))
+    out.set("fastest_modulus", mod)
+    bound = DOP853_BOUND / mod
+    out.set("dop853_step_bound", bound)
+    steps = summ["stats"]["steps"]
+    mean_step = summ["t_reached"] / steps
+    out.set("steps_10s", steps)
+    out.set("mean_step", mean_step)
+    out.set("mean_step_of_bound_pct", 100 * mean_step / bound)
+
+    e = d["equilibrium"]
+    out.set("newton_residual", e["residual_max_vdot"])
+    out.set("newton_iterations", e["iterations"])
+    dist = e["distance"]
+    out.set("eq_distance_joints", dist["joints_rad"])
+    out.set("eq_distance_object_position", dist["object_position_m"])
+    out.set("eq_distance_object_rotation", dist["object_rotation_rad"])
+    out.set("eq_distance_N_hat", dist["N_hat"])
+    c = d["creep"]
+    out.set("creep_zero_modes_10s", c["velocity_from_zero_modes"])
+    out.set("creep_decaying_modes_10s", c["velocity_from_decaying_modes"])
+
+    # ---- the 4 s sample: not settled
+    run_cli("-q", "stability", str(R), "--time", "4", cwd=w)
+    d4 = read(R)
+    out.set("t4_speed", d4["speed_at_time"])
+    out.set("t4_n_zero", d4["n_zero"])
+    out.set("t4_n_zero_predicted", d4["n_zero_predicted"])
+    lam4 = np.array([complex(*e) for e in d4["eigenvalues"]])
+    out.set("t4_largest_real", float(lam4.real.max()))
+    out.set("t4_slowest_decay_rate", d4["slowest_decay_rate"])
+    sv4 = d4["slowest_velocity_mode"]
+    out.set("t4_slowest_velocity_mode", sv4["re"])
+    out.set("t4_slowest_velocity_share_pct", pct(sv4["velocity_share"]))
+
+    # ---- the creep: a 25 s run, and a tighter one to 14 s
+    R25 = w / "R25"
+    run_cli("-q", "simulate", "--t-end", "25", "--out", str(R25), cwd=w)
+    r25 = results.load(R25)
+    v = {T: float(r25.speed[at(r25, T)]) for T in (12.0, 14.0, 20.0, 25.0)}
+    out.set("creep_speed_12s", v[12.0])
+    out.set("creep_speed_20s", v[20.0])
+    out.set("creep_speed_25s", v[25.0])
+    rel = abs(v[25.0] - v[12.0]) / v[12.0]
+    out.set("creep_relative_change", rel)
+    out.set("creep_relative_rate", rel / 13.0)
+    R14 = w / "R14"
+    run_cli("-q", "simulate", "--t-end", "14", "--set", "integrator.rtol=1e-10",
+            "--set", "integrator.atol=1e-12", "--out", str(R14), cwd=w)
+    r14 = results.load(R14)
+    out.set("creep_speed_14s", v[14.0])
+    out.set("creep_speed_14s_tight", float(r14.speed[-1]))
+    run_cli("-q", "stability", str(R25), "--time", "20", cwd=w)
+    d20 = read(R25)
+    out.set("creep_decaying_modes_20s", d20["creep"]["velocity_from_decaying_modes"])
+    out.set("eq_distance_joints_20s", d20["equilibrium"]["distance"]["joints_rad"])
+    run_cli("-q", "stability", str(R25), cwd=w)
+    d25 = read(R25)
+    out.set("eq_distance_joints_25s", d25["equilibrium"]["distance"]["joints_rad"])
+    # what moves, at 25 s: the object's velocity (world frame) and angular velocity, and the
+    # distal joints (index and middle joints 2–4, thumb 3–5)
+    k = at(r25, 25.0)
+    xd = r25.state("object.xd")[k]
+    out.set("creep_object_vz", float(xd[2]))
+    out.set("creep_object_vxy_max", float(np.abs(xd[:2]).max()))
+    out.set("creep_object_w_max", float(np.abs(r25.state("object.w")[k]).max()))
+    distal = np.concatenate([np.abs(r25.state("index.qd")[k][1:]),
+                             np.abs(r25.state("middle.qd")[k][1:]),
+                             np.abs(r25.state("thumb.qd")[k][2:])])
+    out.set("creep_distal_min", float(distal.min()))
+    out.set("creep_distal_max", float(distal.max()))
+    a, b = at(r25, 12.0), at(r25, 25.0)
+    span = r25.t[b] - r25.t[a]
+
+    def rate_of(name: str) -> float:
+        y = r25.output(name).ravel()
+        return float((y[b] - y[a]) / span)
+    out.set("creep_phi_rate", rate_of("phi"))
+    out.set("creep_P_rate", rate_of("P"))
+    out.set("creep_V_N_rate", rate_of("V_N"))
+    diss = r25.state("dissipated").ravel()
+    out.set("creep_dissipation", float((diss[b] - diss[a]) / span))
+    out.set("creep_K", float(np.mean(r25.output("K").ravel()[a:b + 1])))
+
+    # ---- ΔD∞ along the manifold (examples/stability_checks.py's function)
+    ex = checks_module()
+    model = res.model
+    p = params.pack(res.params, model.manifest)
+    eq = eqm.find(model, derivatives(model.name), res.x[-1], p)
+    dd = ex.delta_d_along_manifold(model, eq.x, p)
+    for name in ("Delta_lambda_X_middle", "Delta_lambda_X_thumb", "Delta_N_middle",
+                 "Delta_N_thumb", "Delta_f_middle", "Delta_f_thumb", "Delta_lambda_Z_middle",
+                 "Delta_lambda_Z_thumb", "Delta_f_index", "Delta_lambda_Y_index",
+                 "Delta_lambda_Z_index", "Delta_N_index"):
+        out.set(f"{name}_value", dd[name][0])
+        if not name.endswith("_index"):
+            out.set(f"{name}_rate", dd[name][1])
+    idx = [dd[n][1] for n in dd if n.endswith("_index")]
+    out.set("Delta_index_rate_min", min(idx))
+    out.set("Delta_index_rate_max", max(idx))
+
+    # ---- two fingers against three: the rotation about the opposition axis
+    for row in ex.opposition_rows():
+        tag = f"f{row['fingers']}_{row['state']}"
+        out.set(f"{tag}_n_zero", row["n_zero"])
+        out.set(f"{tag}_n_zero_predicted", row["n_zero_predicted"])
+        out.set(f"{tag}_static_residual", row["static_residual"])
+        out.set(f"{tag}_angle", row["angle_to_manifold"])
+        if row["fingers"] == 2 and row["state"] == "spin":
+            a = row["analysis"]
+            out.set("f2_jordan_partners", a["n_zero_predicted_terms"]["jordan_partners"]["value"])
+            wn2 = why_numbers(a)
+            out.set("f2_manifold_unknowns", wn2["unknowns"])
+            out.set("f2_static_rank", wn2["rank"])
+            out.set("f2_spin_end_speed", row["speed"])
+            out.set("f2_n_coordinates", len(a["eigenvalues"]))
+        if row["fingers"] == 2 and row["state"] == "settled":
+            sm2 = row["analysis"]["slowest_mode"]
+            out.set("f2_slowest_mode", sm2["re"])
+            out.set("f2_slowest_velocity_pct", pct(sm2["participation"]["velocity"]))
