@@ -1,4 +1,6 @@
-"""The numbers of docs/README-stability.md, measured: `.venv/bin/python examples/stability_checks.py`.
+"""The stability docs' measurements through the Python API: `.venv/bin/python examples/stability_checks.py`
+(`make docs` takes docs/README-stability.md's numbers from these functions and the CLI:
+docsgen/sources/stability.py); `--timings` measures the derivatives' cost instead.
 
 Table I (three fingers): the spectrum at 10 s against the ln|v| fit over 2–6 s, the creep,
 the fast modes against the explicit step, the ΔD∞ components against the equilibrium
@@ -111,6 +113,40 @@ def opposition() -> None:
               f"{r['angle_to_manifold']:.3g} rad")
 
 
+def timings() -> None:
+    """The derivatives' cost (a tool measurement, this machine): forming each function on
+    first use, evaluating jac_x and djac, and building jac_x as C in a fresh cache."""
+    import os
+    import tempfile
+    import time
+    from tripfinger.model import load
+    m = load("three_finger")
+    P = params.table1()
+    p = params.pack(P, m.manifest)
+    x = simulate(P, t_end=0.5).x[-1]
+    d = derivatives("three_finger")
+    args = {"jac_x": (x, p), "jac_p": (x, p), "jvp_p": (x, p, p),
+            "djac": (x, p, np.ones_like(x), p)}
+    for kind, a in args.items():
+        t0 = time.perf_counter()
+        getattr(d, kind)(*a)
+        formed = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        for _ in range(20):
+            getattr(d, kind)(*a)
+        print(f"  {kind}: {formed:.2g} s to form, {(time.perf_counter() - t0) / 20 * 1e3:.2g} ms "
+              "per evaluation")
+    with tempfile.TemporaryDirectory() as cache:
+        os.environ["TRIPFINGER_CACHE"] = cache
+        t0 = time.perf_counter()
+        derivatives("three_finger", compiled=True).jac_x(x, p)
+        print(f"  jac_x compiled in a fresh cache: {time.perf_counter() - t0:.2g} s")
+
+
 if __name__ == "__main__":
-    table1()
-    opposition()
+    import sys
+    if "--timings" in sys.argv:
+        timings()
+    else:
+        table1()
+        opposition()
