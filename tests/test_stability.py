@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -90,15 +91,22 @@ def test_newton_equilibrium(settled):
     assert np.abs(model.c_rhs(eq.x, p)).max() < eqm.TOL  # every rate vanishes, not just v̇
 
 
-def test_table1_decay_and_files(table1_run, tmp_path):
+@pytest.fixture(scope="module")
+def table1_folder(table1_run, tmp_path_factory):
+    """The session's Table I run as a result folder with `tripfinger stability` at 10 s."""
+    folder = tmp_path_factory.mktemp("table1")
+    results.write(table1_run, folder, plots=False)
+    assert cli.main(["-q", "stability", str(folder)]) == 0
+    return folder
+
+
+def test_table1_decay_and_files(table1_run, table1_folder):
     """`tripfinger stability R` on Table I 10 s: keys, files, and the slowest decay rate
     against a least-squares fit of ln|v| over 2–6 s within 5 %. The fit is biased by the
     next mode (5.7/s, relative weight e^{-4.5·2} ≈ 1e-4 at 2 s) and by the creep
     (2.8e-5, ≤ 5 % of |v| at 6 s: ≈ 1 % on the slope); rtol 1e-8 adds nothing visible."""
-    results.write(table1_run, tmp_path, plots=False)
-    assert cli.main(["-q", "stability", str(tmp_path)]) == 0
-    d = json.loads((tmp_path / st.STABILITY_JSON).read_text())
-    assert (tmp_path / st.EIGENVALUES_PNG).stat().st_size > 10_000
+    d = json.loads((table1_folder / st.STABILITY_JSON).read_text())
+    assert (table1_folder / st.EIGENVALUES_PNG).stat().st_size > 10_000
     for k in KEYS:
         assert k in d
     t, v = table1_run.t, table1_run.speed
@@ -116,8 +124,85 @@ def test_table1_decay_and_files(table1_run, tmp_path):
     pw = trend["mean_power_W"]
     rates = sum(v for k, v in pw.items() if k != "dissipation")
     assert abs(rates + pw["dissipation"]) < 1e-2 * max(abs(v) for v in pw.values())
-    assert cli.main(["stability", str(tmp_path), "--time", "99"]) == 2
-    assert cli.main(["stability", str(tmp_path / "nothing")]) == 2
+    assert cli.main(["stability", str(table1_folder), "--time", "99"]) == 2
+    assert cli.main(["stability", str(table1_folder / "nothing")]) == 2
+
+
+# --- the docs' numbers (docs/numbers/stability.json, written by `make docs`) ----------------
+
+STABILITY_NUMBERS = Path(__file__).resolve().parents[1] / "docs" / "numbers" / "stability.json"
+
+# How far a re-run may move each number. The JSON comes from runs at the same defaults (rtol
+# 1e-8, atol 1e-10): bit-identical on one machine, elsewhere apart by the integration error of
+# both, ~rtol relative in the state. Regular spectral quantities (decay rates, the fastest
+# mode, participations, the ln|v| fit, the ΔD∞ values and rates, |v| of the creep) move by
+# about that times the eigenvalues' condition (κ ≲ 10² here): 1e-5. Quantities that are a small
+# difference of the state from the manifold (the Newton distances, the velocity split, the
+# creep's rates of change and energy rates, the 4 s Jordan splitting) carry the creep's
+# atol/|v| ≈ 1e-10/3e-5: 1e-3. Accepted steps move by a few when rounding differs: 1e-3.
+# The fit's percentage error is a difference of two such rates (0.7 % of each): 1e-2.
+# Rounding-level numbers (eigenvalues counted as zero, the Newton residual after its last step,
+# the two-finger static residuals and angles, the creep's sideways object velocities) are
+# compared by decade. Counts and the rank threshold printed to 3 digits are exact.
+NOISE = ("zero_largest_sample", "zero_largest_equilibrium", "newton_residual",
+         "f2_settled_static_residual", "f2_spin_static_residual", "f2_settled_angle",
+         "f2_spin_angle", "f2_spin_end_speed", "creep_object_vxy_max", "creep_object_w_max")
+SMALL = ("eq_distance_joints", "eq_distance_object_position", "eq_distance_object_rotation",
+         "eq_distance_N_hat", "eq_distance_joints_20s", "eq_distance_joints_25s",
+         "creep_zero_modes_10s", "creep_decaying_modes_10s", "creep_decaying_modes_20s",
+         "creep_relative_change", "creep_relative_rate", "creep_phi_rate", "creep_P_rate",
+         "creep_V_N_rate", "creep_dissipation", "creep_K", "creep_distal_min",
+         "creep_distal_max", "creep_object_vz", "t4_largest_real", "t4_slowest_decay_rate",
+         "steps_10s", "mean_step", "mean_step_of_bound_pct",
+         "slowest_velocity_share_10s_pct", "Delta_f_index_value", "Delta_lambda_Y_index_value",
+         "Delta_lambda_Z_index_value", "Delta_N_index_value", "Delta_index_rate_min")
+EXACT_FLOAT = ("static_rank_threshold", "static_sv_smallest_kept")   # printed to 3 digits
+LOOSE = {"fit_rate_error_pct": 1e-2}
+
+
+def agrees(name: str, got, want, noise=NOISE, small=SMALL) -> bool:
+    if isinstance(want, int) and name not in small:
+        return got == want
+    if name in noise:
+        return abs(got) < 1e-30 and abs(want) < 1e-30 or (
+            got * want > 0 and abs(np.log10(got / want)) <= 1)
+    if name in EXACT_FLOAT:
+        return got == want
+    rel = LOOSE.get(name, 1e-3 if name in small else 1e-5)
+    return got == pytest.approx(want, rel=rel, abs=0)
+
+
+def compare_with_json(measured: dict, path: Path = STABILITY_NUMBERS, **kw) -> None:
+    want = json.loads(path.read_text(encoding="utf-8"))["numbers"]
+    wrong = [f"{k}: measured {v!r}, {path.name} {want.get(k)!r}" for k, v in measured.items()
+             if k not in want or not agrees(k, v, want[k], **kw)]
+    assert not wrong, "\n".join(wrong) + f"\n(make docs, or python -m docsgen --only {path.stem})"
+
+
+@pytest.mark.pin
+def test_docs_spectrum_numbers_match_the_session_run(table1_run, table1_folder):
+    """The numbers docs/README-stability.md and the README show from Table I's spectrum at 10 s
+    and at 4 s, re-measured on the session run by the source's own code."""
+    from docsgen.output import Output
+    from docsgen.sources import stability as source
+    out = Output("stability", Path("."), Path("."))
+    source.from_spectrum(out, json.loads((table1_folder / st.STABILITY_JSON).read_text()),
+                         json.loads((table1_folder / "summary.json").read_text()), table1_run)
+    source.from_sample_4s(out, st.stability(table1_folder, time=4.0, write=False))
+    assert len(out.numbers) > 50
+    compare_with_json(out.numbers)
+
+
+@pytest.mark.slow
+def test_docs_creep_and_manifold_numbers_from_their_runs(table1_run, tmp_path):
+    """The creep (25 s and rtol 1e-10 runs), the ΔD∞ table and the opposition-axis table,
+    re-run by the source."""
+    from docsgen.output import Output
+    from docsgen.sources import stability as source
+    out = Output("stability", tmp_path, tmp_path)
+    source.creep(out, tmp_path)
+    source.manifold_tables(out, table1_run)
+    compare_with_json(out.numbers)
 
 
 def test_two_fingers_rotation_about_the_opposition_axis_is_an_equilibrium_direction():

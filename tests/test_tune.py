@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -26,6 +27,7 @@ def test_sensitivity_matches_differences_of_the_rate(table1_run):
     the slowest mode is simple; truncation ~h²σ''' ≈ 1e-8, Newton residual 1e-11)."""
     base = params.table1()
     x = table1_run.x[-1]
+    measured = {}
     for key in ("scale.C", "control.f_d"):
         th = tu.initial_theta(base, [key])
         pt = tu.evaluate(base, th, x)
@@ -34,11 +36,59 @@ def test_sensitivity_matches_differences_of_the_rate(table1_run):
         dn = tu.evaluate(base, {key: th[key] - h}, pt.x_eq, with_gradient=False).rate
         assert abs(pt.gradient[key]) > 1e-2
         assert pt.gradient[key] == pytest.approx((up - dn) / (2 * h), rel=1e-4)
+        measured[f"sensitivity_rel_error_{key.replace('.', '_')}"] = abs(
+            pt.gradient[key] / ((up - dn) / (2 * h)) - 1)
+    # the agreement docs/README-stability.md shows (docsgen/sources/tune.py, the same state)
+    compare_with_json(measured)
+
+
+# --- the docs' numbers (docs/numbers/tune.json, written by `make docs`) ---------------------
+
+TUNE_NUMBERS = Path(__file__).resolve().parents[1] / "docs" / "numbers" / "tune.json"
+
+# How far a re-run may move each number. The JSON's runs use the same defaults (rtol 1e-8):
+# bit-identical on one machine, elsewhere apart by ~rtol in the state. σ is an eigenvalue at
+# the Newton equilibrium (a smooth function of the end state), the predicted settling times
+# add ln|v|(t₀) of a regular sample, θ is the optimiser's end point (smooth in σ's data where
+# no bound is active): 1e-5. Measured settling times are the first sample of the 1 ms grid
+# below 1e-3: equal unless a crossing sits within the state error of a grid point, so one
+# sample (1e-3 s; t₀ of the pair is half of one, 5e-4 s); their factors and percentage
+# errors follow, 1e-3 and 0.1 points. The
+# sensitivities' agreement with differences (truncation and Newton's rounding): by decade.
+NOISE = ("sensitivity_rel_error_scale_C", "sensitivity_rel_error_control_f_d")
+
+
+def agrees(name: str, got, want) -> bool:
+    if name in NOISE:
+        return got > 0 and want > 0 and abs(np.log10(got / want)) <= 1
+    if name.endswith("_measured"):
+        return abs(got - want) <= 1e-3 + 1e-12
+    if name.endswith("t0"):
+        return abs(got - want) <= 5e-4 + 1e-12
+    if name.endswith("_measured_factor"):
+        return got == pytest.approx(want, rel=1e-3)
+    if name.endswith("_factor_error_pct"):
+        return abs(got - want) <= 0.1
+    return got == pytest.approx(want, rel=1e-5, abs=0)
+
+
+def compare_with_json(measured: dict) -> None:
+    want = json.loads(TUNE_NUMBERS.read_text(encoding="utf-8"))["numbers"]
+    wrong = [f"{k}: measured {v!r}, tune.json {want.get(k)!r}" for k, v in measured.items()
+             if k not in want or not agrees(k, v, want[k])]
+    assert not wrong, "\n".join(wrong) + "\n(make docs, or python -m docsgen --only tune)"
 
 
 def test_tuning_improves_a_detuned_grasp(detuned, tmp_path):
     tn = tu.tune(detuned, {"scale.C": (0.1, 1.0)}, t_settle=16.0)
     s = tn.summary()
+    # the detuned grasp docs/README-stability.md shows (the source runs the same
+    # configuration through `tripfinger tune --config`)
+    from docsgen.output import Output
+    from docsgen.sources import tune as source
+    out = Output("tune", tmp_path, tmp_path)
+    source.put(out, "detuned", s)
+    compare_with_json(out.numbers)
     assert s["tuned"]["rate"] > 1.5 * s["base"]["rate"]
     assert s["base"]["measured_settling"] is not None and s["tuned"]["measured_settling"]
     assert s["measured_factor"] > 1.3
@@ -86,3 +136,14 @@ def test_tune_out_follows_the_result_folder_rules(tmp_path, capsys):
     assert (mine / "data.csv").read_text() == "1,2" and len(list(mine.iterdir())) == 1
     assert cli.main(["tune", "--param", "scale.C=0.5:2", "--out", str(tmp_path / "n"),
                      "--fig-format", "gif"]) == 2
+
+
+@pytest.mark.slow
+def test_docs_tune_numbers_from_their_runs(tmp_path):
+    """Table I's and the pair's tuning, the tuned gains' creep: `make docs`' runs, again."""
+    from docsgen.output import Output
+    from docsgen.sources import tune as source
+    out = Output("tune", tmp_path / "img", tmp_path)
+    (tmp_path / "img").mkdir()
+    source.produce(out)
+    compare_with_json(out.numbers)

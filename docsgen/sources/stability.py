@@ -65,20 +65,22 @@ def at(res, T: float) -> int:
 
 
 def produce(out: Output) -> None:
-    from tripfinger import equilibrium as eqm
-    from tripfinger import params, results, stability
-    from tripfinger.jacobians import derivatives
-
+    from tripfinger import results
     w = out.work
     R = w / "R"
     run_cli("-q", "simulate", "--t-end", "10", "--out", str(R), cwd=w)
     run_cli("-q", "stability", str(R), cwd=w)
-    d = read(R)
-    summ = read(R, "summary.json")
-    res = results.load(R)
     shutil.copyfile(R / "eigenvalues.png", out.figure("stability-eigenvalues.png"))
+    res = results.load(R)
+    from_spectrum(out, read(R), read(R, "summary.json"), res)
+    run_cli("-q", "stability", str(R), "--time", "4", cwd=w)
+    from_sample_4s(out, read(R))
+    creep(out, w)
+    manifold_tables(out, res)
 
-    # ---- the spectrum at 10 s
+
+def from_spectrum(out: Output, d: dict, summ: dict, res) -> None:
+    """Table I at 10 s: `d` its stability.json, `summ` its summary.json, `res` the run."""
     lam = np.array([complex(*e) for e in d["eigenvalues"]])
     tol = d["zero_tolerance"]
     nonzero = lam[np.abs(lam) >= tol]
@@ -148,9 +150,9 @@ def produce(out: Output) -> None:
     out.set("creep_zero_modes_10s", c["velocity_from_zero_modes"])
     out.set("creep_decaying_modes_10s", c["velocity_from_decaying_modes"])
 
-    # ---- the 4 s sample: not settled
-    run_cli("-q", "stability", str(R), "--time", "4", cwd=w)
-    d4 = read(R)
+
+def from_sample_4s(out: Output, d4: dict) -> None:
+    """stability.json at Table I's 4 s sample: not settled."""
     out.set("t4_speed", d4["speed_at_time"])
     out.set("t4_n_zero", d4["n_zero"])
     out.set("t4_n_zero_predicted", d4["n_zero_predicted"])
@@ -161,7 +163,10 @@ def produce(out: Output) -> None:
     out.set("t4_slowest_velocity_mode", sv4["re"])
     out.set("t4_slowest_velocity_share_pct", pct(sv4["velocity_share"]))
 
-    # ---- the creep: a 25 s run, and a tighter one to 14 s
+
+def creep(out: Output, w: Path) -> None:
+    """The creep: a 25 s run (stability at 20 and 25 s), and a tighter one to 14 s."""
+    from tripfinger import results
     R25 = w / "R25"
     run_cli("-q", "simulate", "--t-end", "25", "--out", str(R25), cwd=w)
     r25 = results.load(R25)
@@ -210,7 +215,13 @@ def produce(out: Output) -> None:
     out.set("creep_dissipation", float((diss[b] - diss[a]) / span))
     out.set("creep_K", float(np.mean(r25.output("K").ravel()[a:b + 1])))
 
-    # ---- ΔD∞ along the manifold (examples/stability_checks.py's function)
+
+def manifold_tables(out: Output, res) -> None:
+    """ΔD∞ along the manifold at the equilibrium near the 10 s run's end, and the rotation
+    about the opposition axis (examples/stability_checks.py's functions)."""
+    from tripfinger import equilibrium as eqm
+    from tripfinger import params
+    from tripfinger.jacobians import derivatives
     ex = checks_module()
     model = res.model
     p = params.pack(res.params, model.manifest)
@@ -227,7 +238,7 @@ def produce(out: Output) -> None:
     out.set("Delta_index_rate_min", min(idx))
     out.set("Delta_index_rate_max", max(idx))
 
-    # ---- two fingers against three: the rotation about the opposition axis
+    # two fingers against three: the rotation about the opposition axis
     for row in ex.opposition_rows():
         tag = f"f{row['fingers']}_{row['state']}"
         out.set(f"{tag}_n_zero", row["n_zero"])
