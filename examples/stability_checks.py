@@ -1,4 +1,6 @@
-"""The numbers of docs/README-stability.md, measured: `.venv/bin/python examples/stability_checks.py`.
+"""The stability docs' measurements through the Python API: `.venv/bin/python examples/stability_checks.py`
+(`make docs` takes docs/README-stability.md's numbers from these functions and the CLI:
+docsgen/sources/stability.py); `--timings` measures the derivatives' cost instead.
 
 Table I (three fingers): the spectrum at 10 s against the ln|v| fit over 2–6 s, the creep,
 the fast modes against the explicit step, the ΔD∞ components against the equilibrium
@@ -78,27 +80,73 @@ def table1() -> None:
         print(f"    {k}: {v[0]:.3g}, {v[1]:.3g}")
 
 
-def opposition() -> None:
+def opposition_rows() -> list[dict]:
+    """Two and three fingers, settled (10 s) and at the end of a 2 rad/s spin (5 s): the zero
+    count, and the rotation about the opposition axis at the nearby Newton equilibrium."""
+    from tripfinger.model import load
+    rows = []
     for fingers in (2, 3):
         P = base_params(fingers)
         x = settled_state(P)
-        from tripfinger.model import load
         m = load(P.model_name)
         p = params.pack(P, m.manifest)
-        for label, state in (("settled (10 s)", x), ("end of a 2 rad/s spin (5 s)",
-                                                       run_spin(P, x, 2.0).result.x[-1])):
+        spin = run_spin(P, x, 2.0).result
+        for label, state, speed in (("settled", x, None), ("spin", spin.x[-1], spin.speed[-1])):
             d = stability.analyse(m, state, p)
             eq = eqm.find(m, derivatives(m.name), state, p)
             lin = stability.linearise(m, eq.x, p)
             n = opposition_axis(m.kinematics(eq.x, p))
             rot = stability.rotation_about(lin, n)
-            print(f"{fingers} fingers, {label}: n_zero {d['n_zero']}, predicted "
-                  f"{d['n_zero_predicted']}, slowest decay {d['slowest_decay_rate']:.4g} 1/s; "
-                  f"rotation about the opposition axis: static residual "
-                  f"{rot['static_residual']:.3g}, angle to the manifold "
-                  f"{rot['angle_to_manifold']:.3g} rad")
+            rows.append({"fingers": fingers, "state": label, "analysis": d,
+                         "n_zero": d["n_zero"], "n_zero_predicted": d["n_zero_predicted"],
+                         "slowest_decay_rate": d["slowest_decay_rate"],
+                         "speed": None if speed is None else float(speed), **rot})
+    return rows
+
+
+def opposition() -> None:
+    for r in opposition_rows():
+        print(f"{r['fingers']} fingers, {r['state']}: n_zero {r['n_zero']}, predicted "
+              f"{r['n_zero_predicted']}, slowest decay {r['slowest_decay_rate']:.4g} 1/s; "
+              f"rotation about the opposition axis: static residual "
+              f"{r['static_residual']:.3g}, angle to the manifold "
+              f"{r['angle_to_manifold']:.3g} rad")
+
+
+def timings() -> None:
+    """The derivatives' cost (a tool measurement, this machine): forming each function on
+    first use, evaluating jac_x and djac, and building jac_x as C in a fresh cache."""
+    import os
+    import tempfile
+    import time
+    from tripfinger.model import load
+    m = load("three_finger")
+    P = params.table1()
+    p = params.pack(P, m.manifest)
+    x = simulate(P, t_end=0.5).x[-1]
+    d = derivatives("three_finger")
+    args = {"jac_x": (x, p), "jac_p": (x, p), "jvp_p": (x, p, p),
+            "djac": (x, p, np.ones_like(x), p)}
+    for kind, a in args.items():
+        t0 = time.perf_counter()
+        getattr(d, kind)(*a)
+        formed = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        for _ in range(20):
+            getattr(d, kind)(*a)
+        print(f"  {kind}: {formed:.2g} s to form, {(time.perf_counter() - t0) / 20 * 1e3:.2g} ms "
+              "per evaluation")
+    with tempfile.TemporaryDirectory() as cache:
+        os.environ["TRIPFINGER_CACHE"] = cache
+        t0 = time.perf_counter()
+        derivatives("three_finger", compiled=True).jac_x(x, p)
+        print(f"  jac_x compiled in a fresh cache: {time.perf_counter() - t0:.2g} s")
 
 
 if __name__ == "__main__":
-    table1()
-    opposition()
+    import sys
+    if "--timings" in sys.argv:
+        timings()
+    else:
+        table1()
+        opposition()
