@@ -20,11 +20,12 @@ simulate: $(STAMP)
 	$(BIN)/tripfinger simulate --overwrite
 	$(BIN)/tripfinger animate results/table1
 
+# Two worker processes (pytest-xdist); `pytest -q` alone runs the same tests in one process.
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n 2
 
 test-slow: $(STAMP)
-	$(BIN)/python -m pytest -q -m slow
+	$(BIN)/python -m pytest -q -n 2 -m slow
 
 derive: $(STAMP)
 	$(BIN)/python -m derive
