@@ -167,3 +167,55 @@ def test_four_finger_sweep_has_a_column_per_finger(model4, tmp_path):
     assert (df["fingers"] == 4).all()
     for f in ("index", "middle", "thumb", "ring"):
         assert df[f"f_{f}_final"].notna().all() and df[f"delta_r_{f}_final"].gt(0).all()
+
+
+# --- docs/hands.md's table against what the code computes now ----------------------------
+
+def _docs_numbers() -> dict:
+    """docs/numbers/hands.json, written by `python -m docsgen --only hands`."""
+    import json
+    return json.loads((ROOT / "docs" / "numbers" / "hands.json").read_text())["numbers"]
+
+
+def _compare_script():
+    import importlib.util
+    spec = importlib.util.spec_from_file_location(
+        "compare_four_finger", ROOT / "examples" / "hands" / "compare_four_finger.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _check_row(m: dict, hand: str) -> None:
+    """One hand's row of docs/hands.md against measure()'s numbers now. The runs are
+    deterministic (same C, same steps), so on the machine that wrote the JSON they agree bit
+    for bit; rel 1e-6 leaves room for another compiler's rounding carried through the
+    adaptive steps (1e-10 absolute over 5 s in the box check, docs/README-objects.md), far
+    below the digits shown. The settling time is a sample time (dt_out), compared exactly."""
+    want = _docs_numbers()
+    assert m["status"] == want[f"{hand}_status"]
+    assert ("passed" if m["certificate"] else "FAILED") == want[f"{hand}_certificate"]
+    assert m["settle"] == want[f"{hand}_settle"]
+    assert m["speed_5s"] == pytest.approx(want[f"{hand}_speed_5s"], rel=1e-6)
+    for f, v in m["forces"].items():
+        assert v == pytest.approx(want[f"{hand}_f_{f}"], rel=1e-6), f
+    assert sum(m["forces"].values()) == pytest.approx(want[f"{hand}_f_sum"], rel=1e-6)
+
+
+def test_three_finger_row_of_the_comparison_is_what_table1_gives(table1_run):
+    """The paper's hand's row of docs/hands.md from the shared 10 s Table I run (the
+    comparison script runs the same configuration: Table I's defaults, 10 s)."""
+    cf = _compare_script()
+    assert cf.T_END == table1_run.t[-1]
+    _check_row(cf.measured(table1_run), "three")
+
+
+@pytest.mark.slow
+def test_four_finger_row_of_the_comparison(model4):
+    """The four-finger hand's row of docs/hands.md, re-run for 10 s, and the ratios the text
+    derives from the two rows."""
+    cf = _compare_script()
+    four = cf.measure(str(model4.dir))
+    _check_row(four, "four")
+    want = _docs_numbers()
+    assert want["settle_ratio"] == pytest.approx(want["three_settle"] / four["settle"], rel=1e-12)

@@ -140,6 +140,16 @@ def test_unreachable_names_finger_and_residual():
                                        "grasp.x": [0.045, 0.02, 0.085],
                                        "grasp.R": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]})
     assert "\n" not in str(e.value)
+    # the example message docs/README-sweep.md shows (docsgen/sources/sweeps.py, this grasp)
+    assert str(e.value) + "\n" == _docs_numbers()["unreachable_message"]
+
+
+def _docs_numbers() -> dict:
+    """docs/numbers/sweeps.json, written by `python -m docsgen --only sweeps`."""
+    import json
+    from pathlib import Path
+    path = Path(__file__).resolve().parents[1] / "docs" / "numbers" / "sweeps.json"
+    return json.loads(path.read_text())["numbers"]
 
 
 def test_off_face_and_bad_penetration_are_initial_state_errors():
@@ -206,4 +216,8 @@ def test_nearly_stretched_finger_is_reached():
         np.testing.assert_allclose(got[f][1], want[f], rtol=0, atol=1e-9, err_msg=f)
     root = np.array(P.finger("middle").root)
     kin = model.kinematics(config_state(model, P), params.pack(P, model.manifest))
-    assert np.linalg.norm(kin["x0_middle"].ravel() - root) > 0.098
+    reach = float(np.linalg.norm(kin["x0_middle"].ravel() - root))
+    assert reach > 0.95 * sum(P.finger("middle").l)   # nearly straight
+    # docs/README-sweep.md's "stretches the middle finger to … mm" (docsgen/sources/sweeps.py,
+    # this tilt): the same IK, deterministic; its tip is on its target to ik.TOL_X
+    assert reach * 1e3 == pytest.approx(_docs_numbers()["stretch_mm"], abs=1e-9)

@@ -5,6 +5,7 @@ bad polyhedra refused with one line."""
 from __future__ import annotations
 
 import copy
+import json
 import tomllib
 from pathlib import Path
 
@@ -22,6 +23,8 @@ from tripfinger.state import R_from_quat, config_state, velocity_indices
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples" / "objects"
 POLY = "three_finger_polyhedron"
+# docs/numbers/objects.json: what `python -m docsgen --only objects` measured for the docs
+DOCS = json.loads((ROOT / "docs" / "numbers" / "objects.json").read_text())["numbers"]
 
 
 def example(name: str) -> dict:
@@ -66,6 +69,7 @@ def test_box_rhs_equals_three_finger(poly, model3):
     gives the box model's right-hand side, outputs and validity signs to 1e-12 relative (the
     same expressions up to multiplications by exact 0 and ±1: rounding only)."""
     rng = np.random.default_rng(15)
+    worst = 0.0
     for _ in range(20):
         P3 = random_params(rng)
         Pp = _box_twin(P3)
@@ -73,6 +77,7 @@ def test_box_rhs_equals_three_finger(poly, model3):
         pp = tp.pack(Pp, poly.manifest)
         a, b = model3.c_rhs(x, p3), poly.c_rhs(x, pp)
         assert np.abs(a - b).max() <= 1e-12 * np.abs(a).max()
+        worst = max(worst, float(np.abs(a - b).max() / np.abs(a).max()))
         ya, yb = model3.outputs_of(x, p3), poly.outputs_of(x, pp)
         for name in ("E", "dE_dt", "f_index", "f_middle", "f_thumb", "Delta_N_thumb",
                      "Delta_f_middle", "object_torque"):
@@ -80,6 +85,11 @@ def test_box_rhs_equals_three_finger(poly, model3):
             assert np.abs(va - vb).max() <= 1e-12 * max(np.abs(va).max(), 1e-300), name
         for f, (ta, tb) in {"index": ("Y", "u"), "middle": ("X", "u"), "thumb": ("Z", "v")}.items():
             assert abs(_g(model3, ya, f"{ta}_{f}")[0] - _g(poly, yb, f"{tb}_{f}")[0]) <= 1e-15
+    # docs/README-objects.md's "max relative difference" (wedge_sweep.box_check, the same
+    # seed and states): pure rounding, equal bit for bit with the same compiled C; a factor
+    # 2 either way is the band another compiler's operation order gives to a rounding-level
+    # number (the doc shows its order of magnitude; the requirement is the 1e-12 above)
+    assert DOCS["box_rhs_rel"] / 2 <= worst <= 2 * DOCS["box_rhs_rel"], worst
 
 
 def test_box_config_is_table1():
@@ -97,7 +107,13 @@ def test_box_5s_final_state_equals_table1():
     a = simulate(tp.table1(), t_end=5.0)
     b = simulate(example_params("box"), t_end=5.0)
     assert a.status == b.status == "success"
-    assert np.abs(a.x[-1] - b.x[-1]).max() <= 1e-9
+    diff = np.abs(a.x[-1] - b.x[-1]).max()
+    assert diff <= 1e-9
+    # docs/README-objects.md's figures (wedge_sweep.box_check): the same runs give the same
+    # steps (exactly: the integrator is deterministic) and the same rounding-level difference
+    # (as above, a factor 2 for another compiler's rounding)
+    assert DOCS["box_state_abs"] / 2 <= diff <= 2 * DOCS["box_state_abs"], diff
+    assert (a.stats["steps"], b.stats["steps"]) == (DOCS["box_steps_table1"], DOCS["box_steps"])
 
 
 # --- generic physics on a polyhedral object -----------------------------------------------
@@ -496,3 +512,56 @@ def test_validity_is_the_face_polygon(poly):
             inside += [1.0] * (rec["face"]["max_edges"] - len(inside))
             expected += [dr, P.finger(f).r - dr] + inside
         np.testing.assert_allclose(g, expected, rtol=0, atol=1e-15)
+
+
+# --- docs/README-objects.md's tables against what the code computes now ------------------
+
+def _wedge_sweep():
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("wedge_sweep", EXAMPLES / "wedge_sweep.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _check_row(r: dict, prefix: str) -> None:
+    """A table row of docs/README-objects.md against wedge_sweep.row()'s numbers now. Same code,
+    same steps: equal bit for bit on the machine that wrote the JSON; rel 1e-6 leaves room
+    for another compiler's rounding carried through the adaptive steps (1.8e-10 absolute
+    over 5 s in the box check), far below the digits shown. The net force / peak ratio is
+    rounding-level at the end (≤ 1e-8), so it gets the factor 2 of the box check."""
+    assert r["class"].replace("_", " ") == DOCS[f"{prefix}_class"]
+    assert ("passed" if r["certificate"] else "FAILED") == DOCS[f"{prefix}_certificate"]
+    assert r["settle"] == DOCS.get(f"{prefix}_settle")   # a sample time, or None both
+    for k in ("speed", "dF"):
+        assert r[k] == pytest.approx(DOCS[f"{prefix}_{k}"], rel=1e-6), k
+    for f, v in zip(("index", "middle", "thumb"), r["forces"]):
+        assert v == pytest.approx(DOCS[f"{prefix}_f_{f}"], rel=1e-6), f
+    assert DOCS[f"{prefix}_wrench"] / 2 <= r["wrench"] <= 2 * DOCS[f"{prefix}_wrench"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name, prefix", [("box", "box"), ("wedge", "ex_wedge"),
+                                          ("hexagonal_prism", "prism")])
+def test_examples_table_is_what_the_runs_give(name, prefix):
+    ws = _wedge_sweep()
+    r = ws.row(name, ws.config(name), ws.T_END)
+    _check_row(r, prefix)
+    assert r["dN"] == pytest.approx(DOCS[f"{prefix}_dN"], rel=1e-6)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("angle", [-25.0, -20.0, 15.0, 20.0, 55.0])
+def test_wedge_angle_rows_are_what_the_runs_give(angle):
+    """The rows at the edges of the wedge-angle map's classes: the last invalid initial
+    grasp, the lowest valid angle, the last converged, the first not settled, the last."""
+    ws = _wedge_sweep()
+    data = copy.deepcopy(ws.config("wedge"))
+    data["object"]["wedge"]["angle"] = angle
+    r = ws.row(f"{angle:g}°", data, ws.T_END)
+    key = f"m{-angle:g}" if angle < 0 else f"{angle:g}"
+    if angle < DOCS["wedge_lowest_valid"]:
+        assert r["class"].replace("_", " ") == DOCS["wedge_invalid_class"]
+        assert angle <= DOCS["wedge_invalid_last"]
+        return
+    _check_row(r, f"wedge_{key}")

@@ -346,3 +346,35 @@ def test_runs_table_has_a_column_per_finger_of_the_models_it_runs():
     assert pair.fingers == ("middle", "thumb") and both.fingers == ("index", "middle", "thumb")
     cols = list(sweep.frame([], ["control.f_d"], pair.fingers).columns)
     assert "f_middle_final" in cols and not any("index" in c for c in cols)
+
+
+# ----------------------------------------- the docs' sweep numbers against the sweeps now
+
+def _docs_sweeps() -> dict:
+    """docs/numbers/sweeps.json, written by `python -m docsgen --only sweeps`."""
+    return json.loads((ROOT / "docs" / "numbers" / "sweeps.json").read_text())["numbers"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["push", "poses", "gains_size", "stiff", "unreachable"])
+def test_docs_sweep_numbers_are_what_the_sweeps_give(name, tmp_path):
+    """Each example sweep re-run (`tripfinger sweep --workers 2`, 1–3 min each) and measured
+    by docsgen/sources/sweeps.py's own function, against docs/numbers/sweeps.json: every
+    number the README and docs/README-sweep.md show except the wall times. Counts, classes
+    and texts exactly; runs are deterministic (the same input gives the same row bit for
+    bit, whichever worker runs it), so floats agree to rounding of the statistics (rel 1e-9)."""
+    from docsgen.output import Output
+    from docsgen.sources import sweeps as source
+    out = Output("sweeps", tmp_path / "img", tmp_path / "work")
+    (tmp_path / "img").mkdir()
+    out.work.mkdir()
+    getattr(source, name)(out)
+    want = _docs_sweeps()
+    assert out.numbers
+    for k, v in out.numbers.items():
+        if k.endswith("_wall_s"):
+            continue
+        if isinstance(v, (str, int)) and not isinstance(v, float):
+            assert v == want[k], k
+        else:
+            assert v == pytest.approx(want[k], rel=1e-9), k

@@ -26,21 +26,40 @@ T_END = 10.0
 THRESHOLD = 1e-3
 
 
+def measure(model: str) -> dict:
+    """Table I's run for T_END on `model` (a name or a derived folder): status, settling
+    time (None if not settled), |v| at 5 s, the final normal forces, the certificate."""
+    return measured(simulate(tp.from_dict({"model": {"name": model}}), t_end=T_END))
+
+
+def measured(r) -> dict:
+    """measure()'s numbers from a finished run r (a tripfinger.simulate.Result)."""
+    return {"status": str(r.status), "settle": settling_time(r.t, r.speed, THRESHOLD),
+            "speed_5s": float(r.speed[np.searchsorted(r.t, 5.0 - 1e-9)]),
+            "forces": {f: float(np.ravel(r[f"f_{f}"])[-1]) for f in r.model.fingers},
+            "certificate": bool(r.certificate.passed)}
+
+
 def row(label: str, model: str) -> str:
-    r = simulate(tp.from_dict({"model": {"name": model}}), t_end=T_END)
-    ts = settling_time(r.t, r.speed, THRESHOLD)
-    v5 = float(r.speed[np.searchsorted(r.t, 5.0 - 1e-9)])
-    forces = {f: float(np.ravel(r[f"f_{f}"])[-1]) for f in r.model.fingers}
-    f_text = ", ".join(f"{f} {v:.3f}" for f, v in forces.items())
-    settle = "not settled" if ts is None else f"{ts:.2f} s"
-    return (f"| {label} | {r.status} | {settle} | {v5:.2g} | {f_text} | "
-            f"{sum(forces.values()):.3f} | {r.certificate.passed} |")
+    m = measure(model)
+    f_text = ", ".join(f"{f} {v:.3f}" for f, v in m["forces"].items())
+    settle = "not settled" if m["settle"] is None else f"{m['settle']:.2f} s"
+    return (f"| {label} | {m['status']} | {settle} | {m['speed_5s']:.2g} | {f_text} | "
+            f"{sum(m['forces'].values()):.3f} | {m['certificate']} |")
+
+
+def derive(out: Path) -> Path:
+    """examples/hands/four_finger.toml derived into the folder `out` (needs SymPy)."""
+    if cli.main(["derive", "--hand", str(HAND), "--out", str(out), "-q"]) != 0:
+        raise RuntimeError(f"tripfinger derive --hand {HAND} failed")
+    return out
 
 
 def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
-        model = Path(tmp) / "four_finger"
-        if cli.main(["derive", "--hand", str(HAND), "--out", str(model), "-q"]) != 0:
+        try:
+            model = derive(Path(tmp) / "four_finger")
+        except RuntimeError:
             return 1
         print(r"| hand | status | settling (\|v\| < 1e-3) | \|v\| at 5 s | final f [N] | Σf [N] "
               "| certificate |")

@@ -65,9 +65,7 @@ def row(label: str, data: dict, t_end: float) -> dict:
 
 def sweep_angles(step: float = 5.0) -> list[dict]:
     base = config("wedge")
-    w = base["object"]["wedge"]
-    low = -2 * math.degrees(math.atan(w["W"] / w["D_i"]))
-    high = 2 * math.degrees(math.atan(w["W"] / w["d"]))
+    low, high = angle_limits()
     rows = []
     for angle in np.arange(math.ceil(low / step) * step, high, step):
         data = copy.deepcopy(base)
@@ -91,7 +89,7 @@ HEADER = ("| case | class | settling [s] | final \\|v\\| | final f (index, middl
           "\n|---|---|---|---|---|---|---|---|---|---|")
 
 
-def plot_examples(rows: list[dict]) -> Path:
+def plot_examples(rows: list[dict], path: Path | None = None) -> Path:
     fig = Figure(figsize=(10, 3.6))
     ax1, ax2 = fig.subplots(1, 2)
     for r in rows:
@@ -104,12 +102,12 @@ def plot_examples(rows: list[dict]) -> Path:
     ax2.set(xlabel="t [s]", ylabel="max |ΔD∞ component|", title="ΔD∞ (N and m mixed)")
     ax1.legend(fontsize=8)
     fig.tight_layout()
-    path = IMG / "objects_examples.png"
+    path = path or IMG / "objects_examples.png"
     fig.savefig(path, dpi=110)
     return path
 
 
-def plot_sweep(rows: list[dict]) -> Path:
+def plot_sweep(rows: list[dict], path: Path | None = None) -> Path:
     fig = Figure(figsize=(12, 3.6))
     ax0, ax1, ax2 = fig.subplots(1, 3)
     ran = [r for r in rows if "status" in r]
@@ -133,43 +131,132 @@ def plot_sweep(rows: list[dict]) -> Path:
             title="final normal forces")
     ax2.legend(fontsize=8)
     fig.tight_layout()
-    path = IMG / "objects_wedge_sweep.png"
+    path = path or IMG / "objects_wedge_sweep.png"
     fig.savefig(path, dpi=110)
     return path
+
+
+SLOW_TIMES = (10, 60, 100, 200, 400, 700, 1000, 1500)   # s: the rows slow_mode prints
+SLOW_AT = 60.0   # s: where slow_mode looks at what moves and what dissipates
+
+
+def slow_run(angle: float = 30.0, t_end: float = 1500.0):
+    """The wedge of `angle` run for `t_end` s at dt_out 0.1 s: (Params, Result)."""
+    data = copy.deepcopy(config("wedge"))
+    data["object"]["wedge"]["angle"] = angle
+    data["integrator"] = {"dt_out": 0.1}
+    P = tp.from_dict(data)
+    return P, simulate(P, t_end=t_end)
+
+
+def slow_phase(P, r, t_from: float = T_END, at: float = SLOW_AT) -> dict:
+    """What the slow final phase of run r does: |v| and E at SLOW_TIMES, when |v| falls below
+    THRESHOLD for good, how far the contact coordinates move and how much E falls after
+    t_from, and at t = `at` the object's and each fingertip centre's velocity, |Ω_j|, the
+    dissipation and each finger's joint damping."""
+    from tripfinger.state import R_from_quat
+    coords = [f"{a}_{f}" for f in FINGERS for a in "uv"]
+    i0 = int(np.searchsorted(r.t, t_from - 1e-9))
+    out: dict = {"status": str(r.status), "certificate": bool(r.certificate.passed),
+                 "settle": settling_time(r.t, r["speed"], THRESHOLD), "rows": [],
+                 "coord_change": max(float(np.ptp(r[c][i0:])) for c in coords),
+                 "E_drop": float(r["E"][i0] - r["E"][-1])}
+    for t in SLOW_TIMES:
+        i = min(int(np.searchsorted(r.t, t - 1e-9)), len(r.t) - 1)
+        out["rows"].append({"t_asked": float(t), "t": float(r.t[i]),
+                            "speed": float(r["speed"][i]),
+                            "E": float(r["E"][i]),
+                            **{c: float(r[c][i]) for c in coords}})
+    m = r.model
+    i = int(np.searchsorted(r.t, at - 1e-9))
+    x = r.x[i]
+    p = tp.pack(P, m.manifest)
+    kin = m.kinematics(x, p)
+    R = R_from_quat(x[m.state["object.quat"].slice])
+    out.update(t_at=float(r.t[i]), dissipation=float(r["dissipation"][i]),
+               object_v=x[m.state["object.xd"].slice].copy(),
+               object_w=R @ x[m.state["object.w"].slice], fingers={})
+    for f in FINGERS:
+        qd = x[m.state[f"{f}.qd"].slice]
+        out["fingers"][f] = {"v": kin[f"J0_{f}"] @ qd,
+                             "Omega": float(np.linalg.norm(kin[f"JOmega_{f}"] @ qd)),
+                             "damping": float(qd @ np.array(P.finger(f).C) @ qd)}
+    return out
 
 
 def slow_mode(angle: float = 30.0, t_end: float = 1500.0) -> None:
     """The slow final phase of a wedge that is not settled at T_END: |v|, contact coordinates
     and E along a long run, and at 60 s what moves and what dissipates."""
-    from tripfinger.state import R_from_quat
-    data = copy.deepcopy(config("wedge"))
-    data["object"]["wedge"]["angle"] = angle
-    data["integrator"] = {"dt_out": 0.1}
-    P = tp.from_dict(data)
-    r = simulate(P, t_end=t_end)
-    print(f"{angle:g}° wedge for {t_end:g} s: {r.status}, certificate "
-          f"{'passed' if r.certificate.passed else 'FAILED'}")
+    P, r = slow_run(angle, t_end)
+    s = slow_phase(P, r)
+    print(f"{angle:g}° wedge for {t_end:g} s: {s['status']}, certificate "
+          f"{'passed' if s['certificate'] else 'FAILED'}; |v| < {THRESHOLD:g} from "
+          f"{s['settle']} s; after {T_END:g} s the contact coordinates move by at most "
+          f"{s['coord_change'] * 1e6:.3g} µm and E falls by {s['E_drop']:.3g} J")
     coords = [f"{a}_{f}" for f in FINGERS for a in "uv"]
     print("| t [s] | \\|v\\| | E [J] | " + " | ".join(f"{c} [mm]" for c in coords) + " |")
-    for t in (10, 60, 100, 200, 400, 700, 1000, 1500):
-        i = min(int(np.searchsorted(r.t, t)), len(r.t) - 1)
-        print(f"| {r.t[i]:g} | {r['speed'][i]:.3g} | {r['E'][i]:.10f} | "
-              + " | ".join(f"{r[c][i] * 1e3:.3f}" for c in coords) + " |")
-    m = r.model
-    i = int(np.searchsorted(r.t, 60.0))
-    x = r.x[i]
-    p = tp.pack(P, m.manifest)
-    kin = m.kinematics(x, p)
-    R = R_from_quat(x[m.state["object.quat"].slice])
-    print(f"at t = {r.t[i]:g} s: dissipation {r['dissipation'][i]:.3g} W; object velocity "
-          f"{np.array2string(x[m.state['object.xd'].slice], precision=3)} m/s, angular "
-          f"{np.array2string(R @ x[m.state['object.w'].slice], precision=3)} rad/s (world)")
-    for f in FINGERS:
-        qd = x[m.state[f"{f}.qd"].slice]
-        print(f"  {f}: fingertip-centre velocity "
-              f"{np.array2string(kin[f'J0_{f}'] @ qd, precision=3)} m/s, |Ω| "
-              f"{np.linalg.norm(kin[f'JOmega_{f}'] @ qd):.2g} rad/s, joint damping "
-              f"{qd @ np.array(P.finger(f).C) @ qd:.3g} W")
+    for row in s["rows"]:
+        print(f"| {row['t']:g} | {row['speed']:.3g} | {row['E']:.10f} | "
+              + " | ".join(f"{row[c] * 1e3:.3f}" for c in coords) + " |")
+    print(f"at t = {s['t_at']:g} s: dissipation {s['dissipation']:.3g} W; object velocity "
+          f"{np.array2string(s['object_v'], precision=3)} m/s, angular "
+          f"{np.array2string(s['object_w'], precision=3)} rad/s (world)")
+    for f, g in s["fingers"].items():
+        print(f"  {f}: fingertip-centre velocity {np.array2string(g['v'], precision=3)} m/s, "
+              f"|Ω| {g['Omega']:.2g} rad/s, joint damping {g['damping']:.3g} W")
+
+
+def box_check(n_states: int = 20, seed: int = 15, t_end: float = 5.0) -> dict:
+    """box.toml against Table I's box model: the largest relative difference of the
+    right-hand side at `n_states` random states and parameters (the random states of
+    tests/conftest.py, seed as tests/test_objects.py), and the largest absolute difference of
+    the final state after `t_end` s, with both runs' step counts."""
+    sys.path.insert(0, str(HERE.parents[1] / "tests"))
+    from conftest import random_params, random_state
+    from tripfinger.model import load
+    model3, poly = load("three_finger"), load("three_finger_polyhedron")
+    rng = np.random.default_rng(seed)
+    rhs = 0.0
+    for _ in range(n_states):
+        P3 = random_params(rng)
+        Pp = box_twin(P3)
+        x, p3 = random_state(model3, P3, rng, consistent=False)
+        a, b = model3.c_rhs(x, p3), poly.c_rhs(x, tp.pack(Pp, poly.manifest))
+        rhs = max(rhs, float(np.abs(a - b).max() / np.abs(a).max()))
+    a = simulate(tp.table1(), t_end=t_end)
+    b = simulate(tp.from_dict(config("box")), t_end=t_end)
+    return {"rhs_rel": rhs, "state_abs": float(np.abs(a.x[-1] - b.x[-1]).max()),
+            "status": (str(a.status), str(b.status)),
+            "steps_table1": int(a.stats["steps"]), "steps_box": int(b.stats["steps"])}
+
+
+def box_twin(P3: tp.Params) -> tp.Params:
+    """P3 (a three_finger configuration) on the polyhedral model with box.toml's faces."""
+    d = P3.to_dict()
+    for k in ("D_i", "d", "W_m", "W_t", "h"):
+        d["object"].pop(k)
+    box = config("box")
+    d["object"]["faces"] = box["object"]["faces"]
+    d["object"]["contacts"] = box["object"]["contacts"]
+    d["model"]["name"] = "three_finger_polyhedron"
+    return tp.from_dict(d)
+
+
+def off_face_margins(angles) -> dict[float, float]:
+    """For wedge angles below the grasp's limit: how far [m] Table I's index contact (the
+    wedge example's grasp.index u) lies beyond the narrowed index face's edge, whose
+    half-width is W + D_i tan(angle/2)."""
+    base = config("wedge")
+    w, u = base["object"]["wedge"], base["grasp"]["index"][0]
+    return {float(a): -u - (w["W"] + w["D_i"] * math.tan(math.radians(a) / 2)) for a in angles}
+
+
+def angle_limits() -> tuple[float, float]:
+    """The wedge angles [deg] at which the +X face (negative angles) or the −X face (positive)
+    vanishes: −2 atan(W/D_i), 2 atan(W/d)."""
+    w = config("wedge")["object"]["wedge"]
+    return (-2 * math.degrees(math.atan(w["W"] / w["D_i"])),
+            2 * math.degrees(math.atan(w["W"] / w["d"])))
 
 
 def main() -> int:

@@ -1,0 +1,42 @@
+"""What a fourth finger changes (docs/hands.md): examples/hands/compare_four_finger.py's
+measurements, Table I's 10 s on the paper's hand and on the derived four-finger hand."""
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+from ..output import Output
+
+ROOT = Path(__file__).resolve().parents[2]
+SCRIPT = ROOT / "examples" / "hands" / "compare_four_finger.py"
+COMMAND = ".venv/bin/python examples/hands/compare_four_finger.py"
+
+
+def script():
+    spec = importlib.util.spec_from_file_location("compare_four_finger", SCRIPT)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def produce(out: Output) -> None:
+    cf = script()
+    four = cf.derive(out.work / "four_finger")
+    m = {"three": cf.measure("three_finger"), "four": cf.measure(str(four))}
+    for hand, r in m.items():
+        assert r["settle"] is not None, (hand, r)
+        out.set(f"{hand}_status", r["status"])
+        out.set(f"{hand}_certificate", "passed" if r["certificate"] else "FAILED")
+        out.set(f"{hand}_settle", r["settle"])
+        out.set(f"{hand}_speed_5s", r["speed_5s"])
+        for f, v in r["forces"].items():
+            out.set(f"{hand}_f_{f}", v)
+        out.set(f"{hand}_f_sum", sum(r["forces"].values()))
+    t, f = m["three"], m["four"]
+    out.set("settle_ratio", t["settle"] / f["settle"])
+    out.set("speed_5s_ratio", t["speed_5s"] / f["speed_5s"])
+    drop = {k: 100 * (1 - f["forces"][k] / t["forces"][k]) for k in ("middle", "thumb")}
+    out.set("middle_drop_pct", drop["middle"])
+    out.set("thumb_drop_pct", drop["thumb"])
+    out.set("index_rise_pct", 100 * (f["forces"]["index"] / t["forces"]["index"] - 1))
+    out.set("f_sum_rise_pct", 100 * (sum(f["forces"].values()) / sum(t["forces"].values()) - 1))
