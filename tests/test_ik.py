@@ -205,7 +205,7 @@ def test_grasp_state_is_consistent_and_simulates():
 
 
 def test_nearly_stretched_finger_is_reached():
-    """Object turned 0.4 rad about X: the middle finger nearly straight (98.7 of its 100 mm).
+    """Object turned 0.4 rad about X: the middle finger nearly straight (docs/README-sweep.md).
     A plain nullspace-projected Newton step cycles here without reaching the target."""
     P = params.table1().with_values(**{"grasp.rotvec": [0.4, 0.0, 0.0]})
     model = load(P.model_name)

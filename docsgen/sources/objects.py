@@ -104,7 +104,6 @@ def produce(out: Output) -> None:
     out.set("wedge_f_max", max(forces))
     conv = [r["angle"] for r in ran if r["class"] == "converged"]
     out.set("wedge_highest_converged", max(conv))
-    out.set("wedge_lowest_not_settled", min(r["angle"] for r in ran if r["class"] != "converged"))
     index_f = [r["forces"][0] for r in sorted(ran, key=lambda r: r["angle"])]
     out.set("wedge_index_force_grows", "grows" if all(np.diff(index_f) > 0) else "does not grow")
     spd = {r["angle"]: r["speed"] for r in ran}

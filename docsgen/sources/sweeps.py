@@ -164,6 +164,8 @@ def poses(out: Output) -> None:
     out.set("poses_3f_turned_points", len(turned))
     out.set("poses_3f_turned_converged", int((turned["class"] == "converged").sum()))
     moving = turned[turned["class"] == "not_settled"]
+    # the text: "wherever else the object is turned about Z, the run is still moving at 10 s"
+    assert len(moving) + int((turned["class"] == "converged").sum()) == len(turned)
     out.set("poses_3f_turned_speed_min", float(moving["speed_final"].min()))
     out.set("poses_3f_turned_speed_max", float(moving["speed_final"].max()))
     out.set("poses_3f_plus_z_speed", float(moving[moving[rz] > 0]["speed_final"].median()))
@@ -240,7 +242,7 @@ def stiff(out: Output) -> None:
             cwd=ROOT)
     row = pd.read_parquet(folder / "runs.parquet").iloc[0]
     out.set("stiff_class", str(row["class"]))
-    out.set("stiff_t", float(row["event_time"]))
+    out.set("stiff_t", float(row["t_final"]))
     out.set("stiff_steps", int(row["steps"]))
 
 
