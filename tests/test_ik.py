@@ -141,7 +141,7 @@ def test_unreachable_names_finger_and_residual():
                                        "grasp.R": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]})
     assert "\n" not in str(e.value)
     # the example message docs/README-sweep.md shows (docsgen/sources/sweeps.py, this grasp)
-    assert str(e.value) + "\n" == _docs_numbers()["unreachable_message"]
+    assert str(e.value) == _docs_numbers()["unreachable_message"]
 
 
 def _docs_numbers() -> dict:

@@ -255,7 +255,7 @@ def unreachable(out: Output) -> None:
         tp.table1().with_values(**{"grasp.index": [0.0, 0.0], "grasp.x": [0.045, 0.02, 0.085],
                                    "grasp.R": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]})
     except UnreachableGraspError as e:
-        out.set("unreachable_message", str(e) + "\n")
+        out.set("unreachable_message", str(e))   # one line (a marked text, not a block)
     else:
         raise AssertionError("the unreachable grasp was reached")
 
