@@ -275,10 +275,11 @@ def test_a_wedge_is_drawn_from_its_configuration(wedge_dir):
 
 
 def _ordered_round(pts: np.ndarray, normal: np.ndarray) -> None:
-    """The vertices go once round a convex polygon, counter-clockwise about `normal`."""
+    """The vertices go once round a convex polygon (every turn the same way about `normal`;
+    which way depends on the face's tangents, and either draws the same polygon)."""
     e = np.roll(pts, -1, axis=0) - pts
     turns = np.cross(e, np.roll(e, -1, axis=0)) @ normal
-    assert (turns > 0).all(), turns
+    assert (turns > 0).all() or (turns < 0).all(), turns
 
 
 def test_default_polyhedral_faces_are_the_touched_faces_of_table1s_box():
