@@ -55,7 +55,7 @@ def client():
     import logging
     from distributed import Client, LocalCluster
     cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR)
+                           dashboard_address=":0", silence_logs=logging.ERROR)  # None still means 8787
     c = Client(cluster)
     yield c
     c.close()
