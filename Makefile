@@ -34,7 +34,7 @@ equations: $(STAMP)
 	$(BIN)/python -m derive.printing
 
 # Every number and figure of README.md and docs/ from runs (docs/numbers/*.json, docs/img/;
-# several minutes). `python -m docsgen --only SOURCE` re-runs one source; bench figures excepted.
+# about 5 min on 2 cores). `python -m docsgen --only SOURCE` re-runs one source; bench figures excepted.
 docs: $(STAMP)
 	$(BIN)/python -m docsgen
 

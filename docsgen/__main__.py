@@ -1,7 +1,7 @@
 """`make docs`: run every source (or `--only` some), write docs/numbers/*.json and the
 figures, then rewrite the marked numbers and blocks of README.md and docs/*.md.
 
-    python -m docsgen                 # everything (several minutes on 2 cores)
+    python -m docsgen                 # everything (about 5 min on 2 cores)
     python -m docsgen --only spin     # one source, then re-render all documents
     python -m docsgen --render        # no runs: re-render from the JSON files
     python -m docsgen --check         # no runs: exit 1 if a document is not current
