@@ -23,7 +23,10 @@ T_END = 10.0           # s: Table I itself settles below 1e-3 only after ~5.6 s
 THRESHOLD = 1e-3       # |v| threshold of "settled" (docs/model.md §9)
 MAX_RUNS = 1000
 HARD_MAX_RUNS = 200_000  # max_runs may be raised up to this (the points are held in memory)
-STEPS_PER_SECOND = 40_000  # integrator.max_steps per simulated second (Table I needs ~4000)
+# integrator.max_steps per simulated second of a sweep's run (the sweep file's
+# steps_per_second): tighter than a single run's paramtypes.STEPS_PER_SECOND (200,000) so that
+# a run whose step size collapses costs a sweep seconds, not minutes; Table I needs about 1,600.
+STEPS_PER_SECOND = 40_000
 RETRIES = 2
 SWEEP_KEYS = ("name", "base", "max_runs", "design", "samples", "seed", "t_end", "threshold",
               "batch_size", "steps_per_second", "axes", "map")
