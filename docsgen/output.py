@@ -72,6 +72,15 @@ def write_record(path: Path, record: dict) -> None:
     os.replace(tmp, path)
 
 
+def load_script(path: Path):
+    """An example script (examples/...) as a module, so a source calls its functions."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location(path.stem, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def run_cli(*args: str, cwd: Path) -> str:
     """`tripfinger ARGS` in a child process (as a user runs it); its stdout. Fails loudly on
     a non-zero exit unless the caller expects one (then use subprocess directly)."""

@@ -5,17 +5,19 @@ finger equations of ΔD∞, the certificate). The derive and compile take about 
 those tests are `slow`; the quick test checks the hand file's grasp with numpy alone."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from conftest import random_state
+from docsgen.compare import stored
+from docsgen.output import load_script
 from tripfinger import cli
 from tripfinger import params as tp
 from tripfinger.model import load
 from tripfinger.simulate import simulate
 from tripfinger.state import R_from_quat
-
-from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 HAND = ROOT / "examples" / "hands" / "four_finger.toml"
@@ -171,28 +173,13 @@ def test_four_finger_sweep_has_a_column_per_finger(model4, tmp_path):
 
 # --- docs/hands.md's table against what the code computes now ----------------------------
 
-def _docs_numbers() -> dict:
-    """docs/numbers/hands.json, written by `python -m docsgen --only hands`."""
-    import json
-    return json.loads((ROOT / "docs" / "numbers" / "hands.json").read_text())["numbers"]
-
-
-def _compare_script():
-    import importlib.util
-    spec = importlib.util.spec_from_file_location(
-        "compare_four_finger", ROOT / "examples" / "hands" / "compare_four_finger.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def _check_row(m: dict, hand: str) -> None:
     """One hand's row of docs/hands.md against measure()'s numbers now. The runs are
     deterministic (same C, same steps), so on the machine that wrote the JSON they agree bit
     for bit; rel 1e-6 leaves room for another compiler's rounding carried through the
     adaptive steps (1e-10 absolute over 5 s in the box check, docs/README-objects.md), far
     below the digits shown. The settling time is a sample time (dt_out), compared exactly."""
-    want = _docs_numbers()
+    want = stored("hands")
     assert m["status"] == want[f"{hand}_status"]
     assert ("passed" if m["certificate"] else "FAILED") == want[f"{hand}_certificate"]
     assert m["settle"] == want[f"{hand}_settle"]
@@ -205,7 +192,7 @@ def _check_row(m: dict, hand: str) -> None:
 def test_three_finger_row_of_the_comparison_is_what_table1_gives(table1_run):
     """The paper's hand's row of docs/hands.md from the shared 10 s Table I run (the
     comparison script runs the same configuration: Table I's defaults, 10 s)."""
-    cf = _compare_script()
+    cf = load_script(ROOT / "examples" / "hands" / "compare_four_finger.py")
     assert cf.T_END == table1_run.t[-1]
     _check_row(cf.measured(table1_run), "three")
 
@@ -214,8 +201,8 @@ def test_three_finger_row_of_the_comparison_is_what_table1_gives(table1_run):
 def test_four_finger_row_of_the_comparison(model4):
     """The four-finger hand's row of docs/hands.md, re-run for 10 s, and the ratios the text
     derives from the two rows."""
-    cf = _compare_script()
+    cf = load_script(ROOT / "examples" / "hands" / "compare_four_finger.py")
     four = cf.measure(str(model4.dir))
     _check_row(four, "four")
-    want = _docs_numbers()
+    want = stored("hands")
     assert want["settle_ratio"] == pytest.approx(want["three_settle"] / four["settle"], rel=1e-12)

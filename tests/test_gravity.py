@@ -4,12 +4,11 @@ shows, recomputed from a fresh run and compared with docs/numbers/gravity.json (
 the runs by `python -m docsgen --only gravity`, docsgen/sources/gravity.py)."""
 from __future__ import annotations
 
-import json
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from docsgen.compare import mismatches, stored
 from docsgen.sources import gravity as gravity_doc
 from tripfinger import gravity
 from tripfinger.certificate import DRIFT_FACTOR
@@ -59,8 +58,6 @@ def test_gravity_potential_independent(grav):
         assert V == pytest.approx(r.output("V_g")[i], rel=1e-12)
 
 
-STORED = Path(__file__).resolve().parents[1] / "docs" / "numbers" / "gravity.json"
-
 # A fresh run against docs/numbers/gravity.json. The runs are deterministic; another platform
 # may differ by rounding, which the integrator keeps at its local error (rtol 1e-8, atol 1e-10)
 # and the certificate lets grow to DRIFT_FACTOR = 100 times that: 1e-6 relative on any sample,
@@ -71,27 +68,12 @@ REL = DRIFT_FACTOR * RTOL
 SAG_ABS_MM = 1e3 * REL * 0.1
 
 
-def stored_numbers() -> dict:
-    return json.loads(STORED.read_text(encoding="utf-8"))["numbers"]
 
-
-def assert_matches_stored(fresh: dict, stored: dict) -> None:
-    """Text exactly; a certificate residual (accumulated rounding: its size reproduces, not its
-    digits) within a factor 10 and below the tolerance; numbers to REL (sags: SAG_ABS_MM)."""
-    wrong = []
-    for k, v in fresh.items():
-        if k not in stored:
-            wrong.append(f"{k}: not in {STORED.name} (python -m docsgen --only gravity)")
-        elif isinstance(v, str) or isinstance(stored[k], str):
-            if v != stored[k]:
-                wrong.append(f"{k}: {v!r}, stored {stored[k]!r}")
-        elif "residual" in k:
-            if not (v <= 1e-6 and stored[k] <= 1e-6 and v <= 10 * stored[k] + 1e-15
-                    and stored[k] <= 10 * v + 1e-15):
-                wrong.append(f"{k}: {v:.3g}, stored {stored[k]:.3g}")
-        elif v != pytest.approx(stored[k], rel=REL,
-                                abs=SAG_ABS_MM if ("sag" in k or "sink" in k) else 0.0):
-            wrong.append(f"{k}: {v!r}, stored {stored[k]!r}")
+def assert_matches_stored(fresh: dict) -> None:
+    """Every number of `fresh` against docs/numbers/gravity.json: text exactly, a certificate
+    residual in size (within a factor 10 and below the certificate's tolerance), everything
+    else to REL and the key's absolute floor."""
+    wrong = mismatches("gravity", fresh, REL, lambda k: SAG_ABS_MM if ("sag" in k or "sink" in k) else 0.0, residual_bound=1e-6)
     assert not wrong, "fresh run differs from docs/numbers/gravity.json:\n" + "\n".join(wrong)
 
 
@@ -103,10 +85,10 @@ def test_gravity_outcome_matches_the_docs(grav):
     assert grav.without_g.status == "success"
     assert grav.without_g.t[-1] == pytest.approx(grav.with_g.t[-1])
     fresh = gravity_doc.summary_numbers(grav.summary())
-    stored = stored_numbers()
-    variants = {k for k in stored if k.split("_")[0] in ("light", "fd5", "g001", "g03", "g1")}
-    assert set(stored) - set(fresh) == variants
-    assert_matches_stored(fresh, stored)
+    old = stored("gravity")
+    variants = {k for k in old if k.split("_")[0] in ("light", "fd5", "g001", "g03", "g1")}
+    assert set(old) - set(fresh) == variants
+    assert_matches_stored(fresh)
 
 
 @pytest.mark.slow
@@ -114,7 +96,7 @@ def test_gravity_variants_match_the_docs():
     """The lighter object, f_d = 5 N and the small gravities of docs/README-spin.md (runs up
     to 10 s each), against gravity.json."""
     fresh = gravity_doc.variant_numbers(gravity_doc.variant_runs())
-    assert_matches_stored(fresh, stored_numbers())
+    assert_matches_stored(fresh)
 
 
 def test_run_gravity_writes_files(tmp_path):

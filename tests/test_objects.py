@@ -5,7 +5,6 @@ bad polyhedra refused with one line."""
 from __future__ import annotations
 
 import copy
-import json
 import tomllib
 from pathlib import Path
 
@@ -13,6 +12,8 @@ import numpy as np
 import pytest
 
 from conftest import random_params, random_state
+from docsgen.compare import stored
+from docsgen.output import load_script
 from tripfinger import cli, ik, polyhedron
 from tripfinger import params as tp
 from tripfinger.errors import ConfigError
@@ -24,7 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples" / "objects"
 POLY = "three_finger_polyhedron"
 # docs/numbers/objects.json: what `python -m docsgen --only objects` measured for the docs
-DOCS = json.loads((ROOT / "docs" / "numbers" / "objects.json").read_text())["numbers"]
+DOCS = stored("objects")
 
 
 def example(name: str) -> dict:
@@ -516,14 +517,6 @@ def test_validity_is_the_face_polygon(poly):
 
 # --- docs/README-objects.md's tables against what the code computes now ------------------
 
-def _wedge_sweep():
-    import importlib.util
-    spec = importlib.util.spec_from_file_location("wedge_sweep", EXAMPLES / "wedge_sweep.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def _check_row(r: dict, prefix: str) -> None:
     """A table row of docs/README-objects.md against wedge_sweep.row()'s numbers now. Same code,
     same steps: equal bit for bit on the machine that wrote the JSON; rel 1e-6 leaves room
@@ -544,7 +537,7 @@ def _check_row(r: dict, prefix: str) -> None:
 @pytest.mark.parametrize("name, prefix", [("box", "box"), ("wedge", "ex_wedge"),
                                           ("hexagonal_prism", "prism")])
 def test_examples_table_is_what_the_runs_give(name, prefix):
-    ws = _wedge_sweep()
+    ws = load_script(EXAMPLES / "wedge_sweep.py")
     r = ws.row(name, ws.config(name), ws.T_END)
     _check_row(r, prefix)
     assert r["dN"] == pytest.approx(DOCS[f"{prefix}_dN"], rel=1e-6)
@@ -555,7 +548,7 @@ def test_examples_table_is_what_the_runs_give(name, prefix):
 def test_wedge_angle_rows_are_what_the_runs_give(angle):
     """The rows at the edges of the wedge-angle map's classes: the last invalid initial
     grasp, the lowest valid angle, the last converged, the first not settled, the last."""
-    ws = _wedge_sweep()
+    ws = load_script(EXAMPLES / "wedge_sweep.py")
     data = copy.deepcopy(ws.config("wedge"))
     data["object"]["wedge"]["angle"] = angle
     r = ws.row(f"{angle:g}°", data, ws.T_END)

@@ -9,13 +9,12 @@ numerics, and is justified where it is used.
 from __future__ import annotations
 
 import argparse
-import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from docsgen.compare import mismatches, stored
 from docsgen.sources import spin as spin_doc
 from tripfinger import cli, spin
 from tripfinger.certificate import DRIFT_FACTOR
@@ -240,8 +239,6 @@ def test_spin_model_option(tmp_path, capsys):
 
 # ---------------------------------------------------------------- the docs' numbers
 
-STORED = Path(__file__).resolve().parents[1] / "docs" / "numbers" / "spin.json"
-
 # Tolerances of a fresh run against docs/numbers/spin.json. The runs are deterministic; what
 # may differ (another libm, BLAS or compiler) is rounding, which the integrator keeps at its
 # local error rtol·|x| + atol and the certificate lets grow to DRIFT_FACTOR times that. So:
@@ -264,31 +261,16 @@ ABS = {                                   # absolute floors, by the quantity a k
 }
 
 
-def stored_numbers() -> dict:
-    return json.loads(STORED.read_text(encoding="utf-8"))["numbers"]
-
 
 def abs_tol(key: str) -> float:
     return max((v for k, v in ABS.items() if key.endswith(k)), default=0.0)
 
 
-def assert_matches_stored(fresh: dict, stored: dict) -> None:
+def assert_matches_stored(fresh: dict) -> None:
     """Every number of `fresh` against docs/numbers/spin.json: text exactly, a certificate
-    residual (accumulated rounding: its size reproduces, not its digits) within a factor 10
-    and below the tolerance, everything else to REL and the key's absolute floor."""
-    wrong = []
-    for k, v in fresh.items():
-        if k not in stored:
-            wrong.append(f"{k}: not in {STORED.name} (python -m docsgen --only spin)")
-        elif isinstance(v, str) or isinstance(stored[k], str):
-            if v != stored[k]:
-                wrong.append(f"{k}: {v!r}, stored {stored[k]!r}")
-        elif "residual" in k:
-            if not (v <= 1e-6 and stored[k] <= 1e-6 and v <= 10 * stored[k] + 1e-15
-                    and stored[k] <= 10 * v + 1e-15):
-                wrong.append(f"{k}: {v:.3g}, stored {stored[k]:.3g}")
-        elif v != pytest.approx(stored[k], rel=REL, abs=abs_tol(k)):
-            wrong.append(f"{k}: {v!r}, stored {stored[k]!r}")
+    residual in size (within a factor 10 and below the certificate's tolerance), everything
+    else to REL and the key's absolute floor."""
+    wrong = mismatches("spin", fresh, REL, abs_tol, residual_bound=1e-6)
     assert not wrong, "fresh run differs from docs/numbers/spin.json:\n" + "\n".join(wrong)
 
 
@@ -301,9 +283,9 @@ def test_docs_numbers_match_a_fresh_run(settled, runs, undamped_pair):
     fresh = (spin_doc.table_numbers(ordered) | spin_doc.settle_numbers(settled)
              | spin_doc.physics_numbers(ordered, settled)
              | spin_doc.undamped_numbers(undamped_pair))
-    stored = stored_numbers()
-    assert set(stored) - set(fresh) == {k for k in stored if k.startswith("poly_")}
-    assert_matches_stored(fresh, stored)
+    old = stored("spin")
+    assert set(old) - set(fresh) == {k for k in old if k.startswith("poly_")}
+    assert_matches_stored(fresh)
 
 
 @pytest.mark.slow
@@ -312,9 +294,9 @@ def test_docs_polyhedron_numbers_match_a_fresh_run(settled, runs):
     model's, against docs/numbers/spin.json (same tolerances)."""
     poly = spin.spin_runs({2: settled[2]}, model=spin_doc.POLYHEDRON)
     fresh = spin_doc.polyhedron_numbers(poly, list(runs.values()))
-    assert set(fresh) == {k for k in stored_numbers() if k.startswith("poly_")}
-    stored = stored_numbers()
+    assert set(fresh) == {k for k in stored("spin") if k.startswith("poly_")}
+    old = stored("spin")
     # the largest relative difference of the two models is itself rounding-sized: compare its
     # size (it must stay far below the display precision of the angles), not its digits
-    assert fresh.pop("poly_max_rel_diff") <= 1e-4 and stored["poly_max_rel_diff"] <= 1e-4
-    assert_matches_stored(fresh, stored)
+    assert fresh.pop("poly_max_rel_diff") <= 1e-4 and old["poly_max_rel_diff"] <= 1e-4
+    assert_matches_stored(fresh)

@@ -2,25 +2,17 @@
 measurements, Table I's 10 s on the paper's hand and on the derived four-finger hand."""
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
-from ..output import Output
+from ..output import Output, load_script
 
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / "examples" / "hands" / "compare_four_finger.py"
 COMMAND = ".venv/bin/python examples/hands/compare_four_finger.py"
 
 
-def script():
-    spec = importlib.util.spec_from_file_location("compare_four_finger", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def produce(out: Output) -> None:
-    cf = script()
+    cf = load_script(SCRIPT)
     four = cf.derive(out.work / "four_finger")
     m = {"three": cf.measure("three_finger"), "four": cf.measure(str(four))}
     for hand, r in m.items():

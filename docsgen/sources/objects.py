@@ -3,13 +3,12 @@ the three examples, the wedge-angle map and the 30° wedge's slow final phase, a
 examples/objects/wedge_sweep.py's functions (the script prints the same tables)."""
 from __future__ import annotations
 
-import importlib.util
 import math
 from pathlib import Path
 
 import numpy as np
 
-from ..output import Output
+from ..output import Output, load_script
 
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / "examples" / "objects" / "wedge_sweep.py"
@@ -18,13 +17,6 @@ COMMAND = (".venv/bin/python examples/objects/wedge_sweep.py && "
 EXAMPLES = {"box": "box", "wedge": "ex_wedge", "hexagonal_prism": "prism"}
 SLOW_ANGLE, SLOW_T_END = 30.0, 1500.0
 SLOW_SHOWN = (10.0, 100.0, 400.0, 700.0, 1500.0)   # s: the times the text quotes |v| at
-
-
-def script():
-    spec = importlib.util.spec_from_file_location("wedge_sweep", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def angle_key(angle: float) -> str:
@@ -52,7 +44,7 @@ def set_row(out: Output, prefix: str, r: dict) -> None:
 
 
 def produce(out: Output) -> None:
-    ws = script()
+    ws = load_script(SCRIPT)
 
     # the box is a special case
     b = ws.box_check()

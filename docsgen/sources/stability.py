@@ -7,7 +7,6 @@ Every number is read from the runs' machine-readable output: stability.json, sum
 trajectory.h5 (through `tripfinger.results.load`), or the API's return values."""
 from __future__ import annotations
 
-import importlib.util
 import json
 import re
 import shutil
@@ -16,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from docsgen.markers import DocsError
-from docsgen.output import Output, run_cli
+from docsgen.output import Output, load_script, run_cli
 
 COMMAND = ("tripfinger simulate --t-end 10 --out R && tripfinger stability R && "
            "tripfinger stability R --time 4; tripfinger simulate --t-end 25 --out R25 && "
@@ -27,15 +26,6 @@ COMMAND = ("tripfinger simulate --t-end 10 --out R && tripfinger stability R && 
 
 ROOT = Path(__file__).resolve().parents[2]
 DOP853_BOUND = 6.19   # |hλ| on the ray Re/Im ≈ −0.045 (docs/README-bench.md), an input
-
-
-def checks_module():
-    """examples/stability_checks.py, whose functions the docs' API numbers come from."""
-    spec = importlib.util.spec_from_file_location("stability_checks",
-                                                  ROOT / "examples" / "stability_checks.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def read(folder: Path, name: str = "stability.json") -> dict:
@@ -222,7 +212,7 @@ def manifold_tables(out: Output, res) -> None:
     from tripfinger import equilibrium as eqm
     from tripfinger import params
     from tripfinger.jacobians import derivatives
-    ex = checks_module()
+    ex = load_script(ROOT / "examples" / "stability_checks.py")
     model = res.model
     p = params.pack(res.params, model.manifest)
     eq = eqm.find(model, derivatives(model.name), res.x[-1], p)
