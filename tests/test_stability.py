@@ -40,7 +40,11 @@ def test_known_spectrum_through_the_same_code_path():
                                          -1.0, -2.0]))
     np.testing.assert_allclose(nonzero, expected, rtol=1e-12)
     assert out["n_zero"] == 3
-    assert out["n_zero_predicted_terms"]["equilibrium_manifold"]["value"] == 2
+    manifold = out["n_zero_predicted_terms"]["equilibrium_manifold"]
+    # 4 static unknowns (3 positions, the estimate); [K 0] has rank 2 (the docstring)
+    assert (manifold["value"], manifold["unknowns"], manifold["static_rank"]) == (2, 4, 2)
+    kept, dropped = manifold["singular_values_at_gap"]
+    assert kept > manifold["rank_threshold"] > dropped
     assert out["n_zero_predicted_terms"]["jordan_partners"]["value"] == 1
     assert out["n_zero_predicted"] == 3
     assert out["slowest_decay_rate"] == pytest.approx(0.5, rel=1e-12)

@@ -108,6 +108,10 @@ def zero_count(lin: Linearisation, at_eq: Linearisation) -> dict[str, Any]:
         "n_zero_predicted_terms": {
             "equilibrium_manifold": {
                 "value": manifold,
+                "unknowns": int(K.shape[1]),
+                "static_rank": int(rank_static),
+                "rank_threshold": float(rank_tol),
+                "singular_values_at_gap": [float(v) for v in gap(K, rank_static)],
                 "why": f"{K.shape[1]} unknowns at v = 0 (configuration in tangent coordinates "
                        f"and N̂) minus rank {rank_static} of the static equations' Jacobian "
                        f"∂v̇/∂(q, x, θ, N̂) (threshold √eps·σ_max = {rank_tol:.3g}; "

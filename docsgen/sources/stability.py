@@ -8,7 +8,6 @@ trajectory.h5 (through `tripfinger.results.load`), or the API's return values.""
 from __future__ import annotations
 
 import json
-import re
 import shutil
 from pathlib import Path
 
@@ -32,15 +31,11 @@ def read(folder: Path, name: str = "stability.json") -> dict:
     return json.loads((folder / name).read_text(encoding="utf-8"))
 
 
-def why_numbers(d: dict) -> dict:
-    """The manifold term's numbers, from the `why` text stability.json gives them in."""
-    why = d["n_zero_predicted_terms"]["equilibrium_manifold"]["why"]
-    m = re.search(r"(\d+) unknowns at v = 0.*?minus rank (\d+) .*?= ([\d.e+-]+); .*?"
-                  r"at the gap: ([\d.e+-]+) / ([\d.e+-]+)\)", why)
-    if not m:
-        raise DocsError(f"stability.json: cannot read the manifold term: {why!r}")
-    return {"unknowns": int(m.group(1)), "rank": int(m.group(2)),
-            "rank_threshold": float(m.group(3)), "sv_kept": float(m.group(4))}
+def manifold_numbers(d: dict) -> dict:
+    """The manifold term's numbers (stability.json's equilibrium_manifold record)."""
+    t = d["n_zero_predicted_terms"]["equilibrium_manifold"]
+    return {"unknowns": t["unknowns"], "rank": t["static_rank"],
+            "rank_threshold": t["rank_threshold"], "sv_kept": t["singular_values_at_gap"][0]}
 
 
 def pct(x: float) -> float:
@@ -92,7 +87,7 @@ def from_spectrum(out: Output, d: dict, summ: dict, res) -> None:
     terms = d["n_zero_predicted_terms"]
     out.set("manifold_dimension", terms["equilibrium_manifold"]["value"])
     out.set("jordan_partners", terms["jordan_partners"]["value"])
-    wn = why_numbers(d)
+    wn = manifold_numbers(d)
     out.set("manifold_unknowns", wn["unknowns"])
     out.set("static_rank", wn["rank"])
     out.set("static_rank_threshold", wn["rank_threshold"])
@@ -238,7 +233,7 @@ def manifold_tables(out: Output, res) -> None:
         if row["fingers"] == 2 and row["state"] == "spin":
             a = row["analysis"]
             out.set("f2_jordan_partners", a["n_zero_predicted_terms"]["jordan_partners"]["value"])
-            wn2 = why_numbers(a)
+            wn2 = manifold_numbers(a)
             out.set("f2_manifold_unknowns", wn2["unknowns"])
             out.set("f2_static_rank", wn2["rank"])
             out.set("f2_spin_end_speed", row["speed"])
