@@ -12,7 +12,7 @@ import pytest
 from conftest import random_state
 from tripfinger import cli, params as tp
 from tripfinger.errors import ConfigError
-from tripfinger.limits import crossing
+from tripfinger.limits import crossing, describe_over_runs, over_runs
 from tripfinger.simulate import Status, simulate
 from tripfinger.state import R_from_quat
 
@@ -143,3 +143,20 @@ def test_every_run_status_has_a_sweep_class():
     from tripfinger.sweep.design import CLASSES, COLOURS
     missing = [s for s in STATUSES if s != "success" and s not in CLASSES]
     assert not missing and set(CLASSES) == set(COLOURS), missing
+
+
+def test_crossings_over_many_runs_are_counted_per_check():
+    """Per check: how many runs crossed it and the earliest time among them; the line says
+    both, with the limit in degrees for an angle."""
+    rim = {"check": "rim_middle", "kind": "rim", "finger": "middle", "unit": "rad",
+           "quantity": "contact past the hemisphere's rim", "limit": math.pi / 2}
+    mu = {"check": "friction_thumb", "kind": "friction", "finger": "thumb", "unit": "1",
+          "quantity": "friction needed above checks.mu_max", "limit": 0.5}
+    runs = [[{**rim, "t": 0.3}], [], [{**rim, "t": 0.1}, {**mu, "t": 2.0}], [{**rim, "t": 0.2}]]
+    out = over_runs(runs)
+    assert [(r["check"], r["runs"], r["t"]) for r in out] == [("friction_thumb", 1, 2.0),
+                                                               ("rim_middle", 3, 0.1)]
+    assert describe_over_runs(out[1], len(runs), "spin runs") == (
+        "middle: contact past the hemisphere's rim (limit 90°) in 3 of 4 spin runs, the "
+        "earliest from t = 0.1 s")
+    assert over_runs([[], []]) == []

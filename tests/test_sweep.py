@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import subprocess
@@ -152,6 +153,27 @@ def test_classified_rows(reference):
     assert conv["settling_time"].between(0.5, 3.0).all()
     assert (conv["speed_final"] < 1e-3).all() and conv["cert_passed"].all()
     assert reference["run"].tolist() == list(range(18))
+
+
+def test_rim_crossings_are_columns_counted_in_the_summary(small, reference, table1_run):
+    """Every run starts in Table I's posture, whose middle fingertip passes its rim within
+    0.2 s (docs/model.md §12): rim_time_middle is set in every simulated run. The one at Table
+    I's own pose crosses when the 10 s Table I run does — located here from its rim-angle
+    output by linear interpolation between the samples around π/2. The summary counts the
+    runs that crossed, per column, and says so."""
+    ran = reference[reference["class"] != "invalid_initial"]
+    assert ran["rim_time_middle"].between(0.0, 0.2).all()
+    assert ran["rim_time_thumb"].isna().all() and ran["friction_time_middle"].isna().all()
+    at_table1 = ran[(ran["fingers"] == 3) & (ran["object.x0[0]"] == 0.0)   # offsets (relative)
+                    & (ran["object.x0[2]"] == 0.0)]
+    a = np.ravel(table1_run["rim_angle_middle"])
+    i = int(np.argmax(a > math.pi / 2))
+    t = table1_run.t
+    t_cross = t[i - 1] + (math.pi / 2 - a[i - 1]) / (a[i] - a[i - 1]) * (t[i] - t[i - 1])
+    assert at_table1["rim_time_middle"].tolist() == [pytest.approx(t_cross, abs=1e-9)]
+    s = sweep.summarise(reference, small)
+    assert s["check_crossings"] == {"rim_time_middle": len(ran)}
+    assert f"rim_time_middle in {len(ran)} runs" in sweep.summary_text(s, Path("out"))
 
 
 def test_unreachable_grasp_is_a_row():

@@ -77,9 +77,30 @@ class Monitor:
                       key=lambda r: r["t"])
 
 
+def _limit(record: dict) -> str:
+    limit = record["limit"]
+    return f"{math.degrees(limit):g}°" if record["unit"] == "rad" else f"{limit:g}"
+
+
 def describe(record: dict) -> str:
     """One line for a crossing, e.g. "middle: contact past the hemisphere's rim ... at t = ..."."""
-    limit = record["limit"]
-    shown = f"{math.degrees(limit):g}°" if record["unit"] == "rad" else f"{limit:g}"
-    return (f"{record['finger']}: {record['quantity']} (limit {shown}) from t = "
+    return (f"{record['finger']}: {record['quantity']} (limit {_limit(record)}) from t = "
             f"{record['t']:.4g} s")
+
+
+def over_runs(warnings: list[list[dict]]) -> list[dict]:
+    """The crossings of many runs (each run's `warnings`) per check: the first record of each
+    check, with `runs` (how many runs crossed it) and `t` the earliest crossing among them."""
+    out: dict[str, dict] = {}
+    for run in warnings:
+        for w in run:
+            rec = out.setdefault(w["check"], {**w, "runs": 0})
+            rec["runs"] += 1
+            rec["t"] = min(rec["t"], w["t"])
+    return sorted(out.values(), key=lambda r: (r["kind"], r["finger"]))
+
+
+def describe_over_runs(record: dict, n_runs: int, what: str) -> str:
+    """One line for a check crossed in several of `n_runs` runs ("spin runs", "runs")."""
+    return (f"{record['finger']}: {record['quantity']} (limit {_limit(record)}) in "
+            f"{record['runs']} of {n_runs} {what}, the earliest from t = {record['t']:.4g} s")

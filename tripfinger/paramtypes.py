@@ -131,6 +131,7 @@ class IntegratorOptions:
 
 
 CHECK_MODES = ("warn", "stop", "off")
+CHECK_KINDS = ("rim", "friction")   # the output checks of docs/model.md §12
 
 
 @dataclass(frozen=True)
@@ -146,7 +147,7 @@ class CheckOptions:
     mu_max: float | None = None
 
     def __post_init__(self) -> None:
-        for k in ("rim", "friction"):
+        for k in CHECK_KINDS:
             if getattr(self, k) not in CHECK_MODES:
                 raise ConfigError(f"checks.{k} = {getattr(self, k)!r}: must be one of "
                                   f"{', '.join(CHECK_MODES)}")

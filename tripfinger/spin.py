@@ -36,6 +36,7 @@ from .schema import FINGERS_ALIAS, schema
 from .simulate import Result, simulate
 from .state import R_from_quat, mass_matrix, project_velocity, velocity_indices
 from .gravity import GRAVITY_FILES, gravity_files, run_gravity
+from .limits import describe_over_runs, over_runs
 from .results import check_out_files as _check_out
 from .resultdir import building, check_replaceable, locked
 
@@ -400,6 +401,9 @@ def _cmd_spin(args) -> int:
             s = run_gravity(staged, overwrite=True, figures=figures)
             bar.update(1)
     bad = [r for r in table.runs if r.status != "success"]
+    for rec in over_runs([r.result.warnings for r in table.runs]):
+        print(f"tripfinger: warning: {describe_over_runs(rec, len(table.runs), 'spin runs')} "
+              "(docs/model.md §12)", file=sys.stderr)
     if not quiet:
         print(f"gravity {tuple(s['gravity'])}: {s['message']}; sag Δz = "
               f"{s['sag_z_end_mm']:.3g} mm at t = {s['t_end']:.4g} s; certificate passed = "

@@ -3,6 +3,7 @@ tripfinger/tune.py's optimiser."""
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -13,6 +14,7 @@ from . import results
 from .arguments import parse_set
 from .errors import ConfigError
 from .figures import FigureOutput, add_arguments, all_names, from_args
+from .limits import describe_over_runs, over_runs
 from .params import Params, from_dict, load_toml
 from .plots import _figure
 from .resultdir import TUNE_FORMAT, building, check_replaceable, locked
@@ -140,6 +142,10 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         tn = tune(base, bounds, t_settle=args.t_settle)
         files = write(tn, out, figures, overwrite=args.overwrite)
     s = tn.summary()
+    runs = [tn.base_run, tn.tuned_run]
+    for rec in over_runs([r.warnings for r in runs]):
+        print(f"tripfinger: warning: {describe_over_runs(rec, len(runs), 'runs (base, tuned)')} "
+              "(docs/model.md §12)", file=sys.stderr)
     if not args.quiet:
         print(f"tuned {s['tuned']['theta']}: slowest decay {s['base']['rate']:.4g} -> "
               f"{s['tuned']['rate']:.4g} 1/s; settling (|v| < {THRESHOLD:g}) predicted "

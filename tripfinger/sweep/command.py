@@ -39,6 +39,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
               overwrite=args.overwrite, progress=not quiet and sys.stderr.isatty(), figures=figures)
     if not quiet:
         print(summary_text(res.summary, out))
+    for column, n in res.summary.get("check_crossings", {}).items():
+        print(f"tripfinger: warning: {n} of {sw.n} runs crossed an output check in warn mode "
+              f"(column {column} of {out / TABLE}: the first time; docs/model.md §12)",
+              file=sys.stderr)
     errors = int((res.table["class"] == "error").sum())
     if errors:
         raise RunFailed(f"sweep {sw.name!r}: {errors} of {sw.n} runs failed with an unexpected "

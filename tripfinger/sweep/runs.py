@@ -9,6 +9,7 @@ import numpy as np
 
 from ..errors import ConfigError, InitialStateError, UnreachableGraspError
 from ..params import from_dict
+from ..paramtypes import CHECK_KINDS
 from ..simulate import simulate
 from ..settling import settling_time
 from ..state import R_from_quat
@@ -43,11 +44,19 @@ def result_columns(fingers: tuple[str, ...] = FINGERS) -> list[tuple[str, str]]:
         *[(f"f_{f}_final", "float64") for f in fingers],
         *[(f"delta_r_{f}_initial", "float64") for f in fingers],
         *[(f"delta_r_{f}_final", "float64") for f in fingers],
+        # the first crossing of each output check in "warn" mode (docs/model.md §12), s; NaN:
+        # never crossed, or the check was off (a check in "stop" mode ends the run instead)
+        *[(crossing_column(k, f), "float64") for k in CHECK_KINDS for f in fingers],
         ("cert_passed", "boolean"), ("cert_max_dE_dt", "float64"),
         ("cert_balance_residual", "float64"), ("cert_max_energy_increase", "float64"),
         ("cert_max_constraint_residual", "float64"), ("E0", "float64"), ("steps", "Int64"),
         ("notes", "string"),
     ]
+
+
+def crossing_column(kind: str, finger: str) -> str:
+    """The runs-table column of a check's first crossing ("rim_time_middle")."""
+    return f"{kind}_time_{finger}"
 
 
 RESULT_COLUMNS = result_columns()   # the paper's hand (three_finger)
@@ -101,6 +110,8 @@ def run_one(run: int, point: dict, ov: dict, ctx: dict) -> dict[str, Any]:
             row[f"f_{f}_final"] = float(res.output(f"f_{f}")[-1])
             row[f"delta_r_{f}_initial"] = float(res.output(f"delta_r_{f}")[0])
             row[f"delta_r_{f}_final"] = float(res.output(f"delta_r_{f}")[-1])
+    for w in res.warnings:
+        row[crossing_column(w["kind"], w["finger"])] = float(w["t"])
     c = res.certificate
     row.update({"cert_passed": bool(c.passed), "cert_max_dE_dt": c.max_dE_dt,
                 "cert_balance_residual": c.balance_residual,

@@ -6,6 +6,8 @@ from typing import Any
 
 import numpy as np
 
+from ..paramtypes import CHECK_KINDS
+from .runs import crossing_column
 from .spec import SUMMARY, Sweep, TABLE
 
 
@@ -45,10 +47,14 @@ def summarise(df: Any, sw: Sweep) -> dict[str, Any]:
                           "median": float(st.median()), "min": float(st.min()),
                           "max": float(st.max())}}
     events = df[df["event_finger"].notna()].groupby(["fingers", "class", "event_finger"]).size()
+    crossings = {c: int(df[c].notna().sum()) for c in
+                 (crossing_column(k, f) for k in CHECK_KINDS for f in sw.fingers)
+                 if c in df and df[c].notna().any()}
     return {"sweep": sw.name, "runs": sw.n, "design": sw.design, "axes": axes,
             "t_end": sw.t_end, "threshold": sw.threshold, "by_fingers": by,
             "events": {f"{k[0]} fingers, {k[1]}, {k[2]}": int(v) for k, v in events.items()},
-            "paired": _paired(df, axes), "notes": sw.notes}
+            "paired": _paired(df, axes), "notes": sw.notes,
+            "check_crossings": crossings}   # runs that crossed a check in warn mode, by column
 
 
 def summary_text(s: dict, out: Path) -> str:
@@ -72,6 +78,10 @@ def summary_text(s: dict, out: Path) -> str:
         lines.append(f"  paired points ({p['points']}): three converge and two do not "
                      f"{p['three_only']}, two and not three {p['two_only']}, both {p['both']}, "
                      f"neither {p['neither']}")
+    cr = s.get("check_crossings")
+    if cr:
+        lines.append("  output checks crossed (docs/model.md §12; first times in these columns): "
+                     + ", ".join(f"{c} in {n} runs" for c, n in cr.items()))
     lines += [f"  note: {n}" for n in s.get("notes", [])]
     lines.append(f"  wrote {out / TABLE}, {out / SUMMARY}"
                  + "".join(f", {out / m}" for m in s.get("maps", [])))
