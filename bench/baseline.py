@@ -1,4 +1,4 @@
-"""The baseline a careful NumPy user would write first (issue 5, item 2).
+"""The baseline a careful NumPy user would write first.
 
 The same SymPy expressions as the generated model (derive.equations.build of the three-finger
 hand), lambdified once with ``cse=True`` into ONE function that returns every term of the

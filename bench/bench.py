@@ -1,4 +1,4 @@
-"""`make bench`: tripfinger's speed against a careful NumPy/SciPy baseline (issue 5).
+"""`make bench`: tripfinger's speed against a careful NumPy/SciPy baseline.
 
 One table, every row measured in this run on this machine (medians of repeats):
 right-hand-side cost (compiled in a C loop, compiled called from Python, the baseline's

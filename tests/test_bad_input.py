@@ -1,4 +1,4 @@
-"""Bad input through the CLI (issues 8, 12): for every command and every input file type,
+"""Bad input through the CLI: for every command and every input file type,
 one line naming the key or file, the value and what is allowed; exit code 2; no traceback;
 nothing written. And atomic writes: an interrupted write leaves no partial file."""
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The compiled-code cache (issue 8): 0700, hash-checked, rebuilt when stale or corrupt,
+"""The compiled-code cache: 0700, hash-checked, rebuilt when stale or corrupt,
 compiled once when many processes start together."""
 from __future__ import annotations
 
@@ -111,7 +111,7 @@ def test_no_eval_of_user_strings():
 
 
 # --------------------------------------------------------------------------------------------
-# Trust (issue 12): the cache is as trusted as the user's home
+# Trust: the cache is as trusted as the user's home
 
 
 def test_cache_that_is_a_file_is_exit_3_naming_the_cache(tmp_path):

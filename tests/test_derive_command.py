@@ -1,4 +1,4 @@
-"""`tripfinger derive` and `--model` (issue 13): a hand file in, a model folder out, run by
+"""`tripfinger derive` and `--model`: a hand file in, a model folder out, run by
 folder; bad hand files and unknown models are one-line errors with exit code 2."""
 from __future__ import annotations
 

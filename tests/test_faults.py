@@ -1,4 +1,4 @@
-"""Faults while writing (issue 12): a full disk or an I/O error at every write, SIGINT and
+"""Faults while writing: a full disk or an I/O error at every write, SIGINT and
 SIGKILL at named phase boundaries (the program pauses there on request: `tripfinger.phases`,
 no sleeps), concurrent writers. Each asserts the folder is the old one intact or the new one
 complete, no temporary litter, and the exit code of the contract."""

@@ -1,4 +1,4 @@
-"""A user's hand through the generator (issue 13): examples/hands/four_finger.toml, the paper's
+"""A user's hand through the generator: examples/hands/four_finger.toml, the paper's
 hand plus a fourth finger on the far −X face, derived with `tripfinger derive`, compiled, and
 checked like the shipped hands (energy identity, no slip from rigid-body kinematics, the static
 finger equations of ΔD∞, the certificate). The derive and compile take about a minute, so

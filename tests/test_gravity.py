@@ -1,4 +1,4 @@
-"""Table I under gravity (0, 0, −9.81) m/s² (issue 6): the certificate with V_g in E, V_g by
+"""Table I under gravity (0, 0, −9.81) m/s²: the certificate with V_g in E, V_g by
 an independent formula, and the outcome, event time, sag and energies docs/README-spin.md
 shows, recomputed from a fresh run and compared with docs/numbers/gravity.json (written from
 the runs by `python -m docsgen --only gravity`, docsgen/sources/gravity.py)."""

@@ -1,4 +1,4 @@
-"""Initial grasps by inverse kinematics (docs/model.md §9, issue 7)."""
+"""Initial grasps by inverse kinematics (docs/model.md §9)."""
 from __future__ import annotations
 
 import numpy as np

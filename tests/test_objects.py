@@ -1,4 +1,4 @@
-"""Polyhedral objects (issue 15, docs/README-objects.md): the three_finger_polyhedron model,
+"""Polyhedral objects (docs/README-objects.md): the three_finger_polyhedron model,
 whose faces are run-time parameters, against the box model and against kinematics written
 here; the examples' grasps by IK; the polyhedron's mass properties against textbook formulas;
 bad polyhedra refused with one line."""

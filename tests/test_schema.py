@@ -1,4 +1,4 @@
-"""The manifest is the runtime's schema (issue 13): no hand is re-typed in tripfinger/."""
+"""The manifest is the runtime's schema: no hand is re-typed in tripfinger/."""
 from __future__ import annotations
 
 import ctypes

@@ -1,4 +1,4 @@
-"""The closed loop and its certificate (issue 3): Table I, no slip, conservation, equilibrium."""
+"""The closed loop and its certificate: Table I, no slip, conservation, equilibrium."""
 from __future__ import annotations
 
 import json

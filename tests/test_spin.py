@@ -1,4 +1,4 @@
-"""Two fingers against three (issue 6): spin ω0 about the opposition axis n of a settled grasp.
+"""Two fingers against three: spin ω0 about the opposition axis n of a settled grasp.
 
 Tolerances. The runs use the default rtol = 1e-8, atol = 1e-10; the certificate lets the
 global error grow to DRIFT_FACTOR = 100 times the local one, so the spin rate (R w)·n carries

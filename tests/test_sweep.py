@@ -1,4 +1,4 @@
-"""`tripfinger sweep` (issue 7): expansion, classification, Dask = serial, faults, bad files."""
+"""`tripfinger sweep`: expansion, classification, Dask = serial, faults, bad files."""
 from __future__ import annotations
 
 import json

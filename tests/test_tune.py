@@ -92,7 +92,7 @@ def test_tuning_improves_a_detuned_grasp(detuned, tmp_path):
     assert s["tuned"]["rate"] > 1.5 * s["base"]["rate"]
     assert s["base"]["measured_settling"] is not None and s["tuned"]["measured_settling"]
     assert s["measured_factor"] > 1.3
-    # the criterion: settling improves by the predicted factor within 20 %
+    # the criterion: settling improves by the predicted factor within 20 %
     assert s["measured_factor"] == pytest.approx(s["predicted_factor"], rel=0.2)
     files = tc.write(tn, tmp_path)
     assert [p.name for p in files] == list(tc.TUNE_FILES)

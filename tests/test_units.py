@@ -1,4 +1,4 @@
-"""Units from dimensions (issue 13, docs/model.md §3): the manifest's units are checked against
+"""Units from dimensions (docs/model.md §3): the manifest's units are checked against
 the generated equations themselves by a change of the unit system.
 
 If every declared unit is right, measuring lengths, masses and times in other units (scale

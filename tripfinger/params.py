@@ -245,7 +245,7 @@ def from_dict(data: dict | None = None, overrides: dict[str, Any] | None = None)
         f_d=blocks["control.f_d"], alpha=blocks["model.alpha"], gravity=blocks["model.gravity"],
         t_end=_number("t_end", values.get("t_end", 5.0)),
         integrator=IntegratorOptions(**integ), notes=tuple(notes), checks=CheckOptions(**checks))
-    # --- initial grasp (issue 7): joint angles by inverse kinematics when grasp.* is given ---
+    # --- initial grasp: joint angles by inverse kinematics when grasp.* is given ---
     grasp_user = {k: v for k, v in user.items() if k.startswith("grasp.")}
     if grasp_user:
         params = resolve_grasp(params, grasp_user)

@@ -172,7 +172,7 @@ class CheckOptions:
 _CHECK_KEYS = [f.name for f in fields(CheckOptions)]
 
 
-# --- initial grasp by inverse kinematics (issue 7, docs/model.md §9; see tripfinger/ik.py) --------
+# --- initial grasp by inverse kinematics (docs/model.md §9; see tripfinger/ik.py) --------
 @dataclass(frozen=True)
 class GraspFinger:
     """One finger's requested contact: coords on its face [m] (along the face's tangents, the
@@ -224,7 +224,7 @@ class ParamValues:
     integrator: IntegratorOptions = field(default_factory=IntegratorOptions)
     notes: tuple[str, ...] = ()
     checks: CheckOptions = field(default_factory=CheckOptions)  # docs/model.md §12
-    grasp: GraspParams | None = None  # initial grasp (issue 7): q0 then solved by IK
+    grasp: GraspParams | None = None  # initial grasp: q0 then solved by IK
 
     def __post_init__(self) -> None:
         _nonnegative("control.f_d", self.f_d)
@@ -264,7 +264,7 @@ class ParamValues:
                              if getattr(self.integrator, k.name) is not None}
         out["checks"] = {k: getattr(self.checks, k) for k in _CHECK_KEYS
                          if getattr(self.checks, k) is not None}
-        # --- initial grasp (issue 7): the request, with q0 as the IK's reference posture ---
+        # --- initial grasp: the request, with q0 as the IK's reference posture ---
         if self.grasp is not None:
             out["grasp"] = self.grasp.to_dict()
             for g in self.grasp.fingers:

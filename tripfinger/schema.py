@@ -74,7 +74,7 @@ def schema(ref: str = DEFAULT_MODEL) -> Schema:
         sections["object"] += POLYHEDRON_KEYS
     sections["integrator"] = list(_INTEGRATOR_KEYS)
     sections["checks"] = list(_CHECK_KEYS)
-    # --- initial grasp (issue 7): [grasp] keys, resolved by ik.resolve_grasp ---------------
+    # --- initial grasp: [grasp] keys, resolved by ik.resolve_grasp ---------------
     sections["grasp"] = GRASP_POSE_KEYS[:3] + list(fingers) + GRASP_POSE_KEYS[3:]
     return Schema(ref=str(ref), folder=folder, manifest=m, fingers=fingers,
                   dof={f["name"]: f["dof"] for f in m["fingers"]}, adaptive=adaptive,

@@ -40,7 +40,7 @@ from .limits import describe_over_runs, over_runs
 from .results import check_out_files as _check_out
 from .resultdir import building, check_replaceable, locked
 
-SETTLE_T = 10.0          # s, the settling run before a spin (issue 6)
+SETTLE_T = 10.0          # s, the settling run before a spin
 SPIN_T = 5.0             # s, the spin run
 SETTLED_SPEED = 1e-3     # |v| threshold of "settled" (docs/model.md §9)
 OMEGAS = (0.5, 2.0)      # rad/s

@@ -1,4 +1,4 @@
-"""`tripfinger sweep`: maps of the stable region of blind grasping, run on Dask (issue 7).
+"""`tripfinger sweep`: maps of the stable region of blind grasping, run on Dask.
 
 A sweep file (TOML) names a base configuration (Table I by default) and the axes to vary;
 every combination is one closed-loop run, classified by how it ends (docs/model.md §9):
