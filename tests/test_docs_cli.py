@@ -9,7 +9,6 @@ differ), fed to the source's own from_result. Slow: the whole source, through th
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import re
 from pathlib import Path
@@ -17,7 +16,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-CLI_JSON = Path(__file__).resolve().parents[1] / "docs" / "numbers" / "cli.json"
+from docsgen.compare import assert_matches, record, stored
+
 # measurements of the tool (wall times, load, file size) and the printed text are not
 # results of the model; the text is compared in the slow test with its wall time masked
 MEASURED = ("summary", "load_average", "simulate_wall_s", "animate_wall_s", "wall_time_s",
@@ -31,10 +31,6 @@ GRID = ("DD_offsets_flat_from", "DD_f_flat_from")
 NOISE = ("balance_residual",)     # the integration error itself: its decade
 
 
-def stored() -> dict:
-    return json.loads(CLI_JSON.read_text(encoding="utf-8"))["numbers"]
-
-
 def agrees(name: str, got, want) -> bool:
     if isinstance(want, int):
         return got == want
@@ -46,11 +42,8 @@ def agrees(name: str, got, want) -> bool:
 
 
 def compare(measured: dict, skip=()) -> None:
-    want = stored()
-    wrong = [f"{k}: measured {v!r}, docs/numbers/cli.json {want.get(k)!r}"
-             for k, v in measured.items()
-             if k not in MEASURED and k not in skip and (k not in want or not agrees(k, v, want[k]))]
-    assert not wrong, "\n".join(wrong) + "\n(make docs, or python -m docsgen --only cli)"
+    assert_matches("cli", {k: v for k, v in measured.items()
+                           if k not in MEASURED and k not in skip}, agrees)
 
 
 def test_cli_numbers_match_the_first_5_s_of_table1(table1_run):
@@ -83,7 +76,7 @@ def test_cli_source_reproduces_its_numbers_and_output(tmp_path):
     out.work.mkdir()
     source.produce(out)
     compare(out.numbers)
-    assert set(out.numbers) == set(stored())
-    assert sorted(out.figures) == sorted(json.loads(CLI_JSON.read_text())["figures"])
+    assert set(out.numbers) == set(stored("cli"))
+    assert sorted(out.figures) == sorted(record("cli")["figures"])
     wall = re.compile(r"in \d+(\.\d+)? s wall")
-    assert wall.sub("", out.numbers["summary"]) == wall.sub("", stored()["summary"])
+    assert wall.sub("", out.numbers["summary"]) == wall.sub("", stored("cli")["summary"])

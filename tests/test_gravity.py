@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from docsgen.compare import mismatches, stored
+from docsgen.compare import assert_matches, stored, within
 from docsgen.sources import gravity as gravity_doc
 from tripfinger import gravity
 from tripfinger.certificate import DRIFT_FACTOR
@@ -73,8 +73,8 @@ def assert_matches_stored(fresh: dict) -> None:
     """Every number of `fresh` against docs/numbers/gravity.json: text exactly, a certificate
     residual in size (within a factor 10 and below the certificate's tolerance), everything
     else to REL and the key's absolute floor."""
-    wrong = mismatches("gravity", fresh, REL, lambda k: SAG_ABS_MM if ("sag" in k or "sink" in k) else 0.0, residual_bound=1e-6)
-    assert not wrong, "fresh run differs from docs/numbers/gravity.json:\n" + "\n".join(wrong)
+    assert_matches("gravity", fresh, within(
+        REL, lambda k: SAG_ABS_MM if ("sag" in k or "sink" in k) else 0.0, residual_bound=1e-6))
 
 
 def test_gravity_outcome_matches_the_docs(grav):

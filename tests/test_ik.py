@@ -6,6 +6,7 @@ import pytest
 from scipy.optimize import minimize
 from scipy.spatial.transform import Rotation
 
+from docsgen.compare import stored
 from tripfinger import ik, params
 from tripfinger.errors import ConfigError, InitialStateError, UnreachableGraspError
 from tripfinger.model import load
@@ -141,15 +142,7 @@ def test_unreachable_names_finger_and_residual():
                                        "grasp.R": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]})
     assert "\n" not in str(e.value)
     # the example message docs/README-sweep.md shows (docsgen/sources/sweeps.py, this grasp)
-    assert str(e.value) == _docs_numbers()["unreachable_message"]
-
-
-def _docs_numbers() -> dict:
-    """docs/numbers/sweeps.json, written by `python -m docsgen --only sweeps`."""
-    import json
-    from pathlib import Path
-    path = Path(__file__).resolve().parents[1] / "docs" / "numbers" / "sweeps.json"
-    return json.loads(path.read_text())["numbers"]
+    assert str(e.value) == stored("sweeps")["unreachable_message"]
 
 
 def test_off_face_and_bad_penetration_are_initial_state_errors():
@@ -220,4 +213,4 @@ def test_nearly_stretched_finger_is_reached():
     assert reach > 0.95 * sum(P.finger("middle").l)   # nearly straight
     # docs/README-sweep.md's "stretches the middle finger to … mm" (docsgen/sources/sweeps.py,
     # this tilt): the same IK, deterministic; its tip is on its target to ik.TOL_X
-    assert reach * 1e3 == pytest.approx(_docs_numbers()["stretch_mm"], abs=1e-9)
+    assert reach * 1e3 == pytest.approx(stored("sweeps")["stretch_mm"], abs=1e-9)

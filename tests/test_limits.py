@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from docsgen.compare import stored
 from conftest import random_state
 from tripfinger import cli, params as tp
 from tripfinger.errors import ConfigError
@@ -19,11 +19,6 @@ from tripfinger.state import R_from_quat
 # Table I's middle fingertip passes its rim at t ≈ 0.1009 s (measured by the runs below):
 # 0.2 s covers the crossing at a fraction of a second of wall time.
 T_SHORT = 0.2
-
-
-def table1_numbers() -> dict:
-    path = Path(__file__).resolve().parents[1] / "docs" / "numbers" / "table1.json"
-    return json.loads(path.read_text(encoding="utf-8"))["numbers"]
 
 
 def independent(model, x: np.ndarray, p: np.ndarray) -> tuple[dict, dict]:
@@ -88,7 +83,7 @@ def test_rim_warns_by_default_at_the_first_crossing(warned, model3, table1):
     # README and docs/model.md §12 show this time from docs/numbers/table1.json (make docs):
     # the same crossing of the same run (identical up to T_SHORT; across machines the
     # rtol-1e-8 runs differ by < 1e-11 here, measured against rtol 1e-11), so 1e-9 relative
-    assert w["t"] == pytest.approx(table1_numbers()["rim_cross_t"], rel=1e-9)
+    assert w["t"] == pytest.approx(stored("table1")["rim_cross_t"], rel=1e-9)
 
 
 def test_rim_stop_ends_the_run_there(warned):
@@ -132,7 +127,6 @@ def test_cli_warns_on_stderr_and_records_in_summary(tmp_path, monkeypatch, capsy
     assert cli.main(["simulate", "--t-end", str(T_SHORT), "--out", "o", "-q"]) == 0
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "warning" in err[0] and "middle" in err[0] and "rim" in err[0]
-    import json
     summary = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert [w["check"] for w in summary["warnings"]] == ["rim_angle_middle>pi/2"]
 

@@ -8,24 +8,19 @@ face normal from R, λ and f from the outputs) and compared with that file.
 """
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
 import numpy as np
 
+from docsgen.compare import stored
 from tripfinger import params as tp
 from tripfinger.state import R_from_quat
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL_MD = ROOT / "docs" / "model.md"
-TABLE1_JSON = ROOT / "docs" / "numbers" / "table1.json"
 FINGERS = ("index", "middle", "thumb")
 TIMES = ((0.0, "0"), (1.0, "1s"), (10.0, "10s"))
-
-
-def stored() -> dict:
-    return json.loads(TABLE1_JSON.read_text(encoding="utf-8"))["numbers"]
 
 
 def rim_and_friction(run, model, params, i: int) -> tuple[list[float], list[float]]:
@@ -51,7 +46,7 @@ def test_rim_angle_and_friction_as_documented(table1_run, model3, table1):
     samples is below 1e-9 relative (measured against rtol 1e-11). 1e-6 = 100·rtol relative
     bounds that with room, far below the printed digits (0.1°, 0.01). The arccos formula
     here and the run's atan2 output agree to rounding at these angles (20°–105°)."""
-    want = stored()
+    want = stored("table1")
     for t, tag in TIMES:
         i = int(np.searchsorted(table1_run.t, t - 1e-9))
         assert abs(table1_run.t[i] - t) < 1e-12

@@ -1,13 +1,13 @@
 """The closed loop and its certificate: Table I, no slip, conservation, equilibrium."""
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from docsgen.compare import assert_matches, stored
 from tripfinger import params as tp
 from tripfinger.simulate import simulate
 from tripfinger.state import R_from_quat, mass_matrix, project_velocity, velocity_indices
@@ -166,8 +166,6 @@ def test_delta_D_components(table1_run):
 
 # --- the README's Table I numbers (docs/numbers/table1.json, written by `make docs`) ---------
 
-TABLE1_JSON = Path(__file__).resolve().parents[1] / "docs" / "numbers" / "table1.json"
-
 # How far a re-run may move each number. The JSON comes from a run at the same defaults
 # (rtol 1e-8, atol 1e-10): bit-identical on one machine, elsewhere apart by at most the global
 # error of both. Measured against an rtol 1e-11 run (docsgen.sources.table1.from_run on both):
@@ -193,13 +191,6 @@ def _agrees(name: str, got, want) -> bool:
     return math.isclose(got, want, rel_tol=rel)
 
 
-def _compare_with_json(measured: dict) -> None:
-    want = json.loads(TABLE1_JSON.read_text(encoding="utf-8"))["numbers"]
-    wrong = [f"{k}: measured {v!r}, docs/numbers/table1.json {want.get(k)!r}"
-             for k, v in measured.items() if k not in want or not _agrees(k, v, want[k])]
-    assert not wrong, "\n".join(wrong) + "\n(make docs, or python -m docsgen --only table1)"
-
-
 def test_readme_table1_numbers_match_the_run(table1_run, table1):
     """Every number README and docs/model.md show from the 10 s run, re-measured on the session
     run by the source's own code (docsgen/sources/table1.py::from_run)."""
@@ -208,7 +199,7 @@ def test_readme_table1_numbers_match_the_run(table1_run, table1):
     out = Output("table1", Path("."), Path("."))
     source.from_run(out, table1_run, table1)
     assert len(out.numbers) > 90
-    _compare_with_json(out.numbers)
+    assert_matches("table1", out.numbers, _agrees)
 
 
 @pytest.mark.slow
@@ -218,8 +209,8 @@ def test_readme_table1_numbers_from_all_its_runs(tmp_path):
     from docsgen.sources import table1 as source
     out = Output("table1", tmp_path, tmp_path)
     source.produce(out)
-    _compare_with_json(out.numbers)
-    assert set(out.numbers) == set(json.loads(TABLE1_JSON.read_text())["numbers"])
+    assert_matches("table1", out.numbers, _agrees)
+    assert set(out.numbers) == set(stored("table1"))
 
 
 # Table I at 10 s, rtol 1e-8 (this machine); rtol 1e-11 differs from these by < 1e-11.

@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from docsgen.compare import mismatches, stored
+from docsgen.compare import assert_matches, stored, within
 from docsgen.sources import spin as spin_doc
 from tripfinger import cli, spin
 from tripfinger.certificate import DRIFT_FACTOR
@@ -270,8 +270,7 @@ def assert_matches_stored(fresh: dict) -> None:
     """Every number of `fresh` against docs/numbers/spin.json: text exactly, a certificate
     residual in size (within a factor 10 and below the certificate's tolerance), everything
     else to REL and the key's absolute floor."""
-    wrong = mismatches("spin", fresh, REL, abs_tol, residual_bound=1e-6)
-    assert not wrong, "fresh run differs from docs/numbers/spin.json:\n" + "\n".join(wrong)
+    assert_matches("spin", fresh, within(REL, abs_tol, residual_bound=1e-6))
 
 
 def test_docs_numbers_match_a_fresh_run(settled, runs, undamped_pair):

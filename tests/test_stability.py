@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from docsgen.compare import assert_matches
 from tripfinger import cli, params, results
 from tripfinger import equilibrium as eqm
 from tripfinger import stability as st
@@ -134,8 +135,6 @@ def test_table1_decay_and_files(table1_run, table1_folder):
 
 # --- the docs' numbers (docs/numbers/stability.json, written by `make docs`) ----------------
 
-STABILITY_NUMBERS = Path(__file__).resolve().parents[1] / "docs" / "numbers" / "stability.json"
-
 # How far a re-run may move each number. The JSON comes from runs at the same defaults (rtol
 # 1e-8, atol 1e-10): bit-identical on one machine, elsewhere apart by the integration error of
 # both, ~rtol relative in the state. Regular spectral quantities (decay rates, the fastest
@@ -176,13 +175,6 @@ def agrees(name: str, got, want, noise=NOISE, small=SMALL) -> bool:
     return got == pytest.approx(want, rel=rel, abs=0)
 
 
-def compare_with_json(measured: dict, path: Path = STABILITY_NUMBERS, **kw) -> None:
-    want = json.loads(path.read_text(encoding="utf-8"))["numbers"]
-    wrong = [f"{k}: measured {v!r}, {path.name} {want.get(k)!r}" for k, v in measured.items()
-             if k not in want or not agrees(k, v, want[k], **kw)]
-    assert not wrong, "\n".join(wrong) + f"\n(make docs, or python -m docsgen --only {path.stem})"
-
-
 @pytest.mark.pin
 def test_docs_spectrum_numbers_match_the_session_run(table1_run, table1_folder):
     """The numbers docs/README-stability.md and the README show from Table I's spectrum at 10 s
@@ -194,7 +186,7 @@ def test_docs_spectrum_numbers_match_the_session_run(table1_run, table1_folder):
                          json.loads((table1_folder / "summary.json").read_text()), table1_run)
     source.from_sample_4s(out, st.stability(table1_folder, time=4.0, write=False))
     assert len(out.numbers) > 50
-    compare_with_json(out.numbers)
+    assert_matches("stability", out.numbers, agrees)
 
 
 @pytest.mark.slow
@@ -206,7 +198,7 @@ def test_docs_creep_and_manifold_numbers_from_their_runs(table1_run, tmp_path):
     out = Output("stability", tmp_path, tmp_path)
     source.creep(out, tmp_path)
     source.manifold_tables(out, table1_run)
-    compare_with_json(out.numbers)
+    assert_matches("stability", out.numbers, agrees)
 
 
 def test_two_fingers_rotation_about_the_opposition_axis_is_an_equilibrium_direction():

@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from docsgen.compare import stored
 from tripfinger import cli, ik, params, sweep
 from tripfinger.errors import ConfigError
 
@@ -372,11 +373,6 @@ def test_runs_table_has_a_column_per_finger_of_the_models_it_runs():
 
 # ----------------------------------------- the docs' sweep numbers against the sweeps now
 
-def _docs_sweeps() -> dict:
-    """docs/numbers/sweeps.json, written by `python -m docsgen --only sweeps`."""
-    return json.loads((ROOT / "docs" / "numbers" / "sweeps.json").read_text())["numbers"]
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["push", "poses", "gains_size", "stiff", "unreachable"])
 def test_docs_sweep_numbers_are_what_the_sweeps_give(name, tmp_path):
@@ -391,7 +387,7 @@ def test_docs_sweep_numbers_are_what_the_sweeps_give(name, tmp_path):
     (tmp_path / "img").mkdir()
     out.work.mkdir()
     getattr(source, name)(out)
-    want = _docs_sweeps()
+    want = stored("sweeps")
     assert out.numbers
     for k, v in out.numbers.items():
         if k.endswith("_wall_s"):

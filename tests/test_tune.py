@@ -2,11 +2,11 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from docsgen.compare import assert_matches
 from tripfinger import cli, params
 from tripfinger import tune as tu
 from tripfinger import tune_command as tc
@@ -39,12 +39,10 @@ def test_sensitivity_matches_differences_of_the_rate(table1_run):
         measured[f"sensitivity_rel_error_{key.replace('.', '_')}"] = abs(
             pt.gradient[key] / ((up - dn) / (2 * h)) - 1)
     # the agreement docs/README-stability.md shows (docsgen/sources/tune.py, the same state)
-    compare_with_json(measured)
+    assert_matches("tune", measured, agrees)
 
 
 # --- the docs' numbers (docs/numbers/tune.json, written by `make docs`) ---------------------
-
-TUNE_NUMBERS = Path(__file__).resolve().parents[1] / "docs" / "numbers" / "tune.json"
 
 # How far a re-run may move each number. The JSON's runs use the same defaults (rtol 1e-8):
 # bit-identical on one machine, elsewhere apart by ~rtol in the state. σ is an eigenvalue at
@@ -72,13 +70,6 @@ def agrees(name: str, got, want) -> bool:
     return got == pytest.approx(want, rel=1e-5, abs=0)
 
 
-def compare_with_json(measured: dict) -> None:
-    want = json.loads(TUNE_NUMBERS.read_text(encoding="utf-8"))["numbers"]
-    wrong = [f"{k}: measured {v!r}, tune.json {want.get(k)!r}" for k, v in measured.items()
-             if k not in want or not agrees(k, v, want[k])]
-    assert not wrong, "\n".join(wrong) + "\n(make docs, or python -m docsgen --only tune)"
-
-
 def test_tuning_improves_a_detuned_grasp(detuned, tmp_path):
     tn = tu.tune(detuned, {"scale.C": (0.1, 1.0)}, t_settle=16.0)
     s = tn.summary()
@@ -88,7 +79,7 @@ def test_tuning_improves_a_detuned_grasp(detuned, tmp_path):
     from docsgen.sources import tune as source
     out = Output("tune", tmp_path, tmp_path)
     source.put(out, "detuned", s)
-    compare_with_json(out.numbers)
+    assert_matches("tune", out.numbers, agrees)
     assert s["tuned"]["rate"] > 1.5 * s["base"]["rate"]
     assert s["base"]["measured_settling"] is not None and s["tuned"]["measured_settling"]
     assert s["measured_factor"] > 1.3
@@ -146,4 +137,4 @@ def test_docs_tune_numbers_from_their_runs(tmp_path):
     out = Output("tune", tmp_path / "img", tmp_path)
     (tmp_path / "img").mkdir()
     source.produce(out)
-    compare_with_json(out.numbers)
+    assert_matches("tune", out.numbers, agrees)
