@@ -136,3 +136,29 @@ def valid_state(model, params, rng: np.random.Generator, q_spread: float = 0.05)
     kin = model.kinematics(x, p)
     x[iv] = tf_state.project_velocity(tf_state.mass_matrix(model, kin, params), kin["A"], x[iv])
     return params, x, p
+
+
+def static_finger_closure(res) -> dict[str, float]:
+    """docs/model.md §8's static finger equations at a run's last sample, written here from
+    the kinematics and the ΔD∞ outputs: per finger, the largest entry of
+    −J_0ᵀ n Δf + (rows_q)ᵀ Δλ + r Q ΔN relative to the largest of its terms J_0ᵀ n f and
+    (rows_q)ᵀ λ (n the outward normal of the finger's face, rows_q its two rolling rows)."""
+    model, params = res.model, res.params
+    x, y = res.x[-1], res.y[-1]
+    kin = model.kinematics(x, tf_params.pack(params, model.manifest))
+    R = tf_state.R_from_quat(x[model.state["object.quat"].slice])
+    g = lambda n: y[model.outputs[n].slice]  # noqa: E731
+    out, col = {}, 0
+    for j, f in enumerate(model.fingers):
+        fc, n = model.faces[f], model.dof[f]
+        n_out = fc["sign"] * R[:, "XYZ".index(fc["normal"])]
+        rows = kin["A"][2 * j:2 * j + 2, col:col + n]
+        dl = np.array([g(f"Delta_lambda_{a}_{f}")[0] for a in fc["tangents"]])
+        lam = np.array([g(f"lambda_{a}_{f}")[0] for a in fc["tangents"]])
+        residual = (-kin[f"J0_{f}"].T @ n_out * g(f"Delta_f_{f}")[0] + rows.T @ dl
+                    + params.finger(f).r * g("Q")[0] * g(f"Delta_N_{f}"))
+        largest = max(np.abs(kin[f"J0_{f}"].T @ n_out * g(f"f_{f}")[0]).max(),
+                      np.abs(rows.T @ lam).max())
+        out[f] = float(np.abs(residual).max() / largest)
+        col += n
+    return out

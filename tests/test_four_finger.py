@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import random_state
+from conftest import random_state, static_finger_closure
 from docsgen.compare import stored
 from docsgen.output import load_script
 from tripfinger import cli
@@ -133,25 +133,10 @@ def test_four_finger_static_equations_close(run4, model4):
     −s J_0ᵀ n Δf + (rows_q)ᵀ Δλ + r Q ΔN = 0 (docs/model.md §8, n = 4), closes to 1e-4 of
     its largest term: the generic ΔD∞ (derive/equilibrium.py) on the new −X face as well."""
     r, P = run4, run4.params
-    x, y = r.x[-1], r.y[-1]
-    p = tp.pack(P, model4.manifest)
-    kin = model4.kinematics(x, p)
-    R = R_from_quat(x[model4.state["object.quat"].slice])
-    g = lambda n: y[model4.outputs[n].slice]  # noqa: E731
-    col = 0
-    for j, f in enumerate(model4.fingers):
-        fc, n = model4.faces[f], model4.dof[f]
-        n_out = fc["sign"] * R[:, "XYZ".index(fc["normal"])]
-        rows = kin["A"][2 * j:2 * j + 2, col:col + n]
-        dl = np.array([g(f"Delta_lambda_{a}_{f}")[0] for a in fc["tangents"]])
-        lam = np.array([g(f"lambda_{a}_{f}")[0] for a in fc["tangents"]])
-        res = (-kin[f"J0_{f}"].T @ n_out * g(f"Delta_f_{f}")[0] + rows.T @ dl
-               + P.finger(f).r * g("Q")[0] * g(f"Delta_N_{f}"))
-        largest = max(np.abs(kin[f"J0_{f}"].T @ n_out * g(f"f_{f}")[0]).max(),
-                      np.abs(rows.T @ lam).max())
-        # |v| ≈ 2e-6 at 5 s: the residual inertial and damping terms are ~1e-6 of the largest
-        assert np.abs(res).max() <= 1e-4 * largest, (f, np.abs(res).max() / largest)
-        col += n
+    # |v| ≈ 2e-6 at 5 s: the residual inertial and damping terms are ~1e-6 of the largest
+    for f, rel in static_finger_closure(r).items():
+        assert rel <= 1e-4, (f, rel)
+    g = lambda n: r.y[-1][model4.outputs[n].slice]  # noqa: E731
     assert abs(g("Q")[0] - P.f_d / (4 * sum(h.r for h in P.hand))) <= 1e-15
 
 

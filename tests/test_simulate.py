@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import static_finger_closure
 from docsgen.compare import assert_matches, stored
 from tripfinger import params as tp
 from tripfinger.simulate import simulate
@@ -125,30 +126,14 @@ def test_energy_conserved_from_settled_grasp_with_a_kick(table1_run, model3, tab
     assert np.abs(E - E[0]).max() <= 1e-7 * E[0]
 
 
-def test_equilibrium_at_end_of_table1(table1_run, model3, table1):
+def test_equilibrium_at_end_of_table1(table1_run):
     """Force and torque balance on the object, and the static finger equations of docs/model.md §8
     (−J_0ᵀ n Δf + (rows_q)ᵀ Δλ + r Q ΔN = 0) close at the end of Table I."""
     r = table1_run
     for k in ("object_force", "object_torque"):
         assert np.abs(r[k][-1]).max() <= 1e-4 * np.abs(r[k]).max()
-    x, y = r.x[-1], r.y[-1]
-    p = tp.pack(table1, model3.manifest)
-    kin = model3.kinematics(x, p)
-    R = R_from_quat(x[model3.state["object.quat"].slice])
-    g = lambda n: y[model3.outputs[n].slice]  # noqa: E731
-    col = 0
-    for j, (f, fm) in enumerate(zip(model3.fingers, model3.manifest["fingers"])):
-        fc, n = fm["face"], model3.dof[f]
-        n_out = fc["sign"] * R[:, "XYZ".index(fc["normal"])]
-        rows = kin["A"][2 * j:2 * j + 2, col:col + n]
-        dl = np.array([g(f"Delta_lambda_{a}_{f}")[0] for a in fc["tangents"]])
-        lam = np.array([g(f"lambda_{a}_{f}")[0] for a in fc["tangents"]])
-        res = (-kin[f"J0_{f}"].T @ n_out * g(f"Delta_f_{f}")[0] + rows.T @ dl
-               + table1.finger(f).r * g("Q")[0] * g(f"Delta_N_{f}"))
-        largest = max(np.abs(kin[f"J0_{f}"].T @ n_out * g(f"f_{f}")[0]).max(),
-                      np.abs(rows.T @ lam).max())
-        assert np.abs(res).max() <= 1e-6 * largest, (f, np.abs(res).max() / largest)
-        col += n
+    for f, rel in static_finger_closure(r).items():
+        assert rel <= 1e-6, (f, rel)
 
 
 def test_delta_D_components(table1_run):
