@@ -23,6 +23,7 @@ from .contact import edge_margins, face_bounds
 from .contact_limits import friction_needed, output_checks, rim_angle
 from .equations import Model, build
 from .equilibrium import delta_D, lambda_symbols, net_wrench
+from .grasp import contact_frame, contact_point, contact_rows, twist_moment
 from .kinematics import christoffel_coriolis
 from .parameters import CONSTRAINTS
 from .serialize import write_serialized
@@ -412,6 +413,18 @@ class Generated:
             outs.append((f"H_{k.finger.name}", Hb))
         return self._fn("kinematics", outs)
 
+    def grasp(self) -> ca.Function:
+        """Per contact: velocity rows B_j, frame, centre and twist moment (derive/grasp.py)."""
+        m, cv = self.model, self.cv
+        outs = []
+        for j, (k, c) in enumerate(zip(m.kins, m.contacts)):
+            n = k.finger.name
+            outs.append((f"B_{n}", cv(contact_rows(m.rows[2 * j:2 * j + 2], c, m.s))))
+            outs.append((f"frame_{n}", cv(contact_frame(c, m.s))))
+            outs.append((f"point_{n}", cv(contact_point(k, c))))
+            outs.append((f"twist_moment_{n}", cv(twist_moment(c))))
+        return self._fn("grasp", outs)
+
     def terms(self) -> ca.Function:
         """The KKT terms for tests: blocks of M, A, F and its parts, Ȧv, λ, v̇."""
         m, cv = self.model, self.cv
@@ -492,7 +505,7 @@ def generate(hand: hd.Hand, target: Path) -> dict:
     outputs, out_layout = gen.outputs()
     validity, validity_checks = gen.validity()
     main = ca.CodeGenerator("model.c", {"with_header": True})
-    for f in (gen.rhs(), outputs, validity, gen.kinematics(), gen.terms()):
+    for f in (gen.rhs(), outputs, validity, gen.kinematics(), gen.terms(), gen.grasp()):
         main.add(f)
     main.generate(f"{target}{os.sep}")  # the prefix is the output folder (no chdir)
     (target / "tf_status.h").write_text(status_header())
@@ -531,7 +544,7 @@ def generate(hand: hd.Hand, target: Path) -> dict:
         "output_checks": output_checks([f.name for f in hand.fingers]),
         "integrator_status": C_STATUSES,
         "functions": {
-            "model.c": ["rhs", "outputs", "validity", "kinematics", "terms"],
+            "model.c": ["rhs", "outputs", "validity", "kinematics", "terms", "grasp"],
         },
         "serialized": serialized,
         "versions": {"sympy": sp.__version__, "casadi": ca.__version__},
