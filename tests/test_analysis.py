@@ -1,0 +1,246 @@
+"""Grasp analysis (tripfinger.grasp, closure, stiffness, analyze_command) against independent
+formulas: the antipodal theorem, a closed-form ε, frictionless grasps, rigid-body moments,
+the run's own net wrench and penetration rate."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from tripfinger import closure, grasp as gr, results
+from tripfinger.analysis import analyse_sample, choose_mu, per_contact
+from tripfinger.cli import main
+from tripfinger.params import pack
+
+
+def planar_contact(p: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """G_j of a planar contact at p with inward unit normal n: columns (force; torque) of a
+    unit normal and a unit tangential force (t = n turned by +90°)."""
+    t = np.array([-n[1], n[0]])
+    cross = lambda a, b: a[0] * b[1] - a[1] * b[0]  # noqa: E731
+    return np.array([[n[0], t[0]], [n[1], t[1]], [cross(p, n), cross(p, t)]])
+
+
+def spatial_contact(p: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """G_j (6 × 3) of a point contact with friction at p, inward normal n."""
+    a = np.cross(n, [1.0, 0, 0] if abs(n[0]) < 0.9 else [0, 1.0, 0])
+    a /= np.linalg.norm(a)
+    F = np.column_stack([n, a, np.cross(n, a)])
+    return np.vstack([F, np.cross(p, F.T).T])
+
+
+def unit(angle: float) -> np.ndarray:
+    return np.array([np.cos(angle), np.sin(angle)])
+
+
+# --- known answers ------------------------------------------------------------------------
+
+def test_antipodal_pair_closed_iff_the_line_lies_in_both_cones():
+    """Nguyen (1988): two planar frictional contacts are force-closed exactly when the segment
+    between them lies strictly inside both friction cones (half-angle atan μ)."""
+    rng = np.random.default_rng(7)
+    seen = {True: 0, False: 0}
+    for _ in range(200):
+        p1, p2 = rng.uniform(-1, 1, 2), rng.uniform(-1, 1, 2)
+        d = (p2 - p1) / np.linalg.norm(p2 - p1)
+        n1 = unit(np.arctan2(d[1], d[0]) + rng.uniform(-0.8, 0.8))
+        n2 = unit(np.arctan2(-d[1], -d[0]) + rng.uniform(-0.8, 0.8))
+        mu = rng.uniform(0.1, 1.0)
+        a1, a2 = np.arccos(np.clip(d @ n1, -1, 1)), np.arccos(np.clip(-d @ n2, -1, 1))
+        half = np.arctan(mu)
+        if min(abs(a1 - half), abs(a2 - half)) < 1e-3:
+            continue  # on a cone's boundary the strict answer is decided by rounding
+        expected = bool(a1 < half and a2 < half)
+        Gs = [planar_contact(p1, n1), planar_contact(p2, n2)]
+        assert closure.force_closed(Gs, mu, 1.0) == expected
+        seen[expected] += 1
+    assert min(seen.values()) > 20   # both answers occur
+
+
+def disc_grasp(mu_radius: float = 0.03) -> list[np.ndarray]:
+    a = mu_radius
+    return [planar_contact(a * unit(2 * np.pi * k / 3), -unit(2 * np.pi * k / 3))
+            for k in range(3)]
+
+
+@pytest.mark.parametrize("mu", [0.2, 0.5, 1.0, 1.5])
+def test_symmetric_three_contacts_on_a_disc_have_the_closed_form_epsilon(mu):
+    """Three contacts 120° apart on a disc of radius a, torque scale ρ = a. The primitive
+    wrenches are (n_k ± μ t_k, ∓μ): two triangles in the planes τ = ∓μ, rotated by ±atan μ.
+    Their hull's facets: the two triangles (distance μ) and the side facets through an edge of
+    one and a vertex of the other, whose distance (derived by hand from the three points
+    (n_0 + μ t_0, −μ), (n_1 + μ t_1, −μ), (n_1 − μ t_1, μ)) is
+        (1 + √3 μ) / √(7 − 2√3 μ + 5 μ²),
+    so ε_L1 = min(μ, that). L1 ⊆ L∞ ⊆ 3·L1 bounds ε_L∞."""
+    Gs = disc_grasp()
+    expected = min(mu, (1 + np.sqrt(3) * mu) / np.sqrt(7 - 2 * np.sqrt(3) * mu + 5 * mu**2))
+    eps1 = closure.epsilon_L1(Gs, mu, 0.03)
+    assert eps1 == pytest.approx(expected, rel=1e-9)   # Qhull's facet planes: rounding only
+    epsinf = closure.epsilon_Linf(Gs, mu, 0.03)
+    assert eps1 - 1e-12 <= epsinf <= 3 * eps1 + 1e-12
+    assert closure.force_closed(Gs, mu, 0.03)
+
+
+def test_disc_grasp_closes_for_any_positive_mu_and_not_without_friction():
+    Gs = disc_grasp()
+    assert closure.mu_min(Gs, 0.03) == 0.0   # infimum: closed at every μ > 0
+    assert not closure.force_closed(Gs, 0.0, 0.03)
+    assert closure.epsilon_L1(Gs, 0.0, 0.03) == 0.0
+
+
+def test_three_frictionless_contacts_are_never_force_closed():
+    """Without friction n contacts give n wrenches; positively spanning R^d needs d + 1
+    (planar: 4, spatial: 7), so 3 frictionless contacts never close, whatever the geometry;
+    with friction the same contacts often do (the test can fail)."""
+    rng = np.random.default_rng(3)
+    closed_with_friction = 0
+    for _ in range(50):
+        dirs = rng.normal(size=(3, 3))
+        dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+        Gs = [spatial_contact(0.02 * d, -d) for d in dirs]
+        assert not closure.force_closed(Gs, 0.0, 0.02)
+        assert closure.epsilon_L1(Gs, 0.0, 0.02) == 0.0
+        closed_with_friction += closure.force_closed(Gs, 1.0, 0.02)
+        planar = [planar_contact(d[:2], -d[:2] / np.linalg.norm(d[:2])) for d in dirs]
+        assert not closure.force_closed(planar, 0.0, 1.0)
+    assert closed_with_friction > 5
+
+
+def test_largest_upward_force_of_two_horizontal_contacts():
+    """Two opposed horizontal contacts (normals ±X) each with normal force ≤ 1 hold at most
+    2μ upwards (each cone gives μ along Z); the 8-edge cone has an edge along Z, so exactly."""
+    Gs = [spatial_contact(np.array([0.01, 0, 0]), np.array([-1.0, 0, 0])),
+          spatial_contact(np.array([-0.01, 0, 0]), np.array([1.0, 0, 0]))]
+    up = np.array([0, 0, 1.0, 0, 0, 0])
+    assert closure.largest_along(Gs, 0.4, up) == pytest.approx(0.8, rel=1e-9)
+    # two point contacts cannot resist a torque about the line through them
+    assert not closure.force_closed(Gs, 10.0, 0.01)
+
+
+# --- the model's grasp matrix ---------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def t1(table1_run):
+    res = table1_run
+    return res, res.model, pack(res.params, res.model.manifest)
+
+
+def test_grasp_matrix_moments_are_rigid_body_moments(t1):
+    """Every column's torque is (p_j − x) × its force, p_j the contact centre (derived
+    independently of the velocity rows), and the force columns are the contact frame."""
+    res, m, p = t1
+    for k in (0, 50, len(res.t) - 1):
+        g = gr.grasp_at(m, res.x[k], p)
+        for j in range(g.n_contacts):
+            cols = g.G[:, 3 * j:3 * j + 3]
+            assert np.allclose(cols[:3], g.frames[j], atol=1e-14)
+            assert np.allclose(cols[3:], np.cross(g.points[j] - g.centre, cols[:3].T).T,
+                               atol=1e-15)   # moment arms ~2e-2 m, entries O(1): rounding
+
+
+def test_hand_jacobian_gives_the_penetration_rate(t1):
+    """J_n q̇ − G_nᵀ (ẋ, R w) is Δṙ_j: compared with the derivative of the generated Δr_j
+    output along the flow, (Δr(x + h ẋ) − Δr(x − h ẋ)) / 2h with ẋ from the compiled rhs
+    (h = 1e-7 s: O(h²) truncation and eps·Δr/h rounding both ≪ 1e-6 of the rate)."""
+    res, m, p = t1
+    h = 1e-7
+    for k in (20, 40, 400):
+        x = res.x[k]
+        g = gr.grasp_at(m, x, p)
+        qd = np.concatenate([x[m.state[f"{f}.qd"].slice] for f in m.fingers])
+        u = np.concatenate([x[m.state["object.xd"].slice], g.R @ x[m.state["object.w"].slice]])
+        rate = (g.J_h @ qd - g.G.T @ u)[0::3]
+        xdot = m.c_rhs(x, p)
+        for j, f in enumerate(m.fingers):
+            s = m.outputs[f"delta_r_{f}"].slice
+            fd = (m.outputs_of(x + h * xdot, p)[s][0] - m.outputs_of(x - h * xdot, p)[s][0]) / (2 * h)
+            assert rate[j] == pytest.approx(fd, rel=1e-6, abs=1e-12)
+        assert np.max(np.abs(rate)) > 1e-4   # the grasp is moving at these samples
+
+
+def test_internal_split_and_the_runs_net_wrench(t1):
+    """G·internal = 0 to rounding; G c (+ the twist moments) equals the run's own net contact
+    wrench (object_force, object_torque of the generated outputs) while the grasp is still
+    moving (t = 0.05 s) and at rest (10 s)."""
+    res, m, p = t1
+    for k in (50, len(res.t) - 1):
+        d = analyse_sample(m, res.x[k], p, res.y[k], res.params, 0.5, with_stiffness=False)
+        c = d["contact_force"]
+        assert np.linalg.norm(d["grasp_matrix"] @ d["internal_force"]) < 1e-14 * np.linalg.norm(c)
+        assert np.allclose(d["balancing_force"] + d["internal_force"], c, atol=1e-15)
+        w = d["net_wrench_run"]
+        scale = np.linalg.norm(c)   # the wrench is a sum of O(|c|) terms that cancel
+        assert np.allclose(d["net_wrench_from_G"], w, atol=1e-12 * scale)
+        assert np.allclose(d["grasp_matrix"] @ d["balancing_force"] + d["twist_columns"]
+                           @ gr.grasp_at(m, res.x[k], p).twist, w, atol=1e-12 * scale)
+    early = analyse_sample(m, res.x[50], p, res.y[50], res.params, 0.5, with_stiffness=False)
+    assert np.linalg.norm(early["net_wrench_run"]) > 1e-6   # moving: not a trivial 0 = 0
+
+
+def test_table1_grasp_at_rest_is_force_closed_and_all_internal(t1):
+    res, m, p = t1
+    k = len(res.t) - 1
+    d = analyse_sample(m, res.x[k], p, res.y[k], res.params, 0.5)
+    assert d["rank"]["grasp_matrix"] == 6 and d["internal_dim"] == 3
+    assert d["balancing_norm"] < 1e-6 * d["internal_norm"]   # at rest: nothing to balance
+    assert d["force_closure"]
+    assert 0 < d["mu_min_closure"] < 0.5
+    # closure is monotone in μ: just above μ_min closed, below it not
+    Gs, rho = per_contact(d["grasp_matrix"], 3), d["torque_scale"]
+    assert closure.force_closed(Gs, d["mu_min_closure"] * 1.01, rho)
+    assert not closure.force_closed(Gs, d["mu_min_closure"] * 0.99, rho)
+    assert 0 < d["epsilon_L1"] <= d["epsilon_Linf"] <= 3 * d["epsilon_L1"]
+    # the fingertip springs' slope 2kΔr (21)
+    for j, f in enumerate(m.fingers):
+        assert d["contact_stiffness"][j] == pytest.approx(
+            2 * 3e5 * res.output(f"delta_r_{f}")[k], rel=1e-12)
+
+
+def test_choose_mu(table1):
+    assert choose_mu(table1, 0.3) == (0.3, "--mu")
+    mu, why = choose_mu(table1, None)
+    assert mu == 0.5 and why.startswith("default")
+
+
+# --- the command -------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def short_folder(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("analyze") / "run"
+    assert main(["-q", "simulate", "--t-end", "0.3", "--out", str(folder)]) == 0
+    return folder
+
+
+KEYS = ("grasp_matrix", "hand_jacobian", "rank", "internal_dim", "internal_force",
+        "balancing_force", "force_closure", "mu_min_closure", "epsilon_L1", "epsilon_Linf",
+        "object_stiffness")
+
+
+def test_analyze_writes_analysis_json_into_the_folder(short_folder, capsys):
+    assert main(["analyze", str(short_folder), "--mu", "0.8"]) == 0
+    d = json.loads((short_folder / "analysis.json").read_text())
+    assert d["mu"] == 0.8 and d["mu_source"] == "--mu"
+    s = d["samples"][0]
+    assert all(k in s for k in KEYS)
+    assert np.asarray(s["grasp_matrix"]).shape == (6, 9)
+    assert np.asarray(s["hand_jacobian"]).shape == (9, 13)
+    summary = json.loads((short_folder / "summary.json").read_text())
+    assert "analysis.json" in summary["files"] and "analysis.png" in summary["files"]
+    assert main(["-q", "analyze", str(short_folder), "--every", "0.1"]) == 0
+    d = json.loads((short_folder / "analysis.json").read_text())
+    assert [s["time"] for s in d["samples"]] == pytest.approx([0.0, 0.1, 0.2, 0.3])
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--mu", "-1"], "--mu"), (["--time", "5"], "--time"), (["--every", "0"], "--every"),
+    (["--edges", "2"], "edges")])
+def test_analyze_bad_input_is_one_line_exit_2(short_folder, capsys, args, words):
+    assert main(["analyze", str(short_folder), *args]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and words in err and "Traceback" not in err
+
+
+def test_analyze_missing_folder(tmp_path, capsys):
+    assert main(["analyze", str(tmp_path / "none")]) == 2
+    assert "no such result folder" in capsys.readouterr().err
