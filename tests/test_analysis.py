@@ -244,3 +244,92 @@ def test_analyze_bad_input_is_one_line_exit_2(short_folder, capsys, args, words)
 def test_analyze_missing_folder(tmp_path, capsys):
     assert main(["analyze", str(tmp_path / "none")]) == 2
     assert "no such result folder" in capsys.readouterr().err
+
+
+# --- stiffness ---------------------------------------------------------------------------------
+
+def second_difference(fun, model, x, i, j, h):
+    """∂²fun/∂z_i∂z_j by central differences along configuration coordinates i, j."""
+    from tripfinger.stiffness import displaced
+    def at(si, sj):
+        return fun(displaced(model, displaced(model, x, i, si), j, sj))
+    return (at(h, h) - at(h, -h) - at(-h, h) + at(-h, -h)) / (4 * h * h)
+
+
+def test_joint_stiffness_is_the_hessian_of_the_spring_potential(t1):
+    """With N̂ = 0 the controller (34) is the virtual spring (1) alone, so −∂u/∂q must be the
+    Hessian of the generated φ output (an energy, not the torque; h = 1e-4: O(h²) ≈ 1e-8 of
+    the entries, rounding eps·φ/h² ≈ 1e-11)."""
+    from tripfinger import stiffness as st
+    res, m, p = t1
+    x = st.at_rest(m, res.x[-1])
+    for f in m.fingers:
+        x[m.state[f"{f}.N_hat"].slice] = 0.0
+    K = -st._central(lambda z: st.joint_torques(m, z, p), m, x, 13)
+    phi = lambda z: m.outputs_of(z, p)[m.outputs["phi"].slice][0]  # noqa: E731
+    for i, j in [(0, 0), (1, 5), (4, 9), (12, 12), (8, 3)]:
+        H = second_difference(phi, m, x, i, j, 1e-4)
+        assert K[i, j] == pytest.approx(H, rel=1e-5, abs=1e-7 * np.abs(K).max())
+
+
+def test_spring_and_geometric_stiffness_are_the_hessian_of_the_fingertip_potential(t1):
+    """Σ k_n b bᵀ + K_g(f only) is the Hessian of P = Σ kΔr³/3 (24) in the joint angles and
+    the object's position (true coordinates): the generated P output differenced twice."""
+    from tripfinger import stiffness as st
+    res, m, p = t1
+    x = st.at_rest(m, res.x[-1])
+    y = m.outputs_of(x, p)
+    c = np.zeros(9)
+    c[0::3] = [y[m.outputs[f"f_{f}"].slice][0] for f in m.fingers]   # kΔr² at rest
+    parts = st.stiffness_parts(m, x, p, y, res.params)
+    K = parts["b"].T @ np.diag(parts["k_n"]) @ parts["b"] + st.geometric_stiffness(m, x, p, c)
+    P = lambda z: m.outputs_of(z, p)[m.outputs["P"].slice][0]  # noqa: E731
+    for i, j in [(0, 0), (2, 7), (5, 14), (13, 13), (15, 10), (14, 15)]:
+        H = second_difference(P, m, x, i, j, 1e-6)   # P ~ 1e-7 J, entries ~1e3 N/m
+        assert K[i, j] == pytest.approx(H, rel=1e-4, abs=1e-6 * np.abs(K).max())
+
+
+def test_table1_stiffness_record(t1):
+    res, m, p = t1
+    k = len(res.t) - 1
+    d = analyse_sample(m, res.x[k], p, res.y[k], res.params, 0.5)
+    K = d["object_stiffness"]
+    assert K.shape == (6, 6) and np.allclose(K, K.T)
+    lam = d["constrained_stiffness_eigenvalues"]
+    assert lam.size == 13 - 6 + 6   # 19 coordinates, 6 rolling rows
+    assert 0 < d["soft_directions"] < lam.size
+    mc = d["manifold_comparison"]
+    assert mc["manifold_dim_N_hat_held"] >= 1 and mc["angles_to_softest_deg"].size == \
+        mc["manifold_object_rank"]
+
+
+# --- the sweep option --------------------------------------------------------------------------
+
+def test_sweep_records_the_final_grasp_quality():
+    from tripfinger import sweep
+    from tripfinger.simulate import simulate
+    from tripfinger.params import from_dict
+    sw = sweep.parse_sweep({"t_end": 0.2, "axes": {"fingers": [2, 3]}})
+    sw.analyze, sw.analyze_mu = True, 0.7
+    df = sweep.run_serial(sw)
+    f3 = df[df["fingers"] == 3].iloc[0]
+    f2 = df[df["fingers"] == 2].iloc[0]
+    assert bool(f3["grasp_force_closure"]) and f3["grasp_epsilon_L1"] > 0
+    assert not bool(f2["grasp_force_closure"]) and f2["grasp_epsilon_L1"] == 0.0
+    assert f3["grasp_mu"] == 0.7
+    res = simulate(from_dict(None, {"t_end": 0.2}))
+    k = len(res.t) - 1
+    d = analyse_sample(res.model, res.x[k], pack(res.params, res.model.manifest), res.y[k],
+                       res.params, 0.7, with_stiffness=False)
+    assert f3["grasp_epsilon_L1"] == pytest.approx(d["epsilon_L1"], rel=1e-12)
+    plain = sweep.run_serial(sweep.parse_sweep({"t_end": 0.2, "axes": {"fingers": [3]}}))
+    assert plain["grasp_epsilon_L1"].isna().all()   # only when asked
+
+
+def test_sweep_analyze_mu_bad_input(tmp_path, capsys):
+    spec = tmp_path / "s.toml"
+    spec.write_text('name = "s"\n[axes]\nfingers = [3]\n')
+    assert main(["sweep", "--config", str(spec), "--analyze", "--analyze-mu", "-1",
+                 "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--analyze-mu" in err

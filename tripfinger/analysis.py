@@ -100,6 +100,8 @@ def analyse_sample(model: Model, x: np.ndarray, p: np.ndarray, y: np.ndarray, pa
         out["joint_stiffness"] = 0.5 * (parts["K_q"] + parts["K_q"].T)
         out.update({k: v for k, v in st.object_stiffness(parts, rho).items()
                     if k != "soft_basis"})
+        out["manifold_comparison"] = st.manifold_comparison(
+            model, x, p, g.R, rho, out["object_stiffness_eigenvectors"])
     return out
 
 

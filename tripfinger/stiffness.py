@@ -36,6 +36,10 @@ from .paramtypes import block_value
 H_Q = 1e-7   # central-difference step [rad, m]: truncation ~H²|f'''| and rounding ~eps|f|/H
              # both below 1e-9 of the entries for the O(1) geometry of a grasp
 SOFT_REL = 1e-3   # an eigenvalue of K_A below SOFT_REL·max counts as "soft" (no restoring)
+# The manifold's basis vectors mix joint angles with the object's pose (unit vectors in rad
+# and m); an object component below MANIFOLD_REL of the largest is taken as none (the
+# singular values are recorded beside the rank).
+MANIFOLD_REL = 1e-3
 
 
 def at_rest(model: Model, x: np.ndarray) -> np.ndarray:
@@ -76,24 +80,28 @@ def joint_torques(model: Model, x: np.ndarray, p: np.ndarray) -> np.ndarray:
     return np.concatenate([np.asarray(out[f"u_{f}"]).ravel() for f in model.fingers])
 
 
+def contact_rows(model: Model, x: np.ndarray, p: np.ndarray) -> list[np.ndarray]:
+    """The PCWF rows (f, λ_a, λ_b) of each generated B_j at x."""
+    out = model.function("grasp").call({"x": x, "p": p})
+    return [np.asarray(out[f"B_{f}"])[:3] for f in model.fingers]
+
+
+def geometric_stiffness(model: Model, x: np.ndarray, p: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """K_g = ∂(Σ_j B_jᵀ c_j)/∂config at fixed contact forces c (n_v × n_v)."""
+    def generalized(z):   # Σ_j B_jᵀ c_j: minus the contacts' generalized force
+        return sum(B.T @ c[3 * j:3 * j + 3]
+                   for j, B in enumerate(contact_rows(model, z, p))).ravel()
+    return _central(generalized, model, x, sum(model.dof.values()) + 6)
+
+
 def stiffness_parts(model: Model, x: np.ndarray, p: np.ndarray, y: np.ndarray,
                     params) -> dict[str, np.ndarray]:
     """K_q, the k_n,j, the b_j and K_g at the state (v's coordinates)."""
     x0 = at_rest(model, x)
     n_q = sum(model.dof.values())
-    n_v = n_q + 6
     K_q = -_central(lambda z: joint_torques(model, z, p), model, x0, n_q)
-    c = contact_forces(model, y)
-
-    def rows(z):
-        out = model.function("grasp").call({"x": z, "p": p})
-        return [np.asarray(out[f"B_{f}"])[:3] for f in model.fingers]
-
-    def generalized(z):   # Σ_j B_jᵀ c_j: minus the contacts' generalized force
-        return sum(B.T @ c[3 * j:3 * j + 3] for j, B in enumerate(rows(z))).ravel()
-
-    K_g = _central(generalized, model, x0, n_v)
-    b = np.array([B[0] for B in rows(x0)])
+    K_g = geometric_stiffness(model, x0, p, contact_forces(model, y))
+    b = np.array([B[0] for B in contact_rows(model, x0, p)])
     k_n = np.array([2 * float(np.ravel(block_value(params, f"{f}.k"))[0])
                     * float(y[model.outputs[f"delta_r_{f}"].slice][0]) for f in model.fingers])
     return {"K_q": K_q, "K_g": K_g, "b": b, "k_n": k_n,
@@ -129,4 +137,29 @@ def object_stiffness(parts: dict[str, np.ndarray], rho: float) -> dict[str, Any]
             "soft_basis": N_A @ np.linalg.eigh(K_A)[1][:, soft]}
 
 
-__all__ = ["H_Q", "SOFT_REL", "object_stiffness", "stiffness_parts"]
+__all__ = ["H_Q", "MANIFOLD_REL", "SOFT_REL", "manifold_comparison", "object_stiffness",
+           "stiffness_parts"]
+
+
+def manifold_comparison(model: Model, x: np.ndarray, p: np.ndarray, R: np.ndarray, rho: float,
+                        V_soft_first: np.ndarray) -> dict[str, Any]:
+    """The equilibrium manifold of `tripfinger stability` with N̂ held (the null space of the
+    static Jacobian ∂v̇/∂(q, x, θ), threshold √eps·σ_max as there), projected on the object's
+    displacement (δx, ρ δφ): its rank r (MANIFOLD_REL), and the principal angles between that span and the r
+    softest eigenvectors of K_o (V_soft_first: eigenvectors, softest first)."""
+    from .linearize import EPS
+    from .stability import linearise, numerical_rank
+    lin = linearise(model, x, p)
+    tan = lin.tangent
+    static = tan.static[:tan.blocks["q"].stop - tan.blocks["q"].start + 6]   # N̂ held
+    K = lin.J[tan.blocks["velocity"]][:, static]
+    rank, _ = numerical_rank(K, np.sqrt(EPS))
+    basis = np.linalg.svd(K)[2][rank:].T
+    n_q = tan.blocks["q"].stop - tan.blocks["q"].start
+    obj = np.vstack([basis[n_q:n_q + 3], rho * R @ basis[n_q + 3:n_q + 6]])
+    U, s, _ = np.linalg.svd(obj)
+    r = int((s > MANIFOLD_REL * s[0]).sum()) if s.size else 0
+    angles = sl.subspace_angles(V_soft_first[:, :r], U[:, :r]) if r else np.zeros(0)
+    return {"manifold_dim_N_hat_held": int(basis.shape[1]),
+            "manifold_object_singular_values": s, "manifold_object_rank": r,
+            "angles_to_softest_deg": np.degrees(angles)}

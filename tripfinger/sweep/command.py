@@ -32,6 +32,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         raise ConfigError(f"sweep file {args.config!r}: a value is so large that a derived "
                           f"quantity overflows ({exc}); give physical values") from None
     out = Path(args.out) if args.out else Path("results") / f"sweep-{sw.name}"
+    if args.analyze_mu is not None and not (np.isfinite(args.analyze_mu) and args.analyze_mu >= 0):
+        raise ConfigError(f"--analyze-mu {args.analyze_mu!r}: must be a finite number ≥ 0")
+    if args.analyze_mu is not None and not args.analyze:
+        raise ConfigError("--analyze-mu needs --analyze")
+    sw.analyze, sw.analyze_mu = args.analyze, args.analyze_mu
     if args.scheduler:
         check_scheduler(args.scheduler)
     quiet = getattr(args, "quiet", False)
@@ -74,6 +79,11 @@ def register(subparsers: Any) -> None:
     p.add_argument("--resume", action="store_true",
                    help="continue an interrupted sweep in --out (finished runs are kept)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing --out")
+    p.add_argument("--analyze", action="store_true",
+                   help="record each run's final-state grasp quality (columns grasp_*: ε_L1, "
+                   "ε_L∞, force closure, μ_min, |internal force|; docs/README-analysis.md)")
+    p.add_argument("--analyze-mu", type=float, metavar="MU",
+                   help="μ for --analyze (default: each run's contact.mu_static, else 0.5)")
     add_arguments(p)
     # SUPPRESS: as tripfinger.cli's common options, given before or after the command
     p.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS,

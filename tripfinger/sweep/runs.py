@@ -51,7 +51,13 @@ def result_columns(fingers: tuple[str, ...] = FINGERS) -> list[tuple[str, str]]:
         ("cert_balance_residual", "float64"), ("cert_max_energy_increase", "float64"),
         ("cert_max_constraint_residual", "float64"), ("E0", "float64"), ("steps", "Int64"),
         ("notes", "string"),
+        # grasp analysis of the final state (tripfinger.analysis), only with `sweep --analyze`
+        *[(c, "float64") for c in ANALYSIS_COLUMNS], ("grasp_force_closure", "boolean"),
     ]
+
+
+ANALYSIS_COLUMNS = ("grasp_epsilon_L1", "grasp_epsilon_Linf", "grasp_mu_min",
+                    "grasp_internal_force", "grasp_mu")
 
 
 def crossing_column(kind: str, finger: str) -> str:
@@ -117,7 +123,26 @@ def run_one(run: int, point: dict, ov: dict, ctx: dict) -> dict[str, Any]:
                 "cert_balance_residual": c.balance_residual,
                 "cert_max_energy_increase": c.max_energy_increase,
                 "cert_max_constraint_residual": c.max_constraint_residual, "E0": c.E0})
+    if ctx.get("analyze") and len(res.t):
+        try:
+            row.update(final_grasp(res, ctx.get("analyze_mu")))
+        except Exception as exc:  # noqa: BLE001 - the run stands; its grasp columns stay NaN
+            row["notes"] = "; ".join(filter(None, [row["notes"], f"grasp analysis failed: "
+                                                   f"{type(exc).__name__}: {exc}"]))
     return row
+
+
+def final_grasp(res: Any, mu: float | None) -> dict[str, Any]:
+    """ε_L1, ε_L∞, force closure, μ_min and |internal force| at the run's last sample."""
+    from ..analysis import analyse_sample, choose_mu
+    from ..params import pack
+    mu_val, _ = choose_mu(res.params, mu)
+    k = len(res.t) - 1
+    d = analyse_sample(res.model, res.x[k], pack(res.params, res.model.manifest), res.y[k],
+                       res.params, mu_val, with_stiffness=False)
+    return {"grasp_epsilon_L1": d["epsilon_L1"], "grasp_epsilon_Linf": d["epsilon_Linf"],
+            "grasp_force_closure": d["force_closure"], "grasp_mu_min": d["mu_min_closure"],
+            "grasp_internal_force": d["internal_norm"], "grasp_mu": mu_val}
 
 
 def run_batch(batch: list[tuple[int, dict, dict]], ctx: dict) -> list[dict[str, Any]]:

@@ -35,6 +35,9 @@ class Sweep:
     notes: list[str] = field(default_factory=list)
     # the fingers of the models its runs use, in order (their result columns)
     fingers: tuple[str, ...] = FINGERS
+    # `sweep --analyze [--analyze-mu MU]`: grasp analysis of each run's final state
+    analyze: bool = False
+    analyze_mu: float | None = None
 
     @property
     def n(self) -> int:
@@ -43,7 +46,8 @@ class Sweep:
     def context(self) -> dict[str, Any]:
         """What a worker needs besides the runs (plain data)."""
         return {"base_data": self.base_data, "threshold": self.threshold,
-                "axes": [a.name for a in self.axes]}
+                "axes": [a.name for a in self.axes], "analyze": self.analyze,
+                "analyze_mu": self.analyze_mu}
 
     def digest(self) -> str:
         """Identifies the sweep: same digest ⇔ same runs (so --resume may continue it)."""
@@ -51,6 +55,8 @@ class Sweep:
                 "threshold": self.threshold, "version": __version__,
                 # the compiled libraries' build keys: generated C, integrator C, compiler, flags
                 "models": sorted(load(m).library.name for m in ("three_finger", "two_finger"))}
+        if self.analyze:   # only then: the digests of sweeps without it stay as they were
+            body["analyze"] = {"mu": self.analyze_mu}
         return hashlib.sha256(json.dumps(body, sort_keys=True, default=_json_default)
                               .encode()).hexdigest()
 
