@@ -265,7 +265,7 @@ def test_joint_stiffness_is_the_hessian_of_the_spring_potential(t1):
     x = st.at_rest(m, res.x[-1])
     for f in m.fingers:
         x[m.state[f"{f}.N_hat"].slice] = 0.0
-    K = -st._central(lambda z: st.joint_torques(m, z, p), m, x, 13)
+    K = st.joint_stiffness(m, x, p)
     phi = lambda z: m.outputs_of(z, p)[m.outputs["phi"].slice][0]  # noqa: E731
     for i, j in [(0, 0), (1, 5), (4, 9), (12, 12), (8, 3)]:
         H = second_difference(phi, m, x, i, j, 1e-4)
@@ -287,6 +287,24 @@ def test_spring_and_geometric_stiffness_are_the_hessian_of_the_fingertip_potenti
     for i, j in [(0, 0), (2, 7), (5, 14), (13, 13), (15, 10), (14, 15)]:
         H = second_difference(P, m, x, i, j, 1e-6)   # P ~ 1e-7 J, entries ~1e3 N/m
         assert K[i, j] == pytest.approx(H, rel=1e-4, abs=1e-6 * np.abs(K).max())
+
+
+def test_a_rotation_displacement_turns_R_by_that_angle(t1):
+    """displaced(θ_k, s) turns the object by s about its own axis k: R' = R exp(s [e_k×]),
+    to first order (R' − R)/s = R [e_k×] (central difference: O(s²))."""
+    from tripfinger import stiffness as st
+    from tripfinger.state import R_from_quat
+    res, m, p = t1
+    x = res.x[-1]
+    sq = m.state["object.quat"].slice
+    R = R_from_quat(x[sq])
+    s = 1e-6
+    for k in range(3):
+        e = np.zeros(3)
+        e[k] = 1.0
+        Rp = R_from_quat(st.displaced(m, x, 16 + k, s)[sq])
+        Rm = R_from_quat(st.displaced(m, x, 16 + k, -s)[sq])
+        assert np.allclose((Rp - Rm) / (2 * s), R @ np.cross(np.eye(3), e), atol=1e-8)
 
 
 def test_table1_stiffness_record(t1):

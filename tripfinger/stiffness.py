@@ -80,6 +80,11 @@ def joint_torques(model: Model, x: np.ndarray, p: np.ndarray) -> np.ndarray:
     return np.concatenate([np.asarray(out[f"u_{f}"]).ravel() for f in model.fingers])
 
 
+def joint_stiffness(model: Model, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """K_q = −∂u/∂q (n_q × n_q) at x (velocities as given; N̂ held)."""
+    return -_central(lambda z: joint_torques(model, z, p), model, x, sum(model.dof.values()))
+
+
 def contact_rows(model: Model, x: np.ndarray, p: np.ndarray) -> list[np.ndarray]:
     """The PCWF rows (f, λ_a, λ_b) of each generated B_j at x."""
     out = model.function("grasp").call({"x": x, "p": p})
@@ -98,8 +103,7 @@ def stiffness_parts(model: Model, x: np.ndarray, p: np.ndarray, y: np.ndarray,
                     params) -> dict[str, np.ndarray]:
     """K_q, the k_n,j, the b_j and K_g at the state (v's coordinates)."""
     x0 = at_rest(model, x)
-    n_q = sum(model.dof.values())
-    K_q = -_central(lambda z: joint_torques(model, z, p), model, x0, n_q)
+    K_q = joint_stiffness(model, x0, p)
     K_g = geometric_stiffness(model, x0, p, contact_forces(model, y))
     b = np.array([B[0] for B in contact_rows(model, x0, p)])
     k_n = np.array([2 * float(np.ravel(block_value(params, f"{f}.k"))[0])
