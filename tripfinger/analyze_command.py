@@ -87,7 +87,8 @@ def analyze(folder: str | Path, time: float | None = None, every: float | None =
                   file=sys.stderr, flush=True)
     if progress:
         print(file=sys.stderr)
-    data = {"model": model.name, "folder": str(folder), "mu": mu_val, "mu_source": mu_source,
+    data = {"model": model.name, "folder": str(folder), "fingers": list(model.fingers),
+            "mu": mu_val, "mu_source": mu_source,
             "contact_model": CONTACT_MODEL, "cone_edges": edges,
             "torque_scale": "ρ = the largest distance from the object's centre to a contact "
                             "centre (per sample: torque_scale, m); wrenches are (f, τ/ρ)",
@@ -138,7 +139,6 @@ def figure(data: dict[str, Any]):
 
 
 def write_files(folder: Path, data: dict[str, Any], figures: FigureOutput) -> list[Path]:
-    data.setdefault("fingers", results.load(folder).model.fingers)
     fig = figure(data)
     text = results.dumps(data).encode()
     return add_files(folder, {

@@ -33,7 +33,6 @@ from .errors import ConfigError
 from .model import Model
 from .paramtypes import block_value
 
-FORCE_COMPONENTS = ("f", "lambda_a", "lambda_b")   # PCWF components per contact, this order
 
 
 @dataclass(frozen=True)
@@ -126,4 +125,4 @@ def weight(model: Model, params) -> np.ndarray:
 
 
 __all__ = ["Grasp", "Split", "contact_forces", "grasp_at", "numerical_rank", "run_wrench", "split",
-           "weight", "FORCE_COMPONENTS"]
+           "weight"]
