@@ -178,6 +178,26 @@ def test_internal_split_and_the_runs_net_wrench(t1):
     assert np.linalg.norm(early["net_wrench_run"]) > 1e-6   # moving: not a trivial 0 = 0
 
 
+@pytest.mark.parametrize("model", ["three_finger_polyhedron", "two_finger"])
+def test_other_models_grasp_matrix_and_net_wrench(model):
+    """The polyhedral and the two-finger model through the same generated rows: moments are
+    (p_j − x) × force, and G c reproduces the run's net contact wrench while moving."""
+    from tripfinger.params import from_dict
+    from tripfinger.simulate import simulate
+    res = simulate(from_dict(None, {"model.name": model, "t_end": 0.05}))
+    m, p = res.model, pack(res.params, res.model.manifest)
+    k = len(res.t) - 1
+    g = gr.grasp_at(m, res.x[k], p)
+    for j in range(g.n_contacts):
+        cols = g.G[:, 3 * j:3 * j + 3]
+        assert np.allclose(cols[3:], np.cross(g.points[j] - g.centre, cols[:3].T).T, atol=1e-15)
+    d = analyse_sample(m, res.x[k], p, res.y[k], res.params, 0.5, with_stiffness=False)
+    assert np.allclose(d["net_wrench_from_G"], d["net_wrench_run"],
+                       atol=1e-12 * np.linalg.norm(d["contact_force"]))
+    assert d["rank"]["grasp_matrix"] == (6 if len(m.fingers) == 3 else 5)
+    assert d["force_closure"] == (len(m.fingers) == 3)
+
+
 def test_table1_grasp_at_rest_is_force_closed_and_all_internal(t1):
     res, m, p = t1
     k = len(res.t) - 1
@@ -191,6 +211,10 @@ def test_table1_grasp_at_rest_is_force_closed_and_all_internal(t1):
     assert closure.force_closed(Gs, d["mu_min_closure"] * 1.01, rho)
     assert not closure.force_closed(Gs, d["mu_min_closure"] * 0.99, rho)
     assert 0 < d["epsilon_L1"] <= d["epsilon_Linf"] <= 3 * d["epsilon_L1"]
+    # the friction the run's own forces need: the generated mu_<finger> outputs (§12)
+    need = {f: res.output(f"mu_{f}")[k] for f in m.fingers}
+    assert d["mu_needed"] == pytest.approx(max(need.values()), rel=1e-12)
+    assert d["mu_needed_finger"] == max(need, key=need.get)
     # the fingertip springs' slope 2kΔr (21)
     for j, f in enumerate(m.fingers):
         assert d["contact_stiffness"][j] == pytest.approx(
@@ -351,3 +375,32 @@ def test_sweep_analyze_mu_bad_input(tmp_path, capsys):
                  "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "--analyze-mu" in err
+
+
+# --- the docs' numbers ---------------------------------------------------------------------------
+
+def test_docs_table1_numbers_are_what_analyze_gives(t1):
+    """docs/README-analysis.md's Table I numbers (docs/numbers/analysis.json, written by
+    docsgen/sources/analysis.py from `tripfinger analyze` on a 10 s run) against the session's
+    own 10 s run analysed now. Same run, deterministic numerics: rel 1e-9, except the
+    rounding-level residuals, which must only stay at rounding level."""
+    from docsgen import compare
+    from docsgen.sources.analysis import final_numbers
+    from tripfinger.analyze_command import squeeze
+    res, m, p = t1
+    k = len(res.t) - 1
+    mu = compare.stored("analysis")["mu"]
+    d = analyse_sample(m, res.x[k], p, res.y[k], res.params, mu)
+    d["squeeze"] = squeeze(m, res.y[k], d["internal_basis"], d["grasping_force"])
+    fresh = final_numbers({"samples": [json.loads(results.dumps(d))]}, "t1")
+    # rounding-level: |G·internal| and the wrench mismatch (sums of O(1 N) terms, ~1e-16 N);
+    # the balancing part at rest is the creep's inertial force (~1e-8 N), bounded at 1e-6 N
+    bounds = {"t1_G_internal": 1e-12, "t1_wrench_mismatch": 1e-12, "t1_balancing_N": 1e-6}
+
+    def agrees(key, v, old):
+        if isinstance(v, str) or isinstance(old, str):
+            return v == old
+        if key in bounds:
+            return v < bounds[key] and old < bounds[key]
+        return v == pytest.approx(old, rel=1e-9, abs=1e-12)
+    compare.assert_matches("analysis", fresh, agrees)

@@ -66,7 +66,10 @@ def forces(model: Model, g: gr.Grasp, y: np.ndarray, params) -> dict[str, Any]:
     w_run = gr.run_wrench(model, g, y, params)
     w_G = g.G @ c + g.G_twist @ g.twist
     normal = c[0::3]
-    return {"contact_force": c, "balancing_force": sp_.balancing,
+    tangential = np.hypot(c[1::3], c[2::3])
+    need = np.divide(tangential, normal, out=np.full_like(normal, np.inf), where=normal > 0)
+    return {"contact_force": c, "mu_needed": float(need.max()),
+            "mu_needed_finger": model.fingers[int(np.argmax(need))], "balancing_force": sp_.balancing,
             "internal_force": sp_.internal, "internal_basis": sp_.null_basis,
             "internal_norm": float(np.linalg.norm(sp_.internal)),
             "balancing_norm": float(np.linalg.norm(sp_.balancing)),

@@ -141,7 +141,7 @@ def largest_along(Gs: list[np.ndarray], mu: float, u: np.ndarray,
     cost[-1] = -1.0
     res = linprog(cost, A_ub=A_ub, b_ub=np.ones(len(Ws)), A_eq=A_eq, b_eq=np.zeros(len(u)),
                   bounds=[(0, None)] * (n + 1), method="highs")
-    return float(res.x[-1]) if res.status == 0 else 0.0
+    return abs(float(res.x[-1])) if res.status == 0 else 0.0   # s ≥ 0: no −0.0
 
 
 __all__ = ["DEFAULT_EDGES", "cone_edges", "epsilon_L1", "epsilon_Linf", "force_closed",
