@@ -1,6 +1,8 @@
 """Shared fixtures. Numerics are strict: float64 throughout, RuntimeWarnings are errors."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -162,3 +164,22 @@ def static_finger_closure(res) -> dict[str, float]:
         out[f] = float(np.abs(residual).max() / largest)
         col += n
     return out
+
+
+def same_sample(got: float | None, want: float | None, dt: float) -> bool:
+    """Two sample times of the output grid (or None, "never") from runs on different machines:
+    a threshold crossing moves to the neighbouring sample when it lies within the runs' state
+    difference (~rtol) of a grid point, so one sample either way."""
+    if got is None or want is None:
+        return got is None and want is None
+    return abs(got - want) <= dt * (1 + 1e-9)
+
+
+def same_decade(got: float, want: float) -> bool:
+    """A rounding-level number (a residual, a difference of two computations equal up to
+    rounding) from another machine or build: its digits depend on each operation's rounding
+    (FMA contraction, operation order), only its order of magnitude reproduces, so within a
+    factor 10 either way (both positive; both exactly 0 also agree)."""
+    if got == 0 or want == 0:
+        return got == want
+    return got > 0 and want > 0 and abs(math.log10(got / want)) <= 1

@@ -404,6 +404,286 @@ def _two_finger_with_three_params(wd: Path) -> None:
         h5.attrs["params"] = json.dumps(p)
 
 
+# --------------------------------------------------------------------------------------------
+# Model folders, hand files, analysis commands and output paths: the trust boundary
+# (tripfinger.trust, tripfinger.modelfiles, tripfinger.hand_values, resultdir.check_out_path)
+
+ROOT = Path(__file__).resolve().parents[1]
+PAIR = ROOT / "generated" / "two_finger"     # a model folder exactly as derive writes it
+MSIM = ["simulate", "--model", "m", "--t-end", "0.02", "--out", "r2"]
+
+
+def _model(trusted: bool = True, edit=None):
+    """A copy of the shipped pair as the model folder `m` (trusted as it is unless not
+    `trusted`), then `edit(folder)`: a folder derived elsewhere, or edited afterwards."""
+    def setup(wd: Path, good: Path) -> None:
+        from tripfinger import trust
+        shutil.copytree(PAIR, wd / "m")
+        if trusted:
+            trust.record(wd / "m", "trusted")
+        if edit is not None:
+            edit(wd / "m")
+    return setup
+
+
+def _append(name: str, data: bytes):
+    return lambda m: (m / name).write_bytes((m / name).read_bytes() + data)
+
+
+def _manifest(change):
+    """The manifest edited by `change(dict)` (or replaced by bytes), then trusted as it is:
+    the hashes and checks of the folder itself must refuse it."""
+    def edit(m: Path) -> None:
+        from tripfinger import trust
+        if isinstance(change, bytes):
+            (m / "manifest.json").write_bytes(change)
+        else:
+            d = json.loads((m / "manifest.json").read_text())
+            change(d)
+            (m / "manifest.json").write_text(json.dumps(d))
+        trust.record(m, "trusted")
+    return edit
+
+
+def _set(key: str, value):
+    return lambda d: d.__setitem__(key, value)
+
+
+def _hand(old: str | None = None, new: str = "", data: bytes | None = None):
+    """hand.toml: the shipped pair's hand file with `old` replaced by `new` (or `data`)."""
+    def setup(wd: Path, good: Path) -> None:
+        if data is not None:
+            (wd / "hand.toml").write_bytes(data)
+            return
+        text = (ROOT / "hands" / "two_finger.toml").read_text()
+        assert old is None or old in text, old
+        (wd / "hand.toml").write_text(text if old is None else text.replace(old, new, 1))
+    return setup
+
+
+def _extra_fingers(n: int) -> str:
+    finger = ('\n[[finger]]\nname = "f{}"\nroot = [0.0, 0.0, 0.0]\njoints = [["y"], ["x"], '
+              '["x"]]\nlink_axis = "y"\nface = "+Y"\nI1 = [1e-5, 1e-6, 1e-5]\n'
+              'I2 = [1e-6, 3e-7, 1e-6]\nI3 = [6e-7, 2e-7, 6e-7]\nC = [1e-3, 1e-3, 1e-3]\n'
+              'q0 = [0.0, 1.0, 1.0]\n')
+    return "".join(finger.format(i) for i in range(n))
+
+
+def _result_with_model(edit_model=None, edit_attrs=None):
+    """A result `r` of the trusted model folder `m` (run here, 0.01 s), then edited."""
+    def setup(wd: Path, good: Path) -> None:
+        import h5py
+        from tripfinger.simulate import simulate
+        _model()(wd, good)
+        res = simulate(from_dict({"model": {"name": str(wd / "m")}}), t_end=0.01)
+        results.write(res, wd / "r", command="m", plots=False)
+        if edit_model is not None:
+            edit_model(wd)
+        if edit_attrs is not None:
+            with h5py.File(wd / "r" / "trajectory.h5", "r+") as h5:
+                edit_attrs(h5)
+    return setup
+
+
+def _nan_state(h5) -> None:
+    """The last sample's object position NaN (as a run that went non-finite leaves it)."""
+    x, attrs = h5["object.x"][()], dict(h5["object.x"].attrs)
+    x[-1, 0] = np.nan
+    del h5["object.x"]
+    h5.create_dataset("object.x", data=x).attrs.update(attrs)
+
+
+def _link(name: str, target: str, make_target: bool = False):
+    def setup(wd: Path, good: Path) -> None:
+        if make_target:
+            (wd / target).mkdir()
+        os.symlink(target, wd / name)
+    return setup
+
+
+def _leftover(name: str, with_result: bool = False):
+    """A user's folder named like tripfinger's stage or old folder of --out r."""
+    def setup(wd: Path, good: Path) -> None:
+        if with_result:
+            shutil.copytree(good, wd / "r")
+        (wd / name).mkdir()
+        (wd / name / "thesis.tex").write_text("mine\n")
+    return setup
+
+
+def _in(sub: str, then=None):
+    """Run from inside the folder `sub` of the workdir (made by `then` or empty)."""
+    def setup(wd: Path, good: Path) -> None:
+        if then is not None:
+            then(wd, good)
+        (wd / sub).mkdir(exist_ok=True)
+        os.chdir(wd / sub)
+    return setup
+
+
+DEEP = b"a = " + b"[" * 5000 + b"]" * 5000 + b"\n"
+LONG = "x" * 250
+NOT_UTF8 = os.fsdecode(b"r\xff")
+HAND = ["derive", "--hand", "hand.toml", "--out", "hm"]
+TRUST = [
+    # --model DIR: whose folder, and is it as derived?
+    ("model-untrusted", MSIM, ["not derived on this machine", "tripfinger trust"],
+     _model(trusted=False)),
+    ("model-c-edited", MSIM, ["model.c changed since it was trusted"],
+     _model(edit=_append("model.c", b"\nint planted(void) { return 1; }\n"))),
+    ("model-h-edited", MSIM, ["model.h changed"], _model(edit=_append("model.h", b"\n"))),
+    ("model-status-header-edited", MSIM, ["tf_status.h changed"],
+     _model(edit=_append("tf_status.h", b"#define X 1\n"))),
+    ("model-rhs-casadi-edited", MSIM, ["rhs.casadi changed"],
+     _model(edit=_append("rhs.casadi", b" "))),
+    ("model-defaults-edited", MSIM, ["table1.toml changed"],
+     _model(edit=_append("table1.toml", b"\n# edited\n"))),
+    ("model-manifest-edited", MSIM, ["manifest.json changed"],
+     _model(edit=_append("manifest.json", b"\n"))),
+    ("model-c-missing", MSIM, ["model.c missing"],
+     _model(edit=lambda m: (m / "model.c").unlink())),
+    ("model-c-and-record-edited", MSIM, ["model.c, model.h or tf_status.h",
+                                        "does not match the manifest"],
+     _model(edit=lambda m: (_append("model.c", b"\n")(m), __import__("tripfinger.trust")
+                            .trust.record(m, "trusted")))),
+    ("model-rhs-and-record-edited", ["stability", "r"], ["rhs.casadi", "does not match"],
+     _result_with_model(edit_model=lambda wd: (_append("rhs.casadi", b" ")(wd / "m"),
+                                               __import__("tripfinger.trust").trust
+                                               .record(wd / "m", "trusted")))),
+    ("model-manifest-not-json", MSIM, ["manifest", "not valid JSON"],
+     _model(edit=_manifest(b"{model: oops"))),
+    ("model-manifest-not-utf8", MSIM, ["manifest", "not UTF-8"],
+     _model(edit=_manifest(b'{"model": "\xff"}'))),
+    ("model-manifest-list", MSIM, ["not a JSON object"], _model(edit=_manifest(b"[]"))),
+    ("model-manifest-deep", MSIM, ["manifest", "nested deeper"],
+     _model(edit=_manifest(b"[" * 100000 + b"]" * 100000))),
+    ("model-manifest-huge", MSIM, ["manifest", "larger than 16 MiB"],
+     _model(edit=_manifest(b" " * (17 << 20)))),
+    ("model-manifest-fifo", MSIM, ["manifest", "not a regular file"],
+     _model(edit=lambda m: ((m / "manifest.json").unlink(), os.mkfifo(m / "manifest.json")))),
+    ("model-manifest-no-state", MSIM, ["manifest.json has no 'state'"],
+     _model(edit=_manifest(lambda d: d.pop("state")))),
+    ("model-manifest-no-hash", MSIM, ["no 'c_sources_sha256'"],
+     _model(edit=_manifest(lambda d: d.pop("c_sources_sha256")))),
+    ("model-manifest-layout-broken", MSIM, ["manifest.json is malformed"],
+     _model(edit=_manifest(lambda d: d["state"].__setitem__("layout", [{"name": "x"}])))),
+    ("model-name-a-path", MSIM, ["model = '../../evil'", "identifier"],
+     _model(edit=_manifest(_set("model", "../../evil")))),
+    ("model-name-too-long", MSIM, ["identifier", "at most 64"],
+     _model(edit=_manifest(_set("model", "m" * 65)))),
+    ("model-name-not-text", MSIM, ["manifest.json has no 'model' (str)"],
+     _model(edit=_manifest(_set("model", 7)))),
+    ("model-format-old", MSIM, ["manifest format 1", "re-derive"],
+     _model(edit=_manifest(_set("format", 1)))),
+    ("model-not-a-folder", ["simulate", "--model", "../nowhere/m", "--t-end", "0.02"],
+     ["no manifest.json"], None),
+    # tripfinger trust DIR
+    ("trust-not-a-model-folder", ["trust", "u"], ["'u'", "not a model folder"],
+     _user_folder("u", "notes.txt")),
+    ("trust-missing-folder", ["trust", "nowhere"], ["'nowhere'", "not a model folder"], None),
+    ("trust-inconsistent-folder", ["trust", "m"], ["model.c, model.h or tf_status.h",
+                                                   "does not match the manifest"],
+     _model(trusted=False, edit=_append("model.c", b"\n"))),
+    ("trust-bad-name", ["trust", "m"], ["identifier"],
+     _model(trusted=False, edit=lambda m: _manifest(_set("model", "a/b"))(m))),
+    # derive: the hand file through the bounded reader, its values before any derivation
+    ("hand-not-utf8", HAND, ["hand file", "not UTF-8"], _hand(data=b"name = \"\xff\"\n")),
+    ("hand-fifo", HAND, ["hand file", "not a regular file"], _fifo("hand.toml")),
+    ("hand-dev-zero", ["derive", "--hand", "/dev/zero", "--out", "hm"],
+     ["/dev/zero", "not a regular file"], None),
+    ("hand-huge", HAND, ["hand file", "larger than 1024 KiB"],
+     _hand(data=b"# " + b"x" * (2 << 20) + b"\n")),
+    ("hand-deep", HAND, ["hand file", "nested deeper"], _hand(data=DEEP)),
+    ("hand-folder", ["derive", "--hand", ".", "--out", "hm"], ["not a regular file"], None),
+    ("hand-missing", ["derive", "--hand", "none.toml", "--out", "hm"], ["cannot be read"], None),
+    ("hand-nan-root", HAND, ["middle.root[0]", "nan", "finite"],
+     _hand("root = [0.0, 0.0376, 0.0]", "root = [nan, 0.0376, 0.0]")),
+    ("hand-zero-link", HAND, ["middle.l[1]", "> 0"],
+     _hand("l = [0.05, 0.03, 0.02]", "l = [0.05, 0.0, 0.02]")),
+    ("hand-negative-mass", HAND, ["middle.m[2]", "-0.02", "> 0"],
+     _hand("m = [0.05, 0.03, 0.02]", "m = [0.05, 0.03, -0.02]")),
+    ("hand-zero-radius", HAND, ["middle.r", "> 0"], _hand("r = 0.010", "r = 0.0")),
+    ("hand-inf-stiffness", HAND, ["middle.k", "finite"], _hand("k = 3.0e5", "k = inf")),
+    ("hand-mass-centre-off-link", HAND, ["middle.lg[0]", "on the link"],
+     _hand("lg = [0.025, 0.015, 0.010]", "lg = [0.075, 0.015, 0.010]")),
+    ("hand-nan-q0", HAND, ["q0[1]", "finite"],
+     _hand("q0 = [0.0, 1.09, 0.95, -0.35]", "q0 = [0.0, nan, 0.95, -0.35]")),
+    ("hand-inertia-not-physical", HAND, ["middle.I1", "positive definite"],
+     _hand("I1 = [1.04e-5, 0.06e-5, 1.04e-5]", "I1 = [1.04e-5, -0.06e-5, 1.04e-5]")),
+    ("hand-negative-damping", HAND, ["middle.xi", ">= 0"], _hand("xi = 500.0", "xi = -500.0")),
+    ("hand-too-many-fingers", HAND, ["9 fingers", "at most 8"],
+     lambda wd, good: (wd / "hand.toml").write_text(
+         (ROOT / "hands" / "two_finger.toml").read_text().replace(
+             'controller = "pair"', 'controller = "tahara"').replace(
+             "eta = 0.1", "eta = 0.1\nGamma_N = [1e-4, 1e-4, 1e-4]") + _extra_fingers(7))),
+    ("hand-too-many-joints", HAND, ["9 joints", "at most 8"],
+     lambda wd, good: (wd / "hand.toml").write_text(
+         (ROOT / "hands" / "two_finger.toml").read_text().replace(
+             'joints = [["y", "x"], ["x"], ["x"]]',
+             'joints = [["y", "x", "y", "x", "y", "x", "y"], ["x"], ["x"]]', 1).replace(
+             "q0 = [0.0, 1.09, 0.95, -0.35]", "q0 = [0.0, 1.09, 0.95, -0.35, 0, 0, 0, 0, 0]",
+             1))),
+    # derive --out: only derive's own folders are replaced
+    ("derive-overwrite-user-manifest", [*HAND[:4], "u", "--overwrite"],
+     ["'u'", "not a model folder"],
+     lambda wd, good: (_hand()(wd, good), (wd / "u").mkdir(),
+                       (wd / "u" / "manifest.json").write_text('{"mine": true}\n'),
+                       (wd / "u" / "data.csv").write_text("1,2\n"))),
+    ("derive-overwrite-model-plus-user-file", [*HAND[:4], "m", "--overwrite"],
+     ["'m'", "derive did not write", "notes.txt"],
+     lambda wd, good: (_hand()(wd, good), _model()(wd, good),
+                       (wd / "m" / "notes.txt").write_text("mine\n"))),
+    ("derive-out-symlink", [*HAND[:4], "ln"], ["'ln'", "symbolic link"],
+     lambda wd, good: (_hand()(wd, good), _link("ln", "real", True)(wd, good))),
+    ("derive-out-dangling", [*HAND[:4], "ln"], ["'ln'", "symbolic link"],
+     lambda wd, good: (_hand()(wd, good), _link("ln", "nowhere")(wd, good))),
+    ("derive-out-cwd", [*HAND[:4], "."], ["current folder"], _hand()),
+    ("derive-out-long-name", [*HAND[:4], LONG], ["too long", "lock"], _hand()),
+    # output paths of every command that writes a folder
+    ("out-symlink", [*SIM, "--out", "ln"], ["'ln'", "symbolic link"], _link("ln", "real", True)),
+    ("out-dangling-symlink", [*SIM, "--out", "ln"], ["'ln'", "symbolic link", "nowhere"],
+     _link("ln", "nowhere")),
+    ("out-cwd", [*SIM, "--out", "."], ["'.'", "current folder"], None),
+    ("out-cwd-inside-result", [*SIM, "--out", "..", "--overwrite"], ["current folder"],
+     _in("inside")),
+    ("out-long-name", [*SIM, "--out", LONG], ["too long", "at most"], None),
+    ("out-not-utf8", [*SIM, "--out", NOT_UTF8], ["not a UTF-8 path"], None),
+    ("out-user-stage-folder", [*SIM, "--out", "r"], [".r.tripfinger-new", "leftovers",
+                                                     "move or rename"],
+     _leftover(".r.tripfinger-new")),
+    ("out-user-old-folder", [*SIM, "--out", "r", "--overwrite"], [".r.tripfinger-old",
+                                                                  "leftovers"],
+     _leftover(".r.tripfinger-old", with_result=True)),
+    ("tune-out-symlink", ["tune", "--param", "scale.C=0.5:2", "--out", "ln"], ["symbolic link"],
+     _link("ln", "nowhere")),
+    ("spin-out-symlink", ["spin", "--out", "ln"], ["symbolic link"], _link("ln", "real", True)),
+    ("sweep-out-cwd", ["sweep", "--config", "sweep.toml", "--out", "."], ["current folder"],
+     _with_sweep(SWEEP_OK)),
+    # analysis commands on results of a model folder
+    ("stability-model-moved", ["stability", "r"], ["model folder", "is gone", "moved"],
+     _result_with_model(edit_model=lambda wd: (wd / "m").rename(wd / "m2"))),
+    ("stability-model-changed", ["stability", "r"], ["has changed since this run"],
+     _result_with_model(edit_attrs=_attr("manifest_hash", "0" * 64))),
+    ("animate-model-changed", ["animate", "r"], ["has changed since this run"],
+     _result(_attr("manifest_hash", "f" * 64))),
+    ("stability-nan-state", ["stability", "r"], ["not finite", "--time"],
+     _result(_nan_state)),
+    ("stability-model-untrusted", ["stability", "r"], ["not derived on this machine"],
+     _result_with_model(edit_model=lambda wd: __import__("tripfinger.trust").trust
+                        .record_path(wd / "m").unlink())),
+    # bounded reading of every other file kind, and --set
+    ("config-deep", [*SIM, "--config", "deep.toml"], ["deep.toml", "nested deeper"],
+     _bytes("deep.toml", DEEP)),
+    ("sweep-deep", SW, ["sweep.toml", "nested deeper"], _bytes("sweep.toml", DEEP)),
+    ("summary-deep", ["animate", "r"], ["summary.json", "nested deeper"],
+     _result(summary=b"[" * 100000 + b"]" * 100000)),
+    ("set-fingers-list", [*SIM, "--set", "fingers=[3]"], ["fingers = [3]", "2 or 3"], None),
+    ("set-model-list", [*SIM, "--set", "model.name=[1]"], ["model.name", "expected a model"],
+     None),
+]
+MORE += TRUST
+
+
 ALL = [(c[0], ["simulate", *c[1]], c[2], None) for c in CASES] + MORE
 
 

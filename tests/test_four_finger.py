@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import random_state, static_finger_closure
+from conftest import random_state, same_sample, static_finger_closure
 from docsgen.compare import stored
 from docsgen.output import load_script
 from tripfinger import cli
@@ -163,11 +163,12 @@ def _check_row(m: dict, hand: str) -> None:
     deterministic (same C, same steps), so on the machine that wrote the JSON they agree bit
     for bit; rel 1e-6 leaves room for another compiler's rounding carried through the
     adaptive steps (1e-10 absolute over 5 s in the box check, docs/README-objects.md), far
-    below the digits shown. The settling time is a sample time (dt_out), compared exactly."""
+    below the digits shown. The settling time is a sample time (dt_out): equal unless the
+    crossing of the threshold lies within the state error of a grid point, so one sample."""
     want = stored("hands")
     assert m["status"] == want[f"{hand}_status"]
     assert ("passed" if m["certificate"] else "FAILED") == want[f"{hand}_certificate"]
-    assert m["settle"] == want[f"{hand}_settle"]
+    assert same_sample(m["settle"], want[f"{hand}_settle"], tp.table1().integrator.dt_out)
     assert m["speed_5s"] == pytest.approx(want[f"{hand}_speed_5s"], rel=1e-6)
     for f, v in m["forces"].items():
         assert v == pytest.approx(want[f"{hand}_f_{f}"], rel=1e-6), f

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import random_params, random_state
+from conftest import random_params, random_state, same_decade, same_sample
 from docsgen.compare import stored
 from docsgen.output import load_script
 from tripfinger import cli, ik, polyhedron
@@ -87,10 +87,11 @@ def test_box_rhs_equals_three_finger(poly, model3):
         for f, (ta, tb) in {"index": ("Y", "u"), "middle": ("X", "u"), "thumb": ("Z", "v")}.items():
             assert abs(_g(model3, ya, f"{ta}_{f}")[0] - _g(poly, yb, f"{tb}_{f}")[0]) <= 1e-15
     # docs/README-objects.md's "max relative difference" (wedge_sweep.box_check, the same
-    # seed and states): pure rounding, equal bit for bit with the same compiled C; a factor
-    # 2 either way is the band another compiler's operation order gives to a rounding-level
-    # number (the doc shows its order of magnitude; the requirement is the 1e-12 above)
-    assert DOCS["box_rhs_rel"] / 2 <= worst <= 2 * DOCS["box_rhs_rel"], worst
+    # seed and states): pure rounding, equal bit for bit with the same compiled C. Another
+    # build (no FMA contraction: TRIPFINGER_PORTABLE, another compiler) rounds each operation
+    # differently, so only the decade of a rounding-level number reproduces (ROUNDING_DECADE;
+    # the doc shows its order of magnitude; the requirement is the 1e-12 above)
+    assert same_decade(worst, DOCS["box_rhs_rel"]), worst
 
 
 def test_box_config_is_table1():
@@ -111,10 +112,14 @@ def test_box_5s_final_state_equals_table1():
     diff = np.abs(a.x[-1] - b.x[-1]).max()
     assert diff <= 1e-9
     # docs/README-objects.md's figures (wedge_sweep.box_check): the same runs give the same
-    # steps (exactly: the integrator is deterministic) and the same rounding-level difference
-    # (as above, a factor 2 for another compiler's rounding)
-    assert DOCS["box_state_abs"] / 2 <= diff <= 2 * DOCS["box_state_abs"], diff
-    assert (a.stats["steps"], b.stats["steps"]) == (DOCS["box_steps_table1"], DOCS["box_steps"])
+    # steps and the same rounding-level difference (as above, its decade). Step counts: the
+    # box and its polyhedral copy, whose right-hand sides differ by rounding (1e-14), take
+    # 8183 and 8189 steps on the machine that wrote the JSON, so another machine's rounding
+    # may move a count by as much: 1e-3 relative (8 steps of 8000)
+    assert same_decade(diff, DOCS["box_state_abs"]), diff
+    for got, want in ((a.stats["steps"], DOCS["box_steps_table1"]),
+                      (b.stats["steps"], DOCS["box_steps"])):
+        assert abs(got - want) <= 1e-3 * want, (got, want)
 
 
 # --- generic physics on a polyhedral object -----------------------------------------------
@@ -522,15 +527,16 @@ def _check_row(r: dict, prefix: str) -> None:
     same steps: equal bit for bit on the machine that wrote the JSON; rel 1e-6 leaves room
     for another compiler's rounding carried through the adaptive steps (1.8e-10 absolute
     over 5 s in the box check), far below the digits shown. The net force / peak ratio is
-    rounding-level at the end (≤ 1e-8), so it gets the factor 2 of the box check."""
+    rounding-level at the end (≤ 1e-8), so only its decade is compared, as in the box check."""
     assert r["class"].replace("_", " ") == DOCS[f"{prefix}_class"]
     assert ("passed" if r["certificate"] else "FAILED") == DOCS[f"{prefix}_certificate"]
-    assert r["settle"] == DOCS.get(f"{prefix}_settle")   # a sample time, or None both
+    # a sample time, or None both: one sample either way (conftest.same_sample)
+    assert same_sample(r["settle"], DOCS.get(f"{prefix}_settle"), tp.table1().integrator.dt_out)
     for k in ("speed", "dF"):
         assert r[k] == pytest.approx(DOCS[f"{prefix}_{k}"], rel=1e-6), k
     for f, v in zip(("index", "middle", "thumb"), r["forces"]):
         assert v == pytest.approx(DOCS[f"{prefix}_f_{f}"], rel=1e-6), f
-    assert DOCS[f"{prefix}_wrench"] / 2 <= r["wrench"] <= 2 * DOCS[f"{prefix}_wrench"]
+    assert same_decade(r["wrench"], DOCS[f"{prefix}_wrench"]), r["wrench"]
 
 
 @pytest.mark.slow

@@ -159,7 +159,12 @@ def test_delta_D_components(table1_run):
 # the static closure, dE/dt after 0) < 3e-5, so 1e-3; the net force/torque ratios at 10 s
 # (a 1e-9 remainder of O(1) terms) < 1e-2, so 0.1. The energy balance and |A v| residuals
 # measure the integration error itself (rtol 1e-11 gives 10–1000× smaller): only their
-# decade is compared. Integers and the 1 ms output grid are exact.
+# decade is compared. Integers are exact. The settling time is the first 1 ms output sample
+# after which |v| < 1e-3: equal unless the crossing lies within the state error of a grid
+# point, so one sample (1e-3 s). max dE/dt is the t = 0 sample's: every term of dE/dt (45)
+# carries a factor of v, which starts at exactly 0, and dE/dt < 0 after 0 (max_dE_dt_after_0,
+# compared above), so its value 0 and its time 0 are exact on any machine.
+GRID = ("t_settled",)
 NOISE = ("balance_residual", "max_constraint_residual", "balance_residual_dopri5",
          "DD_change_10_20_of_peak")
 LOOSE = {"object_force_end_over_peak": 0.1, "object_torque_end_over_peak": 0.1}
@@ -168,8 +173,10 @@ SMALL = ("speed_10s", "speed_20s", "Df_i_end", "Dl_Yi_end", "Dl_Zi_end", "DN_i_e
 
 
 def _agrees(name: str, got, want) -> bool:
-    if isinstance(want, int) or name in ("t_settled", "max_dE_dt", "t_max_dE_dt"):
+    if isinstance(want, int) or name in ("max_dE_dt", "t_max_dE_dt"):
         return got == want
+    if name in GRID:
+        return abs(got - want) <= 1e-3 + 1e-12
     if name in NOISE:
         return want > 0 and got > 0 and abs(math.log10(got / want)) <= 1
     rel = LOOSE.get(name, 1e-3 if name in SMALL else 1e-6)

@@ -146,7 +146,11 @@ def test_table1_decay_and_files(table1_run, table1_folder):
 # The fit's percentage error is a difference of two such rates (0.7 % of each): 1e-2.
 # Rounding-level numbers (eigenvalues counted as zero, the Newton residual after its last step,
 # the two-finger static residuals and angles, the creep's sideways object velocities) are
-# compared by decade. Counts and the rank threshold printed to 3 digits are exact.
+# compared by decade. Counts are exact. The static Jacobian's smallest kept singular value and
+# the rank threshold (√eps·σ_max) are singular values of a matrix evaluated at the 10 s state:
+# by Weyl's inequality |δσ| ≤ ‖δK‖, so they move by no more than the Jacobian itself, ~rtol ×
+# its derivative's condition — the regular 1e-5, not equality (another machine's rounding
+# moved σ in the 13th digit).
 NOISE = ("zero_largest_sample", "zero_largest_equilibrium", "newton_residual",
          "f2_settled_static_residual", "f2_spin_static_residual", "f2_settled_angle",
          "f2_spin_angle", "f2_spin_end_speed", "creep_object_vxy_max", "creep_object_w_max")
@@ -159,7 +163,6 @@ SMALL = ("eq_distance_joints", "eq_distance_object_position", "eq_distance_objec
          "steps_10s", "mean_step", "mean_step_of_bound_pct",
          "slowest_velocity_share_10s_pct", "Delta_f_index_value", "Delta_lambda_Y_index_value",
          "Delta_lambda_Z_index_value", "Delta_N_index_value", "Delta_index_rate_min")
-EXACT_FLOAT = ("static_rank_threshold", "static_sv_smallest_kept")   # printed to 3 digits
 LOOSE = {"fit_rate_error_pct": 1e-2}
 
 
@@ -169,8 +172,6 @@ def agrees(name: str, got, want, noise=NOISE, small=SMALL) -> bool:
     if name in noise:
         return abs(got) < 1e-30 and abs(want) < 1e-30 or (
             got * want > 0 and abs(np.log10(got / want)) <= 1)
-    if name in EXACT_FLOAT:
-        return got == want
     rel = LOOSE.get(name, 1e-3 if name in small else 1e-5)
     return got == pytest.approx(want, rel=rel, abs=0)
 

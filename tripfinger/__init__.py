@@ -5,6 +5,23 @@ Public API: `simulate(params, t_end=...) -> Result`, `Params` (Table I by `table
 """
 __version__ = "0.1.0"
 
+import os as _os  # noqa: E402
+import signal as _signal  # noqa: E402
+import sys as _sys  # noqa: E402
+
+
+def _interrupted_while_starting(signum, frame):  # pragma: no cover - exercised by a subprocess
+    _os.write(2, b"tripfinger: interrupted (while starting; nothing written)\n")
+    _os._exit(130)
+
+
+# The console script imports numpy, casadi and this package before `cli.main` runs: Ctrl-C
+# meanwhile is one line and exit 130, not a traceback (cli.main restores Python's handler).
+# Only for the `tripfinger` command itself; a program importing the package is left alone.
+if (_os.path.basename(_sys.argv[0]) if _sys.argv else "") == "tripfinger" and \
+        _signal.getsignal(_signal.SIGINT) is _signal.default_int_handler:
+    _signal.signal(_signal.SIGINT, _interrupted_while_starting)
+
 from .errors import (CompileError, ConfigError, InitialStateError, TripfingerError,  # noqa: E402
                      UnreachableGraspError)
 from .params import Params, from_dict, load_toml, table1  # noqa: E402

@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import importlib
+import signal
 import sys
 import traceback
 from pathlib import Path
@@ -33,7 +34,7 @@ from .state import initial_state
 
 PROG = "tripfinger"
 PLUGINS = ("tripfinger.sweep", "tripfinger.spin", "tripfinger.derive_command",
-           "tripfinger.stability", "tripfinger.tune_command")
+           "tripfinger.stability", "tripfinger.tune_command", "tripfinger.trust")
 DEFAULT_OUT = {"three_finger": Path("results") / "table1",
                "two_finger": Path("results") / "two_finger"}  # else results/<model name>
 
@@ -146,6 +147,8 @@ def warn_crossings(res: Any) -> None:
 def cmd_simulate(args: argparse.Namespace) -> int:
 
     figures = figures_from_args(args)  # a bad --dpi is refused before the run
+    if args.out:   # an --out that cannot work is refused before anything is compiled
+        check_output(Path(args.out), args.overwrite)
     params = build_params(args.config, args.set or [], args.t_end, args.fingers, args.model)
     check_sample_count(params.t_end, params.integrator.dt_out)
     model = load_model(params.model_name)
@@ -285,6 +288,9 @@ def main(argv: list[str] | None = None) -> int:
     contract (errors.CONTRACT) is enforced here and only here."""
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in argv
+    if signal.getsignal(signal.SIGINT) is getattr(sys.modules.get("tripfinger"),
+                                                  "_interrupted_while_starting", None):
+        signal.signal(signal.SIGINT, signal.default_int_handler)   # Ctrl-C: KeyboardInterrupt
     try:
         parser = build_parser()
         try:
@@ -301,6 +307,32 @@ def main(argv: list[str] | None = None) -> int:
             traceback.print_exc()
         print(f"{PROG}: {error_line(exc)}", file=sys.stderr)
         return exit_code(exc)
+
+
+def entry() -> None:
+    """The `tripfinger` console script: `main`, with third-party warnings (a library's
+    warnings.warn, matplotlib's notes on its caches) held back so that they never precede or
+    replace the tool's own line: after a success each is one line after the output, after a
+    failure they are dropped (the one error line stands alone)."""
+    import logging
+    import warnings
+
+    held: list[str] = []
+
+    class _Hold(logging.Handler):
+        def emit(self, record: logging.LogRecord) -> None:
+            held.append(f"{record.name}: {_one_line(record.getMessage())}")
+
+    mpl = logging.getLogger("matplotlib")
+    mpl.addHandler(_Hold(logging.WARNING))
+    mpl.propagate = False
+    with warnings.catch_warnings(record=True) as caught:
+        code = main()
+    held += [f"{w.category.__name__}: {_one_line(w.message)}" for w in caught]
+    if code == 0:
+        for line in held:
+            print(f"{PROG}: note (from a library): {line}", file=sys.stderr)
+    sys.exit(code)
 
 
 def error_line(exc: BaseException) -> str:

@@ -16,8 +16,11 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
+from . import textfile, trust
 from .errors import ConfigError, EnvironmentFailure
-from .resultdir import building, locked
+from .hand_values import check_hand
+from .modelfiles import foreign_entries, is_derived
+from .resultdir import building, check_out_path, locked
 from .results import check_writable
 
 INSTALL_HINT = "pip install 'tripfinger[derive]' (or: pip install sympy==1.14.0)"
@@ -34,17 +37,42 @@ def derive_package() -> ModuleType:
 
 
 def check_out(out: Path, overwrite: bool) -> None:
-    """Refuse --out before anything is written: a file, an existing non-empty folder without
-    --overwrite, or (with it) a folder that is not a model folder."""
+    """Refuse --out before anything is written: a path that cannot work
+    (resultdir.check_out_path), a file, an existing non-empty folder without --overwrite, or
+    (with it) a folder without derive's format marker or holding files derive does not write."""
+    check_out_path(out)
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out {str(out)!r}: is a file, not a folder")
     if out.is_dir() and any(out.iterdir()):
         if not overwrite:
             raise ConfigError(f"--out {str(out)!r} exists and is not empty; pass --overwrite to "
                               "replace it")
-        if not (out / "manifest.json").is_file():
-            raise ConfigError(f"--out {str(out)!r} is not a model folder; refusing to replace it")
+        if not is_derived(out):
+            raise ConfigError(f"--out {str(out)!r} is not a model folder (no manifest.json "
+                              "written by `tripfinger derive`); refusing to replace it")
+        foreign = foreign_entries(out)
+        if foreign:
+            raise ConfigError(f"--out {str(out)!r}: holds files derive did not write "
+                              f"({', '.join(foreign[:5])}); --overwrite replaces only a model "
+                              "folder: move them or choose another --out")
     check_writable(out)
+
+
+def read_hand(hand_mod: ModuleType, path: str) -> Any:
+    """The hand file through the bounded reader (size, file type, UTF-8, nesting), parsed
+    and its values checked (tripfinger.hand_values) before anything is derived."""
+    text = textfile.read_text(path, textfile.HAND.max_bytes, textfile.where(path, textfile.HAND),
+                              textfile.HAND.too_large)
+    textfile.parse(text, textfile.HAND, textfile.where(path, textfile.HAND))  # depth, syntax
+    try:
+        hand = hand_mod.parse_hand(text, f"hand file {Path(path).name!r}", Path(path).parent)
+    except hand_mod.HandError as exc:
+        raise ConfigError(str(exc)) from None
+    except RecursionError:
+        raise ConfigError(f"hand file {path!r}: nested too deeply") from None
+    check_hand(hand, importlib.import_module(f"{hand_mod.__package__}.parameters"),
+               hand_mod.HandError)
+    return hand
 
 
 def cmd_derive(args: argparse.Namespace) -> int:
@@ -56,11 +84,9 @@ def cmd_derive(args: argparse.Namespace) -> int:
     pkg = derive_package()
     hand_mod = importlib.import_module(f"{pkg.__name__}.hand")
     codegen = importlib.import_module(f"{pkg.__name__}.codegen")
-    try:
-        hand = hand_mod.load_hand(args.hand)
-    except hand_mod.HandError as exc:
-        raise ConfigError(str(exc)) from None
     out = Path(args.out)
+    check_out_path(out)
+    hand = read_hand(hand_mod, args.hand)
     check_out(out, args.overwrite)  # before the lock: nothing written on bad input
     sys.setrecursionlimit(max(sys.getrecursionlimit(), 100000))
     t0 = time.perf_counter()
@@ -71,6 +97,7 @@ def cmd_derive(args: argparse.Namespace) -> int:
                 codegen.generate(hand, staged)
             except hand_mod.HandError as exc:
                 raise ConfigError(str(exc)) from None
+        trust.record(out, "derived")   # this user derived it: --model may compile it
     if not args.quiet:
         print(f"derived {hand.name} ({len(hand.fingers)} fingers, controller {hand.controller}) "
               f"in {time.perf_counter() - t0:.1f} s -> {out}/; run it with "

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import json
 import os
 import sys
 import tempfile
@@ -29,7 +28,8 @@ import casadi as ca
 import numpy as np
 
 from .errors import CompileError
-from .model import cache_dir, compile_cached, generated_dir
+from .model import cache_dir, compile_cached, is_shipped, model_dir, read_manifest
+from .modelfiles import verify_files
 
 SERIALIZED = "rhs.casadi"
 KINDS = ("jac_x", "jac_p", "jvp_p", "djac")
@@ -37,19 +37,26 @@ KINDS = ("jac_x", "jac_p", "jvp_p", "djac")
 DERIV_CFLAGS = ("-O0", "-fPIC", "-shared", "-fno-fast-math")
 
 
+def rhs_function(model_ref: str) -> ca.Function:
+    """The serialized right-hand side f(x, p) of model `model_ref` (a shipped model's name or
+    a model folder), checked against its manifest's hash."""
+    return _rhs_function(str(model_dir(model_ref)))
+
+
 @functools.lru_cache(maxsize=None)
-def rhs_function(model_name: str) -> ca.Function:
-    """The serialized right-hand side f(x, p) of `model_name`, checked against its manifest."""
-    folder = generated_dir() / model_name
-    path = folder / SERIALIZED
-    if not path.is_file():
-        raise CompileError(f"{str(path)!r} missing: reinstall tripfinger or run `make derive`")
-    entry = json.loads((folder / "manifest.json").read_text()).get("serialized", {})
-    digest = hashlib.sha256(path.read_bytes()).hexdigest()
-    if entry.get("sha256") != digest:
-        raise CompileError(f"{str(path)!r} does not match its manifest (sha256): run "
-                           "`make derive`")
-    return ca.Function.load(str(path))
+def _rhs_function(folder: str) -> ca.Function:
+    verify_files(Path(folder), read_manifest(Path(folder)), (SERIALIZED,),
+                 shipped=is_shipped(Path(folder)))
+    try:
+        return ca.Function.load(str(Path(folder) / SERIALIZED))
+    except RuntimeError as exc:
+        raise CompileError(f"{str(Path(folder) / SERIALIZED)!r}: CasADi cannot load it "
+                           f"({' '.join(str(exc).split())[:200]})") from None
+
+
+def _name(model_ref: str) -> str:
+    """The model's name (an identifier, checked by read_manifest) for cache file names."""
+    return read_manifest(model_dir(model_ref))["model"]
 
 
 def symbolic(model_name: str, kind: str, cse: bool = False) -> ca.Function:
@@ -84,7 +91,7 @@ def _source(model_name: str, kind: str) -> Path:
     """The generated C of one derivative in the cache (written once, atomically)."""
     f = rhs_function(model_name)
     key = hashlib.sha256(f.serialize().encode() + kind.encode() + ca.__version__.encode())
-    src = cache_dir() / f"{model_name}_{kind}-{key.hexdigest()[:24]}.c"
+    src = cache_dir() / f"{_name(model_name)}_{kind}-{key.hexdigest()[:24]}.c"
     if not src.is_file():
         with tempfile.TemporaryDirectory(dir=cache_dir()) as tmp:
             gen = ca.CodeGenerator(f"{kind}.c", {"with_header": False})
@@ -99,7 +106,7 @@ def _function(model_name: str, kind: str, compiled: bool) -> ca.Function:
     if not compiled:
         return symbolic(model_name, kind)
     src = _source(model_name, kind)
-    name = f"{model_name}_{kind}"
+    name = f"{_name(model_name)}_{kind}"
     if not any(cache_dir().glob(f"{name}-*.so")):
         print(f"tripfinger: compiling {name} into {cache_dir()} (first use only)",
               file=sys.stderr)
@@ -140,14 +147,19 @@ class Derivatives:
         return np.asarray(self.function("djac")(x, p, dx, dp))
 
 
-@functools.lru_cache(maxsize=None)
 def derivatives(model_name: str = "three_finger", compiled: bool = False) -> Derivatives:
-    """The Derivatives of `model_name`, one per process."""
-    return Derivatives(model_name, compiled)
+    """The Derivatives of model `model_name` (a shipped model's name or a model folder), one
+    per model folder per process."""
+    return _derivatives(str(model_dir(model_name)), compiled)
+
+
+@functools.lru_cache(maxsize=None)
+def _derivatives(folder: str, compiled: bool) -> Derivatives:
+    return Derivatives(folder, compiled)
 
 
 def reset_caches() -> None:
     """Forget the serialized functions, derivatives and compiled libraries this process
     loaded (after `make derive` or a change of $TRIPFINGER_CACHE in a long-lived process)."""
-    for cached in (rhs_function, _function, derivatives):
+    for cached in (_rhs_function, _function, _derivatives):
         cached.cache_clear()

@@ -35,6 +35,7 @@ import casadi as ca
 import numpy as np
 
 from .errors import CacheError, CompileError, ConfigError
+from .modelfiles import verify_files
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 MODELS = ("three_finger", "two_finger", "three_finger_polyhedron")
@@ -278,13 +279,22 @@ class Slot:
         return slice(self.offset, self.offset + self.size)
 
 
+def is_shipped(folder: Path) -> bool:
+    """A model folder shipped inside the package (generated/ or its copy in the wheel)."""
+    folder = Path(folder)
+    try:
+        return folder.name in MODELS and folder.resolve().parent == generated_dir().resolve()
+    except CompileError:
+        return False
+
+
 def model_dir(ref: str | os.PathLike) -> Path:
     """The folder of model `ref`: a shipped model's name, or a folder `tripfinger derive` wrote."""
     ref = str(ref)
     if ref in MODELS:
         return generated_dir() / ref
     path = Path(ref).expanduser()
-    if (path / "manifest.json").is_file():
+    if (path / "manifest.json").exists():   # read_manifest says what is wrong with it
         return path.resolve()
     if path.is_dir() or os.sep in ref:
         raise ConfigError(f"model folder {ref!r} has no manifest.json; derive one with "
@@ -293,18 +303,34 @@ def model_dir(ref: str | os.PathLike) -> Path:
                        "written by `tripfinger derive`")
 
 
-def read_manifest(folder: Path) -> dict:
-    """A model folder's manifest, refused with one line if unreadable or of another format."""
-    try:
-        m = json.loads((folder / "manifest.json").read_text())
-    except (OSError, ValueError) as exc:
-        raise ConfigError(f"model folder {str(folder)!r}: manifest.json unreadable "
-                          f"({' '.join(str(exc).split())})") from None
+# What a manifest must hold for the runtime to read it (derive/codegen.py writes them all).
+MANIFEST_KEYS = {"model": str, "controller": str, "fingers": list, "state": dict,
+                 "parameters": dict, "outputs": dict, "validity": list,
+                 "c_sources_sha256": str, "serialized": dict}
+
+
+def read_manifest(folder: Path, trusted: bool = False) -> dict:
+    """A model folder's manifest, refused with one line if unreadable, of another format,
+    missing a key, naming the model by anything but an identifier, or (unless `trusted`: the
+    caller vouches) in a folder this user has not derived or trusted (tripfinger.trust)."""
+    from . import textfile, trust
+    from .modelfiles import check_name
+
+    m = textfile.read(Path(folder) / "manifest.json", textfile.MANIFEST)
+    if not isinstance(m, dict):
+        raise ConfigError(f"model folder {str(folder)!r}: manifest.json is not a JSON object")
     fmt = m.get("format", 1)
     if fmt != MANIFEST_FORMAT:
         raise ConfigError(f"model folder {str(folder)!r} has manifest format {fmt}; this "
                            f"tripfinger reads format {MANIFEST_FORMAT}: re-derive it with "
                            "`tripfinger derive`")
+    for key, kind in MANIFEST_KEYS.items():
+        if not isinstance(m.get(key), kind):
+            raise ConfigError(f"model folder {str(folder)!r}: manifest.json has no {key!r} "
+                              f"({kind.__name__}); re-derive it with `tripfinger derive`")
+    check_name(m["model"], Path(folder))
+    if not trusted:
+        trust.check(Path(folder))
     return m
 
 
@@ -316,6 +342,26 @@ class Model:
         self.dir = model_dir(name)
         self.manifest = read_manifest(self.dir)
         m = self.manifest
+        try:
+            self._layout(m)
+        except (KeyError, TypeError, ValueError, IndexError) as exc:
+            raise ConfigError(f"model folder {str(self.dir)!r}: manifest.json is malformed "
+                              f"({type(exc).__name__}: {exc}); re-derive it with "
+                              "`tripfinger derive`") from None
+        verify_files(self.dir, m, ("model.c",), shipped=is_shipped(self.dir))
+        self.library = compile_cached(
+            self.name, [self.dir / "model.c", PACKAGE_DIR / "csrc" / "integrator.c"], cflags(),
+            self.dir, headers=(self.dir / "tf_status.h",))
+        try:
+            self._c = ctypes.CDLL(str(self.library))
+        except OSError as exc:
+            raise CompileError(f"the compiled {self.name} library {str(self.library)!r} cannot be "
+                               f"loaded ({exc}); remove it to rebuild") from None
+        self._declare()
+        self._fns: dict[str, ca.Function] = {}
+
+    def _layout(self, m: dict) -> None:
+        """The state, parameter and output layout, fingers and checks from the manifest."""
         self.name = m["model"]
         self.state = {e["name"]: Slot(e["name"], e["offset"], e["size"])
                       for e in m["state"]["layout"]}
@@ -334,16 +380,6 @@ class Model:
         self.parameters = {b["name"]: b for b in m["parameters"]["layout"]}
         # The adaptive law (33) and its N̂_j states: the paper's controller ("tahara").
         self.triple = m["controller"] == "tahara"
-        self.library = compile_cached(
-            self.name, [self.dir / "model.c", PACKAGE_DIR / "csrc" / "integrator.c"], cflags(),
-            self.dir, headers=(self.dir / "tf_status.h",))
-        try:
-            self._c = ctypes.CDLL(str(self.library))
-        except OSError as exc:
-            raise CompileError(f"the compiled {self.name} library {str(self.library)!r} cannot be "
-                               f"loaded ({exc}); remove it to rebuild") from None
-        self._declare()
-        self._fns: dict[str, ca.Function] = {}
 
     @property
     def hash(self) -> str:

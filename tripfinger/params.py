@@ -15,7 +15,6 @@ callers are re-exported here.
 """
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -27,7 +26,7 @@ from .model import MODELS, model_dir
 from .paramtypes import (_CHECK_KEYS, MAX_C_LONG, MAX_CONFIG_BYTES, METHODS,  # noqa: F401
                          STEPS_PER_SECOND, CheckOptions, FingerParams, GraspFinger, GraspParams, IntegratorOptions, ObjectParams,
                          ParamValues, block_value, pack)
-from .textfile import read_text
+from . import textfile
 from .schema import (_INTEGRATOR_KEYS, DEFAULT_MODEL, FINGERS_ALIAS, Schema,  # noqa: F401
                      _unknown, all_keys, schema, shipped_keys, shipped_keys_sections,
                      table1_data)
@@ -69,7 +68,7 @@ def _model_of(layer: dict[str, Any]) -> str | None:
     alias = None
     if "fingers" in layer:
         n = layer["fingers"]
-        if isinstance(n, bool) or n not in FINGERS_ALIAS:
+        if isinstance(n, bool) or not isinstance(n, (int, float)) or n not in FINGERS_ALIAS:
             raise ConfigError(f"fingers = {_fmt(n)}: must be 2 or 3 (an alias of model.name "
                               f"{FINGERS_ALIAS[2]!r} or {FINGERS_ALIAS[3]!r}; another hand is "
                               "selected by model.name)")
@@ -253,14 +252,10 @@ def from_dict(data: dict | None = None, overrides: dict[str, Any] | None = None)
 
 
 def load_toml(path: str | Path) -> dict:
-    """Read a TOML file (a regular file of at most MAX_CONFIG_BYTES, UTF-8 with or without a
-    BOM); errors name the file: syntax errors with line and column."""
-    where = f"config file {str(Path(path))!r}"
-    text = read_text(path, MAX_CONFIG_BYTES, where, "a configuration is a few kB")
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{where}: TOML syntax error: {exc}") from None
+    """Read a configuration (TOML; textfile.read's rules: a regular file of at most 1 MiB,
+    UTF-8 with or without a BOM, bounded nesting); errors name the file: syntax errors with
+    line and column."""
+    return textfile.read(path, textfile.CONFIG)
 
 
 def table1() -> Params:

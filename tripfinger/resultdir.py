@@ -56,6 +56,52 @@ def _sibling(out: Path, what: str) -> Path:
     return out.parent / f".{out.name}.{what}"
 
 
+STAGE_MARK = ".tripfinger-stage"   # inside a stage while it is built (recover's proof)
+
+
+def check_out_path(out: str | Path) -> None:
+    """Refuse, before anything is written, an output path that cannot work: not UTF-8, a
+    symbolic link (dangling or not: the folder is built beside it and renamed into place,
+    which would replace the link), the current folder or one of its parents (it is renamed
+    aside while replaced), or a name whose lock or staging sibling is too long."""
+    text = str(out)
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        raise ConfigError(f"--out {text!r}: not a UTF-8 path; choose a name in UTF-8") from None
+    path = Path(out)
+    if path.is_symlink():
+        raise ConfigError(f"--out {text!r}: is a symbolic link (to {os.readlink(path)!r}); "
+                          "give the folder itself")
+    full = path.absolute()
+    try:
+        here = Path.cwd().resolve()
+    except OSError:
+        here = None
+    resolved = full.resolve() if full.exists() else None
+    if resolved is not None and here is not None and (here == resolved
+                                                      or resolved in here.parents):
+        raise ConfigError(f"--out {text!r}: is the current folder or contains it; the result "
+                          "is replaced as a whole: run from another folder")
+    if not full.name or full.name in (".", ".."):
+        raise ConfigError(f"--out {text!r}: names no folder; give a folder name")
+    longest = len(_sibling(full, "tripfinger-lock").name.encode())
+    try:
+        limit = os.pathconf(_existing(full.parent), "PC_NAME_MAX")
+    except (OSError, ValueError):
+        limit = 255
+    if longest > limit:
+        raise ConfigError(f"--out {text!r}: the name is too long for its lock "
+                          f"'.NAME.tripfinger-lock' ({longest} bytes, at most {limit}); "
+                          "choose a shorter name")
+
+
+def _existing(path: Path) -> Path:
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    return path
+
+
 def lock_path(out: Path) -> Path:
     return _sibling(Path(out), "tripfinger-lock")
 
@@ -85,7 +131,12 @@ def locked(out: str | Path) -> Iterator[Path]:
         finally:
             _held[path][1] -= 1
         return
-    f = _acquire(out, path)
+    made = _make_parents(out, path.parent)
+    try:
+        f = _acquire(out, path)
+    except BaseException:
+        _remove_if_empty(made)
+        raise
     _held[path] = [f, 1]
     try:
         recover(out)
@@ -97,12 +148,36 @@ def locked(out: str | Path) -> Iterator[Path]:
         finally:
             fcntl.flock(f, fcntl.LOCK_UN)
             f.close()
+            _remove_if_empty(made)
+
+
+def _make_parents(out: Path, parent: Path) -> list[Path]:
+    """Create the missing parent folders of `out`; the ones made, deepest first (removed
+    again if the command leaves them empty: a refused command creates nothing)."""
+    made: list[Path] = []
+    p = parent
+    while not p.exists() and p != p.parent:
+        made.append(p)
+        p = p.parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        _remove_if_empty(made)
+        raise ConfigError(f"--out {str(out)!r}: its folder {str(parent)!r} cannot be created "
+                          f"({exc.strerror or exc})") from None
+    return made
+
+
+def _remove_if_empty(folders: list[Path]) -> None:
+    for d in folders:
+        try:
+            d.rmdir()
+        except OSError:
+            return
 
 
 def _acquire(out: Path, path: Path) -> Any:
     """Open and lock `path`; retry if it was unlinked by its previous holder meanwhile."""
-    if not path.parent.is_dir():
-        path.parent.mkdir(parents=True, exist_ok=True)
     while True:
         try:
             f = open(path, "a+")
@@ -130,19 +205,37 @@ def recover(out: Path) -> None:
     """Finish or undo what a killed writer left (call with the lock held)."""
     out = Path(out)
     aside, stage = aside_path(out), stage_path(out)
-    if aside.exists():
+    if aside.exists() or aside.is_symlink():
         if out.exists():
-            shutil.rmtree(aside)        # killed after the new folder was renamed in
+            _remove_own(aside)          # killed after the new folder was renamed in
         else:
             os.rename(aside, out)       # killed between the renames: the old folder is back
-    if stage.exists():
-        shutil.rmtree(stage)            # killed while building: the new folder never was
+    if stage.exists() or stage.is_symlink():
+        _remove_own(stage)              # killed while building: the new folder never was
     if out.is_dir():
         for d in (out, out / "parts"):
             if d.is_dir():
                 for p in d.iterdir():
                     if _TEMP.match(p.name) and p.is_file():
                         p.unlink()
+
+
+def own_leftover(folder: Path) -> bool:
+    """Whether a folder named like a stage or an old folder is tripfinger's: a real folder
+    (not a link) carrying a stage mark, a result marker or derive's manifest, or empty."""
+    from .modelfiles import is_derived
+    if folder.is_symlink() or not folder.is_dir():
+        return False
+    return ((folder / STAGE_MARK).is_file() or marker(folder) is not None or is_derived(folder)
+            or not any(folder.iterdir()))
+
+
+def _remove_own(folder: Path) -> None:
+    """Remove a leftover of a killed writer; refuse (one line) a user's folder so named."""
+    if not own_leftover(folder):
+        raise ConfigError(f"{str(folder)!r} is named like tripfinger's leftovers but is not "
+                          "one (no marker of tripfinger in it); move or rename it")
+    shutil.rmtree(folder)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -183,6 +276,7 @@ def check_replaceable(out: str | Path, overwrite: bool, known: Iterable[str] = (
     non-empty folder without `overwrite`, or a folder holding anything tripfinger did not
     write (named in the message): --overwrite deletes only tripfinger's own results."""
     out = Path(out)
+    check_out_path(out)
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out {str(out)!r}: is a file, not a folder")
     if not out.is_dir() or not any(out.iterdir()):
@@ -206,9 +300,10 @@ def check_replaceable(out: str | Path, overwrite: bool, known: Iterable[str] = (
 def stage(out: str | Path) -> Path:
     """A fresh, empty folder beside `out` to build the new one in (lock held)."""
     path = stage_path(Path(out))
-    if path.exists():
-        shutil.rmtree(path)
+    if path.exists() or path.is_symlink():
+        _remove_own(path)
     path.mkdir(parents=True)
+    (path / STAGE_MARK).touch()
     return path
 
 
@@ -224,6 +319,7 @@ def commit(staged: Path, out: str | Path) -> None:
     blocked = {signal.SIGINT, signal.SIGTERM}
     old_mask = signal.pthread_sigmask(signal.SIG_BLOCK, blocked)
     try:
+        (staged / STAGE_MARK).unlink(missing_ok=True)
         had_old = out.exists()
         if had_old:
             os.rename(out, aside)

@@ -30,13 +30,14 @@ from . import __version__
 from . import plots as tf_plots
 from .certificate import Certificate
 from .errors import ConfigError
+from .model import MODELS
 from .model import load as load_model
 from .params import from_dict
 from .phases import pause_point
 from .resultdir import (atomic_write, building, check_replaceable, locked, write_bytes_fully)
 from .simulate import MAX_SAMPLES, STATUSES, Result, Status
 from .state import R_from_quat
-from .textfile import read_text
+from . import textfile
 from .units import SUMMARY_UNITS, TIME_ATTRS, dataset_attrs
 
 TRAJECTORY = "trajectory.h5"
@@ -272,12 +273,12 @@ class _Bad(Exception):
 
 
 def read_json(path: Path, max_bytes: int = MAX_SUMMARY_BYTES) -> Any:
-    """A JSON file, bounded in size, UTF-8 (a BOM allowed); ConfigError naming the file."""
-    text = read_text(path, max_bytes, repr(str(path)), "not a tripfinger file")
-    try:
-        return json.loads(text)
-    except ValueError as exc:
-        raise ConfigError(f"{str(path)!r}: not valid JSON ({exc})") from None
+    """A JSON file tripfinger wrote (textfile.read's rules: bounded in size and nesting,
+    UTF-8, a BOM allowed); ConfigError naming the file."""
+    kind = textfile.RESULT_JSON
+    if max_bytes != kind.max_bytes:
+        kind = textfile.Kind(kind.what, kind.syntax, max_bytes, kind.too_large)
+    return textfile.read(path, kind)
 
 
 def certificate_from_dict(d: Any) -> Certificate:
@@ -374,6 +375,15 @@ def _matrix(model: Any, kind: str, n: int, arrays: dict, meta: dict) -> np.ndarr
     return out
 
 
+def _check_model_there(section: Any) -> None:
+    """The run's model folder (recorded by its absolute path) must still be there."""
+    ref = section.get("name") if isinstance(section, dict) else None
+    if (isinstance(ref, str) and ref not in MODELS and Path(ref).is_absolute()
+            and not (Path(ref) / "manifest.json").is_file()):
+        raise _Bad(f"the run's model folder {ref!r} is gone (moved or removed): put it back "
+                   "there, or re-run the simulation with --model where it is now")
+
+
 def load(folder: str | Path) -> Result:
     """Read a result folder written by `write` back into a `simulate.Result` (the same class
     as a fresh run, with its Certificate), with `.folder`, `.summary` and `.attrs` set.
@@ -387,18 +397,25 @@ def load(folder: str | Path) -> Result:
     try:
         attrs, t, arrays, meta = _read_h5(path)
         name = _str_attr(attrs, "model")
+        raw = _json_attr(attrs, "params", (dict,))
+        _check_model_there(raw.get("model"))
         try:
-            params = from_dict(_json_attr(attrs, "params", (dict,)))
+            params = from_dict(raw)
         except ConfigError as exc:
             raise _Bad(f"attribute 'params': {exc}") from None
         params = replace(params, notes=tuple(str(n) for n in _json_attr(attrs, "notes", (list,))))
-        try:  # a shipped model's name, or the folder of a derived model (params.model)
+        try:  # a shipped model's name, or the absolute folder of a derived model (params.model)
             model = load_model(params.model)
         except ConfigError as exc:
-            raise _Bad(f"model {params.model!r}: {exc}") from None
+            raise _Bad(f"model {params.model!r} (moved or removed?): {exc}") from None
         if model.name != name:
             raise _Bad(f"the datasets are for model {name!r}, the params for model "
                        f"{model.name!r}")
+        recorded = _str_attr(attrs, "manifest_hash")
+        if model.hash != recorded:
+            raise _Bad(f"model {params.model!r} has changed since this run (manifest hash "
+                       f"{model.hash[:12]}…, the run's {recorded[:12]}…); re-run it with "
+                       "`tripfinger simulate`")
         x = _matrix(model, "state", len(t), arrays, meta)
         y = _matrix(model, "output", len(t), arrays, meta)
         status = _str_attr(attrs, "status")

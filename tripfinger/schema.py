@@ -8,10 +8,10 @@ from __future__ import annotations
 
 import difflib
 import functools
-import tomllib
 from dataclasses import dataclass, fields
 from pathlib import Path
 
+from . import textfile
 from .errors import ConfigError
 from .model import MODELS, model_dir, read_manifest
 from .paramtypes import _CHECK_KEYS, FingerParams, IntegratorOptions
@@ -48,17 +48,29 @@ class Schema:
 
     def defaults(self) -> dict:
         """The model's default configuration (table1.toml of its folder)."""
-        return tomllib.loads((self.folder / "table1.toml").read_text())
+        return textfile.read(self.folder / "table1.toml", textfile.CONFIG)
+
+
+def schema(ref: str = DEFAULT_MODEL) -> Schema:
+    """The configuration schema of model `ref` (read from its manifest, nothing compiled),
+    once per model folder per process (a relative folder name is resolved first: the same
+    name in another working directory is another folder)."""
+    if str(ref) in MODELS:
+        return _schema(str(ref))
+    try:
+        folder = model_dir(ref)
+    except ConfigError as exc:  # unknown model, no model folder (exit 2)
+        raise ConfigError(f"model.name = {ref!r}: {exc}") from None
+    return _schema(str(folder), str(ref))
 
 
 @functools.lru_cache(maxsize=None)
-def schema(ref: str = DEFAULT_MODEL) -> Schema:
-    """The configuration schema of model `ref` (read from its manifest, nothing compiled)."""
+def _schema(ref: str, given: str | None = None) -> Schema:
     try:
         folder = model_dir(ref)
         m = read_manifest(folder)
     except ConfigError as exc:  # unknown model, bad model folder (exit 2)
-        raise ConfigError(f"model.name = {ref!r}: {exc}") from None
+        raise ConfigError(f"model.name = {given or ref!r}: {exc}") from None
     fingers = tuple(f["name"] for f in m["fingers"])
     state = {e["name"] for e in m["state"]["layout"]}
     adaptive = m["controller"] == "tahara"
@@ -76,7 +88,10 @@ def schema(ref: str = DEFAULT_MODEL) -> Schema:
     sections["checks"] = list(_CHECK_KEYS)
     # --- initial grasp: [grasp] keys, resolved by ik.resolve_grasp ---------------
     sections["grasp"] = GRASP_POSE_KEYS[:3] + list(fingers) + GRASP_POSE_KEYS[3:]
-    return Schema(ref=str(ref), folder=folder, manifest=m, fingers=fingers,
+    # a shipped model by its name; a model folder by its absolute path (what a result
+    # records, so that it is found again from any working directory)
+    ref = str(ref) if str(ref) in MODELS else str(folder)
+    return Schema(ref=ref, folder=folder, manifest=m, fingers=fingers,
                   dof={f["name"]: f["dof"] for f in m["fingers"]}, adaptive=adaptive,
                   sections=sections)
 
@@ -112,4 +127,4 @@ def shipped_keys_sections() -> list[str]:
 
 def reset_caches() -> None:
     """Forget the schemas read from manifests (after a model folder was rewritten)."""
-    schema.cache_clear()
+    _schema.cache_clear()

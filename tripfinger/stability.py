@@ -50,7 +50,7 @@ class Linearisation:
 def linearise(model: Model, x: np.ndarray, p: np.ndarray,
               deriv: Derivatives | None = None) -> Linearisation:
     """J_r = P (∂f/∂x) T at (x, p) and its modes."""
-    deriv = deriv or derivatives(model.name)
+    deriv = deriv or derivatives(str(model.dir))
     tan = tangent(model, x, model.kinematics(x, p)["A"])
     J = tan.P @ deriv.jac_x(x, p) @ tan.T
     return Linearisation(model, x, p, tan, J, modes(J))
@@ -222,7 +222,7 @@ def rotation_about(lin: Linearisation, axis_world: np.ndarray) -> dict[str, floa
 
 def analyse(model: Model, x: np.ndarray, p: np.ndarray) -> dict[str, Any]:
     """stability.json's content for state x of `model` with parameter vector p."""
-    deriv = derivatives(model.name)
+    deriv = derivatives(str(model.dir))
     lin = linearise(model, x, p, deriv)
     eq = eqm.find(model, deriv, x, p)
     eq_lin = linearise(model, eq.x, p, deriv)
@@ -324,6 +324,9 @@ def stability(folder: str | Path, time: float | None = None, write: bool = True,
     if res.x.shape[1] != model.nx:
         raise ConfigError(f"{str(folder)!r}: its state has {res.x.shape[1]} entries, the "
                           f"{model.name} model {model.nx}; re-run the simulation")
+    if not np.all(np.isfinite(res.x[k])):
+        raise ConfigError(f"{str(folder)!r}: the state at t = {res.t[k]:.6g} s is not finite "
+                          f"(the run's status: {res.status}); choose a finite sample with --time")
     p = pack(res.params, model.manifest)
     data = {"model": model.name, "folder": str(folder), "time": float(res.t[k]),
             "speed_at_time": float(res.speed[k]),

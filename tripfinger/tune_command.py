@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -42,17 +43,22 @@ def toml_text(params: Params, theta: dict[str, float]) -> str:
     """The whole tuned configuration (params.to_dict) as TOML, readable by --config."""
     lines = [f"# tuned by `tripfinger tune`: {theta}"]
 
-    def table(name: str, data: dict) -> None:
+    def tables_of(v: Any) -> bool:
+        return isinstance(v, (list, tuple)) and bool(v) and all(isinstance(e, dict) for e in v)
+
+    def table(name: str, data: dict, header: str = "[{}]") -> None:
         if name:
-            lines.extend(["", f"[{name}]"])
+            lines.extend(["", header.format(name)])
         subs = {k: v for k, v in data.items() if isinstance(v, dict)}
+        arrays = {k: v for k, v in data.items() if tables_of(v)}
         for k, v in data.items():
-            if isinstance(v, (list, tuple)) and v and all(isinstance(e, dict) for e in v):
-                raise ConfigError(f"tuned.toml: {name}.{k} (a list of tables) is not supported")
-            if not isinstance(v, dict):
+            if not isinstance(v, dict) and k not in arrays:
                 lines.append(f"{k} = {_toml_value(v)}")
         for k, v in subs.items():
             table(f"{name}.{k}" if name else k, v)
+        for k, v in arrays.items():   # [[object.faces]]: one table per element
+            for element in v:
+                table(f"{name}.{k}" if name else k, element, "[[{}]]")
 
     table("", params.to_dict())
     return "\n".join(lines) + "\n"
@@ -83,6 +89,21 @@ def figure(tn: Tuning) -> Figure:
 
 def plot(tn: Tuning, path: Path, figures: FigureOutput | None = None) -> Path:
     return (figures or FigureOutput()).save(figure(tn), path)
+
+
+def check_saveable(params: Params) -> None:
+    """Refuse, before optimising, a configuration tuned.toml could not hold: its TOML must
+    read back (--config) as the same configuration."""
+    text = toml_text(params, {})
+    try:
+        again = from_dict(tomllib.loads(text))
+    except (tomllib.TOMLDecodeError, ConfigError) as exc:
+        raise ConfigError(f"tuned.toml could not hold this configuration ({exc}); nothing "
+                          "tuned") from None
+    if again.to_dict() != params.to_dict():
+        changed = sorted(k for k, v in again.to_dict().items() if params.to_dict().get(k) != v)
+        raise ConfigError(f"tuned.toml would not read back as this configuration (differs in "
+                          f"{', '.join(changed) or 'its values'}); nothing tuned")
 
 
 def check_out(out: Path, overwrite: bool) -> None:
@@ -135,6 +156,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     bounds = dict(parse_param(s) for s in args.param)
     check_names(base, bounds)
     figures = from_args(args)  # a bad --dpi is refused before the runs
+    check_saveable(base)       # tuned.toml can hold it: nothing optimised in vain
     out = Path(args.out)
     check_out(out, args.overwrite)  # before the lock: nothing written on bad input
     with locked(out):  # a second writer to the same --out is refused at once

@@ -15,7 +15,7 @@ from typing import Any
 from ..errors import ConfigError, EnvironmentFailure, Interrupted
 from ..model import load
 from ..phases import pause_point
-from ..resultdir import SWEEP_FORMAT, building, check_replaceable, locked
+from ..resultdir import SWEEP_FORMAT, building, check_out_path, check_replaceable, locked
 from ..results import atomic_write, atomic_write_text, check_writable, read_json, versions
 from .design import RETRIES
 from .maps import write_maps
@@ -39,6 +39,7 @@ class Outcome:
 def check_out(out: Path, sw: Sweep, resume: bool, overwrite: bool) -> int:
     """Refuse an output folder before anything is written; returns the number of runs done
     (with --resume). --overwrite replaces only a folder tripfinger wrote."""
+    check_out_path(out)
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out {str(out)!r}: is a file, not a folder")
     if not out.exists() or not any(out.iterdir()):

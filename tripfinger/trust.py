@@ -1,0 +1,147 @@
+"""Which model folders this user trusts, and `tripfinger trust DIR`.
+
+A model folder is code: `--model DIR` compiles its C into a library and runs it as you, and
+CasADi loads its rhs.casadi. Its manifest's hashes catch a damaged or edited file, but not a
+folder whose C and manifest were written together by someone else. So a folder is loaded
+only if this user vouched for it:
+
+- the models shipped inside the package are trusted by construction;
+- `tripfinger derive --out DIR` records the folder it wrote (its absolute path and the
+  SHA-256 of every file) in the user's cache, `<cache>/trusted/`;
+- any other folder (copied, downloaded, derived on another machine or under another
+  cache) is refused with one line until `tripfinger trust DIR`, which shows what will be
+  compiled and loaded and records it the same way.
+
+A trusted folder whose files no longer match the record is refused with one line naming the
+file (derive or trust it again). The record lives beside the compiled libraries, under the
+same ownership and permission checks (tripfinger.model.cache_dir): whoever can write there
+can make this user run their code anyway.
+"""
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+from pathlib import Path
+from typing import Any
+
+from .atomic import atomic_write, write_bytes_fully
+from .errors import CacheError, ConfigError
+from .model import cache_dir, is_shipped, read_manifest
+from .modelfiles import FILES, MANIFEST, sha256, verify_files
+from .textfile import RESULT_JSON, read
+
+RECORDS = "trusted"
+FORMAT = "tripfinger-trust/1"
+
+
+def record_path(folder: Path) -> Path:
+    key = hashlib.sha256(str(Path(folder).resolve()).encode()).hexdigest()[:32]
+    return cache_dir() / RECORDS / f"{key}.json"
+
+
+def fingerprint(folder: Path) -> dict[str, str]:
+    """The SHA-256 of every file derive writes that is present in `folder`."""
+    return {name: sha256(folder / name) for name in FILES if (folder / name).is_file()}
+
+
+def record(folder: Path, how: str) -> Path:
+    """Trust `folder` as it is now (`how`: "derived" or "trusted"); returns the record."""
+    folder = Path(folder).resolve()
+    path = record_path(folder)
+    data = {"format": FORMAT, "folder": str(folder), "how": how, "files": fingerprint(folder)}
+    try:
+        path.parent.mkdir(mode=0o700, exist_ok=True)
+        text = json.dumps(data, indent=1) + "\n"
+        return atomic_write(path, lambda tmp: write_bytes_fully(tmp, text.encode()))
+    except OSError as exc:
+        raise CacheError(f"compile cache {str(cache_dir())!r}: cannot record the trusted model "
+                         f"folder ({exc.strerror or exc}); free space there or set "
+                         "TRIPFINGER_CACHE to another folder of your own") from None
+
+
+def check(folder: Path) -> None:
+    """Refuse a model folder this user has not derived or trusted, or whose files changed
+    since (one line naming the file)."""
+    folder = Path(folder).resolve()
+    if is_shipped(folder):
+        return
+    path = record_path(folder)
+    how = (f"a model folder is code (its C is compiled and run as you): if you derived it "
+           f"elsewhere or got it from someone, read it and run `tripfinger trust {folder}`, or "
+           "derive it here with `tripfinger derive`")
+    if not path.is_file():
+        raise ConfigError(f"model folder {str(folder)!r} was not derived on this machine (no "
+                          f"trust record in {str(cache_dir())!r}); {how}")
+    try:
+        data = read(path, RESULT_JSON)
+    except ConfigError:
+        data = None
+    if not (isinstance(data, dict) and data.get("format") == FORMAT
+            and data.get("folder") == str(folder) and isinstance(data.get("files"), dict)):
+        raise ConfigError(f"model folder {str(folder)!r}: its trust record {str(path)!r} is "
+                          f"unreadable; {how}")
+    want, got = data["files"], fingerprint(folder)
+    for name in FILES:
+        if want.get(name) != got.get(name):
+            state = ("missing" if name not in got else "added" if name not in want else
+                     "changed")
+            raise ConfigError(f"model folder {str(folder)!r}: {name} {state} since it was "
+                              f"{data.get('how', 'trusted')}; re-derive it, or read it and run "
+                              f"`tripfinger trust {folder}`")
+
+
+def describe(folder: Path, manifest: dict) -> list[str]:
+    """What trusting `folder` lets tripfinger compile and load, one line per file."""
+    lines = [f"model folder {folder}: model {manifest['model']!r}, "
+             f"{len(manifest['fingers'])} fingers, controller {manifest['controller']!r}"]
+    roles = {"model.c": "C source, compiled and run as you",
+             "model.h": "C header, compiled", "tf_status.h": "C header, compiled",
+             "rhs.casadi": "CasADi function, loaded and evaluated",
+             "table1.toml": "default parameters", MANIFEST: "manifest (layout, hashes)"}
+    for name in FILES:
+        p = folder / name
+        if p.is_file():
+            lines.append(f"  {name:<13} {p.stat().st_size:>9} bytes  sha256 "
+                         f"{sha256(p)[:16]}…  {roles[name]}")
+    return lines
+
+
+def cmd_trust(args: argparse.Namespace) -> int:
+    folder = Path(args.dir).expanduser()
+    if not (folder / MANIFEST).is_file():
+        raise ConfigError(f"{str(args.dir)!r}: not a model folder (no {MANIFEST}); derive one "
+                          "with `tripfinger derive --hand FILE --out DIR`")
+    folder = folder.resolve()
+    if is_shipped(folder):
+        if not args.quiet:
+            print(f"{folder}: shipped with tripfinger, trusted already")
+        return 0
+    manifest = read_manifest(folder, trusted=True)
+    verify_files(folder, manifest, FILES, shipped=False)   # self-consistent before trusting
+    extra = sorted(p.name for p in folder.iterdir() if p.name not in FILES)
+    if not args.quiet:
+        print("\n".join(describe(folder, manifest)))
+        if extra:
+            print(f"  (not read by tripfinger: {', '.join(extra)})")
+    record(folder, "trusted")
+    if not args.quiet:
+        print(f"trusted: `tripfinger simulate --model {folder}` compiles and runs it")
+    return 0
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "trust", help="trust a model folder you did not derive on this machine",
+        description="A model folder is code: --model DIR compiles its C and runs it as you. "
+        "Folders derived here with `tripfinger derive` are trusted (recorded in the compile "
+        "cache); any other folder is refused until you read it and run `tripfinger trust "
+        "DIR`, which lists what will be compiled and loaded and records the folder as it is "
+        "now. A file changed afterwards is refused again.")
+    p.add_argument("dir", metavar="DIR", help="the model folder")
+    p.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS,
+                   help="no listing on stdout")
+    p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                   help="show tracebacks on errors")
+    p.set_defaults(func=cmd_trust)
+
