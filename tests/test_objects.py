@@ -112,14 +112,17 @@ def test_box_5s_final_state_equals_table1():
     diff = np.abs(a.x[-1] - b.x[-1]).max()
     assert diff <= 1e-9
     # docs/README-objects.md's figures (wedge_sweep.box_check): the same runs give the same
-    # steps and the same rounding-level difference (as above, its decade). Step counts: the
-    # box and its polyhedral copy, whose right-hand sides differ by rounding (1e-14), take
-    # 8183 and 8189 steps on the machine that wrote the JSON, so another machine's rounding
-    # may move a count by as much: 1e-3 relative (8 steps of 8000)
+    # steps and the same rounding-level difference (as above, its decade). Step counts: an
+    # accept/reject decision near the controller's threshold flips with the last bits of the
+    # error estimate, and the step sequence after it differs: the box and its polyhedral copy
+    # (right-hand sides equal to 1e-14) take 8183 and 8189 steps on the machine that wrote the
+    # JSON; the portable build (no FMA, baseline NumPy kernels) took 8176 and 8138, 0.6 % off.
+    # A count scales as tol^(-1/8), so 2 % is what a factor 1.2 in the effective tolerance
+    # would give: room for rounding, far below a change of method or order (tens of %)
     assert same_decade(diff, DOCS["box_state_abs"]), diff
     for got, want in ((a.stats["steps"], DOCS["box_steps_table1"]),
                       (b.stats["steps"], DOCS["box_steps"])):
-        assert abs(got - want) <= 1e-3 * want, (got, want)
+        assert abs(got - want) <= 0.02 * want, (got, want)
 
 
 # --- generic physics on a polyhedral object -----------------------------------------------

@@ -252,6 +252,9 @@ ABS = {                                   # absolute floors, by the quantity a k
     "efold_s": DT, "t_peak_ms_max": 1e3 * DT,
     "final_rate": DRIFT_FACTOR * ATOL, "min_rate": DRIFT_FACTOR * ATOL,   # rates near 0
     "speed": DRIFT_FACTOR * ATOL,
+    # |v| of the settled two-finger pair (1.5e-11): below the integrator's atol, so rounding
+    # alone; the same absolute floor as any speed near 0 (the portable build gave 1.6e-12)
+    "settled_speed_f2": DRIFT_FACTOR * ATOL,
     "angle_5s": THETA_ABS, "max_turn_back": THETA_ABS,
     # θ(5 s) / peak of three fingers: θ(5 s)'s error over the smallest peak (3.6e-3 rad), in %
     "back_pct": 100 * THETA_ABS / 3.5e-3,

@@ -323,11 +323,15 @@ def entry() -> None:
         def emit(self, record: logging.LogRecord) -> None:
             held.append(f"{record.name}: {_one_line(record.getMessage())}")
 
-    mpl = logging.getLogger("matplotlib")
-    mpl.addHandler(_Hold(logging.WARNING))
+    mpl, hold = logging.getLogger("matplotlib"), _Hold(logging.WARNING)
+    mpl.addHandler(hold)
     mpl.propagate = False
-    with warnings.catch_warnings(record=True) as caught:
-        code = main()
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            code = main()
+    finally:
+        mpl.removeHandler(hold)
+        mpl.propagate = True
     held += [f"{w.category.__name__}: {_one_line(w.message)}" for w in caught]
     if code == 0:
         for line in held:

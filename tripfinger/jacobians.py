@@ -29,7 +29,7 @@ import numpy as np
 
 from .errors import CompileError
 from .model import cache_dir, compile_cached, is_shipped, model_dir, read_manifest
-from .modelfiles import verify_files
+from .modelfiles import stamp, verify_files
 
 SERIALIZED = "rhs.casadi"
 KINDS = ("jac_x", "jac_p", "jvp_p", "djac")
@@ -40,11 +40,12 @@ DERIV_CFLAGS = ("-O0", "-fPIC", "-shared", "-fno-fast-math")
 def rhs_function(model_ref: str) -> ca.Function:
     """The serialized right-hand side f(x, p) of model `model_ref` (a shipped model's name or
     a model folder), checked against its manifest's hash."""
-    return _rhs_function(str(model_dir(model_ref)))
+    folder = model_dir(model_ref)
+    return _rhs_function(str(folder), () if is_shipped(folder) else stamp(folder))
 
 
 @functools.lru_cache(maxsize=None)
-def _rhs_function(folder: str) -> ca.Function:
+def _rhs_function(folder: str, files: tuple = ()) -> ca.Function:
     verify_files(Path(folder), read_manifest(Path(folder)), (SERIALIZED,),
                  shipped=is_shipped(Path(folder)))
     try:

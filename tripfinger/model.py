@@ -35,7 +35,7 @@ import casadi as ca
 import numpy as np
 
 from .errors import CacheError, CompileError, ConfigError
-from .modelfiles import verify_files
+from .modelfiles import stamp, verify_files
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 MODELS = ("three_finger", "two_finger", "three_finger_polyhedron")
@@ -431,11 +431,13 @@ def _ptr(a: np.ndarray):
 def load(name: str | os.PathLike = "three_finger") -> Model:
     """The compiled model `name` (a shipped model's name or a model folder), loaded once per
     process."""
-    return _load(str(model_dir(name)))
+    folder = model_dir(name)
+    return _load(str(folder), () if is_shipped(folder) else stamp(folder))
 
 
 @functools.lru_cache(maxsize=None)
-def _load(folder: str) -> Model:
+def _load(folder: str, files: tuple = ()) -> Model:
+    """One Model per folder (and, for a user's folder, per state of its files)."""
     name = Path(folder).name
     return Model(name if name in MODELS and Path(folder) == generated_dir() / name else folder)
 

@@ -117,3 +117,16 @@ def is_derived(folder: Path) -> bool:
 def foreign_entries(folder: Path) -> list[str]:
     """Entries of a model folder that derive does not write."""
     return sorted(p.name for p in Path(folder).iterdir() if p.name not in FILES)
+
+
+def stamp(folder: Path) -> tuple:
+    """(name, size, mtime, inode) of each file of a model folder: what a process caching a
+    folder's content compares to notice it was rewritten."""
+    out = []
+    for name in FILES:
+        try:
+            st = (Path(folder) / name).stat()
+            out.append((name, st.st_size, st.st_mtime_ns, st.st_ino))
+        except OSError:
+            out.append((name, None))
+    return tuple(out)

@@ -14,6 +14,7 @@ from pathlib import Path
 from . import textfile
 from .errors import ConfigError
 from .model import MODELS, model_dir, read_manifest
+from .modelfiles import stamp
 from .paramtypes import _CHECK_KEYS, FingerParams, IntegratorOptions
 from .polyhedron import KEYS as POLYHEDRON_KEYS
 
@@ -61,11 +62,11 @@ def schema(ref: str = DEFAULT_MODEL) -> Schema:
         folder = model_dir(ref)
     except ConfigError as exc:  # unknown model, no model folder (exit 2)
         raise ConfigError(f"model.name = {ref!r}: {exc}") from None
-    return _schema(str(folder), str(ref))
+    return _schema(str(folder), str(ref), stamp(folder))
 
 
 @functools.lru_cache(maxsize=None)
-def _schema(ref: str, given: str | None = None) -> Schema:
+def _schema(ref: str, given: str | None = None, files: tuple = ()) -> Schema:
     try:
         folder = model_dir(ref)
         m = read_manifest(folder)

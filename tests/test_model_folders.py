@@ -1,0 +1,212 @@
+"""Model folders as a trust boundary, and every command on a derived model's result: the
+success paths (the refusals are cases of tests/test_bad_input.py)."""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from tripfinger import cli, modelfiles, params, trust
+from tripfinger import tune_command as tc
+from tripfinger.model import MODELS, generated_dir
+
+ROOT = Path(__file__).resolve().parents[1]
+PAIR = ROOT / "generated" / "two_finger"
+
+
+@pytest.fixture
+def derived(tmp_path):
+    """A model folder as `tripfinger derive` leaves it: the pair's files (derive reproduces
+    generated/two_finger byte for byte, tests/test_derive_command.py) and the trust record
+    derive writes."""
+    folder = tmp_path / "models" / "pair"
+    shutil.copytree(PAIR, folder)
+    trust.record(folder, "derived")
+    return folder
+
+
+def test_every_analysis_command_on_a_derived_model_from_another_folder(derived, tmp_path,
+                                                                      monkeypatch, capsys):
+    """simulate --model DIR in one folder; stability, animate and tune from another: the
+    result records the model folder's absolute path, so each finds it; tune's tuned.toml
+    names it the same way."""
+    monkeypatch.chdir(derived.parent)
+    assert cli.main(["-q", "simulate", "--model", "pair", "--t-end", "0.3", "--out", "run"]) == 0
+    summary = json.loads((derived.parent / "run" / "summary.json").read_text())
+    assert summary["model_source"] == str(derived.resolve())
+    assert summary["manifest_hash"] == json.loads((PAIR / "manifest.json").read_text())[
+        "c_sources_sha256"]
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    run = os.path.relpath(derived.parent / "run", elsewhere)
+    assert cli.main(["-q", "stability", run]) == 0
+    assert json.loads((derived.parent / "run" / "stability.json").read_text())["model"] == \
+        "two_finger"
+    assert cli.main(["-q", "animate", run, "--every", "100"]) == 0
+    assert cli.main(["-q", "tune", "--set", f"model.name={os.path.relpath(derived)}",
+                     "--param", "scale.C=0.5:2", "--t-settle", "4", "--out", "tuned"]) == 0
+    tuned = tomllib.loads((elsewhere / "tuned" / "tuned.toml").read_text())
+    assert tuned["model"]["name"] == str(derived.resolve())
+    capsys.readouterr()
+
+
+def test_trust_lists_what_will_be_compiled_and_records_it(tmp_path, capsys):
+    """A folder not derived here is refused; `tripfinger trust DIR` lists every file with
+    its role, size and hash and records it; then it loads; a file changed afterwards is
+    refused again, naming the file."""
+    folder = tmp_path / "got" / "pair"
+    shutil.copytree(PAIR, folder)
+    sim = ["-q", "simulate", "--model", str(folder), "--t-end", "0.02", "--out",
+           str(tmp_path / "r")]
+    assert cli.main(sim) == 2
+    assert "tripfinger trust" in capsys.readouterr().err
+    assert not trust.record_path(folder).exists()
+    assert cli.main(["trust", str(folder)]) == 0
+    out = capsys.readouterr().out
+    for name in modelfiles.FILES:
+        assert name in out, name
+    assert "compiled and run as you" in out and str((folder / "model.c").stat().st_size) in out
+    record = json.loads(trust.record_path(folder).read_text())
+    assert record["files"]["model.c"] == modelfiles.sha256(folder / "model.c")
+    assert cli.main(sim) == 0
+    (folder / "table1.toml").write_text((folder / "table1.toml").read_text() + "# edit\n")
+    assert cli.main([*sim, "--overwrite"]) == 2
+    assert "table1.toml changed since it was trusted" in capsys.readouterr().err
+
+
+def test_shipped_models_are_trusted_and_match_their_manifests():
+    """The shipped models need no record; their files match the manifest's hashes as
+    recomputed here, and derive's stamp is the marker the runtime looks for."""
+    from derive.codegen import STAMP
+    assert modelfiles.STAMP == STAMP
+    for name in MODELS:
+        folder = generated_dir() / name
+        m = json.loads((folder / "manifest.json").read_text())
+        assert modelfiles.c_sources_sha256(folder) == m["c_sources_sha256"], name
+        modelfiles.verify_files(folder, m, modelfiles.FILES, shipped=True)
+        trust.check(folder)
+        assert modelfiles.is_derived(folder)
+
+
+def test_derive_marker_is_the_manifest_stamp(tmp_path):
+    """A folder is derive's only if its manifest carries derive's stamp and a format."""
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "manifest.json").write_text('{"format": 2, "model": "x"}')
+    assert not modelfiles.is_derived(mine)
+    (mine / "manifest.json").write_text(json.dumps({"format": "2", "stamp": modelfiles.STAMP}))
+    assert not modelfiles.is_derived(mine)
+    (mine / "manifest.json").write_text(json.dumps({"format": 2, "stamp": modelfiles.STAMP}))
+    assert modelfiles.is_derived(mine)
+
+
+def test_every_shipped_and_example_hand_passes_the_value_checks():
+    """The value checks refuse only what the runtime refuses: every hand file of the project
+    passes them."""
+    from derive import hand, parameters
+    from tripfinger.hand_values import check_hand
+    files = sorted((ROOT / "hands").glob("*.toml")) + sorted((ROOT / "examples" / "hands")
+                                                            .glob("*.toml"))
+    assert len(files) >= 4
+    for f in files:
+        check_hand(hand.load_hand(f), parameters, hand.HandError)
+
+
+def test_tuned_toml_holds_a_polyhedral_object():
+    """tuned.toml of a polyhedral configuration writes its [[object.faces]] and reads back as
+    the same configuration (what tune checks before it optimises)."""
+    P = params.from_dict(params.load_toml(ROOT / "examples" / "objects" / "wedge.toml"))
+    assert P.object.faces
+    text = tc.toml_text(P, {})
+    assert "[[object.faces]]" in text
+    again = params.from_dict(tomllib.loads(text))
+    assert again.to_dict() == P.to_dict()
+    assert len(again.object.faces) == len(P.object.faces)
+    tc.check_saveable(P)
+
+
+def test_tune_refuses_an_unsaveable_configuration_before_optimising(tmp_path, monkeypatch,
+                                                                    capsys):
+    def never(*a, **kw):
+        raise AssertionError("tune ran before its output was checked")
+    monkeypatch.setattr(tc, "tune", never)
+    monkeypatch.setattr(tc, "toml_text", lambda p, theta: "object = [\n")
+    out = tmp_path / "t"
+    assert cli.main(["tune", "--param", "scale.C=0.5:2", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "tuned.toml could not hold" in err, err
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_ctrl_c_while_the_console_script_starts(tmp_path):
+    """SIGINT during the imports before cli.main: one line, exit 130, no traceback (the
+    signal arrives while numpy and casadi load; the script is the `tripfinger` command)."""
+    script = tmp_path / "tripfinger"
+    script.write_text("import os, signal, sys\n"
+                      "class Interrupt:   # Ctrl-C as casadi starts to load, inside the import\n"
+                      "    def find_spec(self, name, path=None, target=None):\n"
+                      "        if name == 'casadi':\n"
+                      "            os.kill(os.getpid(), signal.SIGINT)\n"
+                      "            import time; time.sleep(30)\n"
+                      "        return None\n"
+                      "sys.meta_path.insert(0, Interrupt())\n"
+                      "from tripfinger.cli import entry\n"
+                      "sys.exit(entry())\n")
+    t0 = time.monotonic()
+    proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 130, proc
+    assert proc.stderr.count("\n") == 1 and "interrupted" in proc.stderr, proc.stderr
+    assert "Traceback" not in proc.stderr and time.monotonic() - t0 < 60
+    # the package imported by any other program keeps Python's own Ctrl-C
+    other = subprocess.run([sys.executable, "-c", "import signal, tripfinger; print(signal."
+                            "getsignal(signal.SIGINT) is signal.default_int_handler)"],
+                           capture_output=True, text=True, timeout=120)
+    assert other.stdout.strip() == "True", other
+
+
+def test_third_party_warnings_never_precede_the_tools_line(monkeypatch, capsys):
+    """A library's warning and matplotlib's note on its cache, raised during a command, come
+    after the tool's output on success and are dropped after a failure (one line)."""
+    import logging
+    import warnings
+
+    def command(code):
+        def main(argv=None):
+            logging.getLogger("matplotlib").warning("Matplotlib created a temporary cache")
+            warnings.warn("a library's deprecation", UserWarning)
+            print("tripfinger: error: the tool's own line" if code else "done",
+                  file=sys.stderr if code else sys.stdout)
+            return code
+        return main
+    for code in (0, 2):
+        monkeypatch.setattr(cli, "main", command(code))
+        with pytest.raises(SystemExit) as exc:
+            cli.entry()
+        assert exc.value.code == code
+        out, err = capsys.readouterr()
+        lines = err.strip().splitlines()
+        if code == 0:
+            assert out == "done\n" and len(lines) == 2, err
+            assert all(ln.startswith("tripfinger: note (from a library): ") for ln in lines)
+        else:
+            assert lines == ["tripfinger: error: the tool's own line"], err
+    assert logging.getLogger("matplotlib").propagate
+
+
+def test_signal_handler_is_restored_by_main(monkeypatch):
+    import tripfinger
+    monkeypatch.setattr(signal, "getsignal", lambda s: tripfinger._interrupted_while_starting)
+    seen = []
+    monkeypatch.setattr(signal, "signal", lambda s, h: seen.append(h))
+    assert cli.main(["--version"]) == 0
+    assert seen == [signal.default_int_handler]
