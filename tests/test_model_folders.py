@@ -210,3 +210,74 @@ def test_signal_handler_is_restored_by_main(monkeypatch):
     monkeypatch.setattr(signal, "signal", lambda s, h: seen.append(h))
     assert cli.main(["--version"]) == 0
     assert seen == [signal.default_int_handler]
+
+
+def test_a_folder_edited_with_its_record_is_refused_by_the_manifest_hashes(tmp_path):
+    """Even with a matching trust record (the record rewritten after the edit), a C source or
+    rhs.casadi that differs from the manifest's hash is refused, naming the file group."""
+    from tripfinger.errors import ConfigError
+    folder = tmp_path / "pair"
+    shutil.copytree(PAIR, folder)
+    m = json.loads((folder / "manifest.json").read_text())
+    for name, words in (("model.c", "model.c, model.h or tf_status.h"),
+                        ("rhs.casadi", "rhs.casadi")):
+        original = (folder / name).read_bytes()
+        (folder / name).write_bytes(original + b"\n")
+        with pytest.raises(ConfigError, match=words):
+            modelfiles.verify_files(folder, m, (name,), shipped=False)
+        (folder / name).write_bytes(original)
+    modelfiles.verify_files(folder, m, modelfiles.FILES, shipped=False)
+
+
+def test_output_paths_that_cannot_work(tmp_path, monkeypatch):
+    from tripfinger.errors import ConfigError
+    from tripfinger.resultdir import check_out_path
+    monkeypatch.chdir(tmp_path)
+    os.symlink("nowhere", "dangling")
+    (tmp_path / "real").mkdir()
+    os.symlink("real", "link")
+    for bad, words in (("dangling", "symbolic link"), ("link", "symbolic link"),
+                       (".", "current folder"), (str(tmp_path.parent), "current folder"),
+                       ("x" * 250, "too long")):
+        with pytest.raises(ConfigError, match=words):
+            check_out_path(bad)
+    for good in ("real", "new/sub", "x" * 200):
+        check_out_path(good)
+
+
+def test_leftovers_are_removed_only_with_tripfingers_marker(tmp_path):
+    """A killed writer's stage (it carries the stage mark) is removed when the lock is next
+    taken; a user's folder that only shares the name is refused and kept."""
+    from tripfinger.errors import ConfigError
+    from tripfinger.resultdir import STAGE_MARK, locked, stage_path
+    out = tmp_path / "r"
+    stage = stage_path(out)
+    stage.mkdir()
+    (stage / STAGE_MARK).touch()
+    (stage / "trajectory.h5").write_bytes(b"half")
+    with locked(out):
+        pass
+    assert not stage.exists()
+    stage.mkdir()
+    (stage / "thesis.tex").write_text("mine\n")
+    with pytest.raises(ConfigError, match="leftovers"):
+        with locked(out):
+            pass
+    assert (stage / "thesis.tex").read_text() == "mine\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [stage.name]
+
+
+def test_hand_values_are_checked_before_deriving():
+    """A non-finite initial angle, a zero link and a zero radius in a hand file are refused
+    by the value checks (the runtime's rules), each naming the key."""
+    from derive import hand, parameters
+    from tripfinger.errors import ConfigError
+    from tripfinger.hand_values import check_hand
+    text = (ROOT / "hands" / "two_finger.toml").read_text()
+    for old, new, key in (("q0 = [0.0, 1.09, 0.95, -0.35]", "q0 = [0.0, nan, 0.95, -0.35]",
+                           "q0[1]"),
+                          ("l = [0.05, 0.03, 0.02]", "l = [0.05, 0.03, 0.0]", "middle.l[2]"),
+                          ("r = 0.010", "r = -0.010", "middle.r")):
+        h = hand.parse_hand(text.replace(old, new, 1), "hand", ROOT / "hands")
+        with pytest.raises(ConfigError, match=key.replace("[", r"\[").replace("]", r"\]")):
+            check_hand(h, parameters, hand.HandError)
