@@ -513,10 +513,7 @@ def generate(hand: hd.Hand, target: Path) -> dict:
         "stamp": STAMP,
         "model": hand.name,
         "controller": hand.controller,
-        "fingers": [{"name": f.name, "dof": f.dof, "links": f.n_links,
-                     "joints": [list(g) for g in f.joints], "link_axis": f.link_axis,
-                     "face": face_record(f.face)}
-                    for f in hand.fingers],
+        "fingers": [{**f.record(), "face": face_record(f.face)} for f in hand.fingers],
         "object": hand.object,
         "state": {"size": gen.nx, "layout": gen.state_layout.entries,
                   "orientation": "unit quaternion (w, x, y, z); R = R(quat/|quat|) maps object "

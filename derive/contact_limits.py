@@ -3,8 +3,8 @@
 The model treats each fingertip as a whole sphere (§3) and assumes rolling without slipping
 (§4). Two quantities say how far a run relies on that:
 
-    rim angle  θ_j = ∠(e_j, −n_j)                the dome axis e_j (link 3's direction,
-                                                 the hand file's link_axis) against the
+    rim angle  θ_j = ∠(e_j, −n_j)                the dome axis e_j (the last link's dome
+                                                 axis of the hand file) against the
                                                  direction from the tip centre to the
                                                  contact (n_j the face's outward normal);
                                                  θ_j > π/2: the contact is past the rim
@@ -22,12 +22,12 @@ from __future__ import annotations
 import sympy as sp
 
 from .contact import Contact
-from .kinematics import E, FingerKinematics
+from .kinematics import FingerKinematics
 
 
 def dome_axis(kin: FingerKinematics) -> sp.Matrix:
-    """Link 3's direction in the world frame: the axis of the fingertip hemisphere."""
-    return kin.frames[-1] * E[kin.finger.link_axis]
+    """The last link's dome axis in the world frame: the axis of the fingertip hemisphere."""
+    return kin.frames[-1] * kin.dome
 
 
 def rim_angle(kin: FingerKinematics, contact: Contact) -> sp.Expr:

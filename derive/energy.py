@@ -73,7 +73,7 @@ def energies(hand: Hand, kins: list[FingerKinematics], contacts: list[Contact], 
         name = kin.finger.name
         fs = s.fingers[name]
         K += (fs.qd.T * kin.H * fs.qd)[0, 0] / 2
-        for m_link, c_link in zip(P[f"{name}.m"].symbols, kin.mass_centres):
+        for m_link, c_link in zip(kin.masses, kin.mass_centres):
             V_g -= m_link * (g.T * c_link)[0, 0]
         if fs.N_hat is not None:
             V_N += (fs.N_hat.T * P[f"{name}.Gamma_N"].matrix() * fs.N_hat)[0, 0] / 2

@@ -17,8 +17,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .chain import CHAIN_KEYS, Chain, ChainError, parse_chain
+
 AXES = "xyz"
-FORMAT = 1
+FORMAT = 2      # the newest hand-file format this derive reads
+FORMATS = (1, 2)
 CONTROLLERS = ("tahara", "pair")
 # hands/ beside derive/ (a source checkout), or tripfinger/hands beside tripfinger/_derive.
 HANDS_DIR = Path(__file__).resolve().parent.parent / "hands"
@@ -26,6 +29,9 @@ HANDS_DIR = Path(__file__).resolve().parent.parent / "hands"
 
 class HandError(ValueError):
     """A hand file that cannot describe a hand (one line: file, key, what is allowed)."""
+
+
+FORMAT1_KEYS = ("joints", "link_axis")
 
 
 @dataclass(frozen=True)
@@ -76,11 +82,15 @@ OBJECTS = ("box", "polyhedron")
 class Finger:
     """One serial finger.
 
-    `joints[k]` lists the elementary rotation axes (of the moving frame) that come before
+    Format 1 (the paper's shape): `joints[k]` lists the elementary rotation axes (of the moving frame) that come before
     link k+1; link k's frame is the product of every rotation up to and including group k.
     Links point along `link_axis` of their own frame. The tip hemisphere's centre x_0j is
     at the end of the last link. `defaults` holds the finger's default parameter values
-    (keys of parameters.finger_blocks) and its initial joint angles q0.
+    (keys of parameters.finger_blocks) and its initial joint angles q0; its link lengths,
+    mass centres, masses and inertias are run-time parameters.
+    Format 2: `chain` (derive/chain.py) gives every joint's origin and axis, every link's
+    inertia, the tip and the dome axis as exact constants of the derivation; `joints` is
+    empty and `link_axis` "".
     """
 
     name: str
@@ -90,14 +100,27 @@ class Finger:
     root: tuple[float, float, float]
     q0: tuple[float, ...]
     defaults: dict[str, Any] = field(default_factory=dict, compare=False)
+    chain: Chain | None = None
 
     @property
     def dof(self) -> int:
+        if self.chain is not None:
+            return self.chain.dof
         return sum(len(g) for g in self.joints)
 
     @property
     def n_links(self) -> int:
+        if self.chain is not None:
+            return self.chain.dof
         return len(self.joints)
+
+    def record(self) -> dict:
+        """The manifest's description of the finger's structure (its face aside)."""
+        if self.chain is None:
+            return {"name": self.name, "dof": self.dof, "links": self.n_links,
+                    "joints": [list(g) for g in self.joints], "link_axis": self.link_axis}
+        return {"name": self.name, "dof": self.dof, "links": self.n_links,
+                "joint_names": [j.name for j in self.chain.joints]}
 
 
 @dataclass(frozen=True)
@@ -149,30 +172,43 @@ def _numbers(where: str, v: Any, n: int | None = None) -> tuple[float, ...]:
     return tuple(float(x) for x in v)
 
 
-def _finger(where: str, t: dict, shared: dict, max_edges: int | None) -> Finger:
+def _finger(where: str, t: dict, shared: dict, max_edges: int | None, fmt: int) -> Finger:
     name = _need(where, t, "name", str)
     if not name.isidentifier():
         raise HandError(f"{where}.name = {name!r}: must be an identifier (letters, digits, _)")
     where = f"finger {name!r}"
-    joints = _need(where, t, "joints", list)
-    if not joints or any(not isinstance(g, list) or not g or any(a not in AXES for a in g)
-                         for g in joints):
-        raise HandError(f"{where}.joints = {joints!r}: expected one non-empty list of axes "
-                        f"({', '.join(AXES)}) per link")
-    link_axis = _need(where, t, "link_axis", str)
-    if link_axis not in AXES:
-        raise HandError(f"{where}.link_axis = {link_axis!r}: must be one of x, y, z")
     face = _need(where, t, "face", str)
     if max_edges is None and face not in BOX_FACES:
         raise HandError(f"{where}.face = {face!r}: must be one of {', '.join(BOX_FACES)}")
-    dof = sum(len(g) for g in joints)
+    chain = None
+    if fmt == 1:
+        joints = _need(where, t, "joints", list)
+        if not joints or any(not isinstance(g, list) or not g or any(a not in AXES for a in g)
+                             for g in joints):
+            raise HandError(f"{where}.joints = {joints!r}: expected one non-empty list of axes "
+                            f"({', '.join(AXES)}) per link")
+        link_axis = _need(where, t, "link_axis", str)
+        if link_axis not in AXES:
+            raise HandError(f"{where}.link_axis = {link_axis!r}: must be one of x, y, z")
+        dof = sum(len(g) for g in joints)
+        root = _numbers(f"{where}.root", _need(where, t, "root", list), 3)
+        structural = ("name", "face", "root", "q0") + FORMAT1_KEYS
+    else:
+        stray = [k for k in FORMAT1_KEYS if k in t]
+        if stray:
+            raise HandError(f"{where}.{stray[0]}: a format-1 key; format 2 gives [[finger.joint]]"
+                            " tables")
+        try:
+            chain = parse_chain(where, t)
+        except ChainError as exc:
+            raise HandError(str(exc)) from None
+        joints, link_axis, dof, root = (), "", chain.dof, chain.root
+        structural = ("name", "face", "q0") + CHAIN_KEYS
     q0 = _numbers(f"{where}.q0", _need(where, t, "q0", list), dof)
-    defaults = {**shared, **{k: v for k, v in t.items()
-                             if k not in ("name", "joints", "link_axis", "face", "root", "q0")}}
-    root = _numbers(f"{where}.root", _need(where, t, "root", list), 3)
+    defaults = {**shared, **{k: v for k, v in t.items() if k not in structural}}
     return Finger(name=name, joints=tuple(tuple(g) for g in joints), link_axis=link_axis,
                   face=BOX_FACES[face] if max_edges is None else PolyFace(face, max_edges),
-                  root=root, q0=q0, defaults=defaults)  # type: ignore[arg-type]
+                  root=root, q0=q0, defaults=defaults, chain=chain)  # type: ignore[arg-type]
 
 
 def _merge(base: dict, over: dict) -> dict:
@@ -216,9 +252,9 @@ def parse_hand(text: str, where: str = "hand", folder: Path | None = None) -> Ha
     a file named by `extends` is looked for."""
     data, source = _read(text, where, folder)
     fmt = data.get("format")
-    if fmt != FORMAT:
+    if fmt not in FORMATS or isinstance(fmt, bool):
         raise HandError(f"{where}: format = {fmt!r}; this derive reads hand files of format "
-                        f"{FORMAT}")
+                        f"{' or '.join(map(str, FORMATS))}")
     name = _need(where, data, "name", str)
     if not name.isidentifier():
         raise HandError(f"{where}: name = {name!r}: must be an identifier (letters, digits, _)")
@@ -236,7 +272,7 @@ def parse_hand(text: str, where: str = "hand", folder: Path | None = None) -> Ha
             raise HandError(f"{where}: max_edges = {max_edges!r}: a face has at least 3 edges")
     shared = data.get("finger_defaults", {})
     tables = _need(where, data, "finger", list)
-    fingers = tuple(_finger(f"{where}: finger[{i}]", t, shared, max_edges)
+    fingers = tuple(_finger(f"{where}: finger[{i}]", t, shared, max_edges, fmt)
                     for i, t in enumerate(tables))
     names = [f.name for f in fingers]
     if len(set(names)) != len(names):

@@ -1,15 +1,21 @@
 """Finger kinematics (docs/model.md §1–§2): link frames, fingertip centres x_0j, J_0j, J_Ωj, H_j.
 
-Angular-velocity Jacobians are built column by column from the partial products of the
-elementary rotations (world frame: prefix products; link frame: suffix products), which
-keeps the expressions small (docs/model.md §10); nothing is simplified.
+Every finger is a serial chain of revolute joints (derive/chain.py; a format-1 finger is one
+whose joints of a link share its origin and whose numbers are run-time parameters). Frames
+are products of each joint's origin rotation and its rotation about its axis; angular-velocity
+Jacobians are built column by column from the partial products (world frame: prefix products;
+link frame: suffix products), which keeps the expressions small (docs/model.md §10); nothing
+is simplified. An identity origin rotation is skipped, and a coordinate axis uses the
+elementary rotation, so exact numbers stay exact and the paper's hand gives its own expressions.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import sympy as sp
 
+from .chain import Chain
 from .hand import AXES, Finger
 from .parameters import Parameters
 
@@ -26,6 +32,116 @@ def rot(axis: str, angle) -> sp.Matrix:
     return sp.Matrix([[c, -s, 0], [s, c, 0], [0, 0, 1]])
 
 
+def axis_rotation(axis: sp.Matrix, angle) -> sp.Matrix:
+    """Rotation by `angle` about the unit vector `axis` (Rodrigues); about ±e_x, ±e_y, ±e_z
+    it is the elementary rotation itself."""
+    nz = [i for i in range(3) if axis[i] != 0]
+    if len(nz) == 1 and abs(axis[nz[0]]) == 1:
+        return rot(AXES[nz[0]], angle if axis[nz[0]] > 0 else -angle)
+    K = sp.Matrix([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    c, s = sp.cos(angle), sp.sin(angle)
+    return c * sp.eye(3) + s * K + (1 - c) * (axis * axis.T)
+
+
+def exact(x: float) -> sp.Expr:
+    """A hand file's number as the decimal it wrote (0.05 → 1/20), exactly."""
+    return sp.Integer(0) if x == 0 else sp.Rational(repr(float(x)))
+
+
+def _angle_trig(a: float) -> tuple[sp.Expr, sp.Expr]:
+    """(cos a, sin a): exact when a is a multiple of π/2 (to 1e-12 rad), floats otherwise."""
+    k = round(a / (math.pi / 2))
+    if abs(a - k * math.pi / 2) < 1e-12:
+        return [sp.Integer(v) for v in ((1, 0), (0, 1), (-1, 0), (0, -1))[k % 4]]  # type: ignore
+    return sp.Float(math.cos(a)), sp.Float(math.sin(a))
+
+
+def rpy_matrix(rpy) -> sp.Matrix | None:
+    """URDF's R = Rz(yaw) Ry(pitch) Rx(roll); None for the identity (zero angles)."""
+    if all(a == 0 for a in rpy):
+        return None
+    (cr, sr), (cp, sp_), (cy, sy) = (_angle_trig(a) for a in rpy)
+    Rx = sp.Matrix([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    Ry = sp.Matrix([[cp, 0, sp_], [0, 1, 0], [-sp_, 0, cp]])
+    Rz = sp.Matrix([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
+    R = Rz * Ry * Rx
+    return None if R == sp.eye(3) else R
+
+
+def exact_vector(v) -> sp.Matrix:
+    return sp.Matrix([exact(x) for x in v])
+
+
+def unit_axis(v) -> sp.Matrix:
+    a = exact_vector(v)
+    n2 = (a.T * a)[0, 0]
+    return a if n2 == 1 else a / sp.sqrt(n2)
+
+
+@dataclass
+class SymJoint:
+    """One joint of the symbolic chain: origin translation (parent link frame; None = zero),
+    origin rotation (None = identity) and unit axis."""
+
+    t: sp.Matrix | None
+    R: sp.Matrix | None
+    axis: sp.Matrix
+
+
+@dataclass
+class SymLink:
+    """A link with the joints that come before it (a format-1 link may follow several joints
+    at one origin): mass, centre of mass and inertia about it, both in the link frame."""
+
+    joints: list[SymJoint]
+    mass: sp.Expr
+    com: sp.Matrix
+    inertia: sp.Matrix
+
+
+@dataclass
+class SymChain:
+    root: sp.Matrix
+    root_R: sp.Matrix | None
+    links: list[SymLink]
+    tip: sp.Matrix
+    dome: sp.Matrix
+
+
+def format1_chain(finger: Finger, P: Parameters) -> SymChain:
+    """The paper's finger: joints of link k at its origin, link k along `link_axis` with
+    length l_k, mass centre lg_k and inertia I_k (run-time parameters)."""
+    name, e = finger.name, E[finger.link_axis]
+    lengths = P[f"{name}.l"].symbols
+    links = []
+    for k, group in enumerate(finger.joints):
+        joints = [SymJoint(lengths[k - 1] * e if k and i == 0 else None, None, E[a])
+                  for i, a in enumerate(group)]
+        links.append(SymLink(joints, P[f"{name}.m"].symbols[k], P[f"{name}.lg"].symbols[k] * e,
+                             P[f"{name}.I{k + 1}"].matrix()))
+    return SymChain(P[f"{name}.root"].matrix(), None, links, lengths[-1] * e, e)
+
+
+def format2_chain(chain: Chain) -> SymChain:
+    """A general chain (derive/chain.py) with its numbers exact."""
+    links = []
+    for j in chain.joints:
+        t = exact_vector(j.xyz)
+        lk = j.link
+        I_c = sp.Matrix(3, 3, [exact(x) for r in lk.inertia for x in r])
+        R_in = rpy_matrix(lk.inertia_rpy)
+        links.append(SymLink([SymJoint(None if t == sp.zeros(3, 1) else t, rpy_matrix(j.rpy),
+                                       unit_axis(j.axis))],
+                             exact(lk.mass), exact_vector(lk.com),
+                             I_c if R_in is None else R_in * I_c * R_in.T))
+    return SymChain(exact_vector(chain.root), rpy_matrix(chain.root_rpy), links,
+                    exact_vector(chain.tip), unit_axis(chain.dome))
+
+
+def symbolic_chain(finger: Finger, P: Parameters) -> SymChain:
+    return format1_chain(finger, P) if finger.chain is None else format2_chain(finger.chain)
+
+
 @dataclass
 class FingerKinematics:
     """Everything the derivation needs about one finger, as SymPy expressions."""
@@ -34,60 +150,70 @@ class FingerKinematics:
     frames: list[sp.Matrix]          # world_R_link k
     joints: list[sp.Matrix]          # proximal joint origin of each link, then the tip centre
     mass_centres: list[sp.Matrix]
+    masses: list[sp.Expr]            # of the links of mass_centres
     x_0: sp.Matrix                   # fingertip centre x_0j
     J_0: sp.Matrix                   # ∂x_0j/∂q_j
     J_Omega: sp.Matrix               # world angular velocity of the last link per q̇_j
     H: sp.Matrix                     # inertia matrix H_j
+    dome: sp.Matrix                  # dome axis in the last link's frame
+
+
+def _moved(p: sp.Matrix, R: sp.Matrix, t: sp.Matrix) -> sp.Matrix:
+    """p + R t, with t's zero entries left out (R t = Σ t_i R e_i)."""
+    for i in range(3):
+        if t[i] != 0:
+            p = p + t[i] * R * E[AXES[i]]
+    return p
 
 
 def finger_kinematics(finger: Finger, q: sp.Matrix, P: Parameters) -> FingerKinematics:
-    name = finger.name
-    root = P[f"{name}.root"].matrix()
-    lengths = P[f"{name}.l"].symbols
-    centres = P[f"{name}.lg"].symbols
-    masses = P[f"{name}.m"].symbols
-    e_link = E[finger.link_axis]
+    ch = symbolic_chain(finger, P)
+    flat = [(j, k) for k, lk in enumerate(ch.links) for j in lk.joints]
+    n = len(flat)
+    # T_j = (origin rotation) · (rotation about the axis): the joint's rotation from its parent.
+    rots = [axis_rotation(j.axis, q[i]) for i, (j, _) in enumerate(flat)]
+    T = [r if j.R is None else j.R * r for r, (j, _) in zip(rots, flat)]
+    prefix = [sp.eye(3) if ch.root_R is None else ch.root_R]  # world R of joint j's parent
+    before = []                                                # world R after j's origin
+    for (j, _), r in zip(flat, rots):
+        before.append(prefix[-1] if j.R is None else prefix[-1] * j.R)
+        prefix.append(before[-1] * r)
 
-    # Elementary rotations in chain order, with the link each one precedes.
-    chain: list[tuple[str, sp.Symbol, int]] = []
-    k_q = 0
-    for link, group in enumerate(finger.joints):
-        for axis in group:
-            chain.append((axis, q[k_q], link))
-            k_q += 1
-    n = len(chain)
-    rots = [rot(a, qq) for a, qq, _ in chain]
-    prefix = [sp.eye(3)]                      # prefix[j] = product of rotations before joint j
-    for Rj in rots:
-        prefix.append(prefix[-1] * Rj)
-
-    frames, joints, mass_centres = [], [], []
-    origin = root
+    frames, joints, mass_centres, masses = [], [], [], []
+    origin = ch.root
     H = sp.zeros(n, n)
-    for link in range(finger.n_links):
-        last = max(j for j, (_, _, lk) in enumerate(chain) if lk == link)
+    first = 0
+    for link in ch.links:
+        for i in range(first, first + len(link.joints)):
+            if flat[i][0].t is not None:
+                origin = _moved(origin, prefix[i], flat[i][0].t)
+            if i == first:
+                joints.append(origin)
+        last = first + len(link.joints) - 1
         R_link = prefix[last + 1]
         frames.append(R_link)
-        joints.append(origin)
-        c = origin + centres[link] * R_link * e_link
+        first = last + 1
+        if link.mass == 0 and link.inertia == sp.zeros(3, 3):
+            continue
+        c = _moved(origin, R_link, link.com)
         mass_centres.append(c)
+        masses.append(link.mass)
         J_v = c.jacobian(q)
-        # Link-frame angular velocity: column j = (rotations after j up to this link)ᵀ e_axis.
+        # Link-frame angular velocity: column j = (rotations after j up to this link)ᵀ axis_j.
         J_w = sp.zeros(3, n)
         suffix = sp.eye(3)
         for j in range(last, -1, -1):
-            J_w[:, j] = suffix.T * E[chain[j][0]]
-            suffix = rots[j] * suffix
-        I_link = P[f"{name}.I{link + 1}"].matrix()
-        H += masses[link] * (J_v.T * J_v) + J_w.T * I_link * J_w
-        origin = origin + lengths[link] * R_link * e_link
-    joints.append(origin)
-    x_0 = origin
+            J_w[:, j] = suffix.T * flat[j][0].axis
+            suffix = T[j] * suffix
+        H += link.mass * (J_v.T * J_v) + J_w.T * link.inertia * J_w
+    x_0 = _moved(origin, prefix[-1], ch.tip)
+    joints.append(x_0)
     J_0 = x_0.jacobian(q)
     J_Omega = sp.zeros(3, n)
     for j in range(n):
-        J_Omega[:, j] = prefix[j] * E[chain[j][0]]
-    return FingerKinematics(finger, frames, joints, mass_centres, x_0, J_0, J_Omega, H)
+        J_Omega[:, j] = before[j] * flat[j][0].axis
+    return FingerKinematics(finger, frames, joints, mass_centres, masses, x_0, J_0, J_Omega, H,
+                            ch.dome)
 
 
 def bias_forces(H: sp.Matrix, q: sp.Matrix, qd: sp.Matrix) -> sp.Matrix:

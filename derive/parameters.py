@@ -130,10 +130,10 @@ def face_blocks(max_edges: int) -> list[Block]:
     ]
 
 
-def finger_blocks(n_joints: int, n_links: int, adaptive: bool,
-                  max_edges: int | None = None) -> list[Block]:
-    """Every per-finger parameter block, declared once (units from docs/model.md §3)."""
-    blocks = [
+def link_blocks(n_links: int) -> list[Block]:
+    """A format-1 finger's root and links as run-time parameters (a format-2 finger's are
+    exact constants of its chain, derive/chain.py)."""
+    return [
         Block("root", (3,), "m", "root of the finger's first joint, world frame", "finite"),
         Block("l", (n_links,), "m", "link lengths l_j1..l_j3", "positive"),
         Block("lg", (n_links,), "m", "mass-centre distances lg_j1..lg_j3 from the proximal joint",
@@ -142,6 +142,15 @@ def finger_blocks(n_joints: int, n_links: int, adaptive: bool,
         *[Block(f"I{k + 1}", (3, 3), "kg m^2",
                 f"centroidal inertia of link {k + 1} in the link's frame", "inertia")
           for k in range(n_links)],
+    ]
+
+
+def finger_blocks(n_joints: int, n_links: int, adaptive: bool,
+                  max_edges: int | None = None, links: bool = True) -> list[Block]:
+    """Every per-finger parameter block, declared once (units from docs/model.md §3);
+    `links`: the format-1 link blocks first."""
+    blocks = [
+        *(link_blocks(n_links) if links else []),
         Block("r", (), "m", "fingertip radius r_j", "positive"),
         Block("k", (), "N/m^2", "fingertip stiffness k in f = k dr^2 (21)", "positive"),
         Block("xi", (), "N s/m^3", "xi_j = xi * pi * (2 r dr - dr^2) (21)", "nonnegative"),
@@ -195,7 +204,7 @@ def hand_parameters(hand: hd.Hand) -> Parameters:
     for f in hand.fingers:
         values = {**f.defaults, "root": list(f.root)}
         max_edges = f.face.max_edges if isinstance(f.face, hd.PolyFace) else None
-        for b in finger_blocks(f.dof, f.n_links, hand.adaptive, max_edges):
+        for b in finger_blocks(f.dof, f.n_links, hand.adaptive, max_edges, f.chain is None):
             name = f"{f.name}.{b.key}"
             P.add(name, b.shape, b.unit, b.doc, _default(name, b.shape, values.get(b.key)),
                   b.constraint)
