@@ -238,7 +238,7 @@ def contact_normal(params: Any, model: Any, finger: str) -> np.ndarray:
     """The outward unit normal, object frame, of the face `finger` touches: the box face the
     hand file names, or the finger's face_normal parameter on a polyhedral model."""
     f = params.finger(finger)
-    if f.face_normal is not None:
+    if f.get("face_normal") is not None:
         return np.asarray(f.face_normal, float)
     face = next(m["face"] for m in model.manifest["fingers"] if m["name"] == finger)
     return face["sign"] * np.eye(3)["XYZ".index(face["normal"])]

@@ -213,19 +213,13 @@ def _unreachable(model: Model, p: np.ndarray, f: str, fg: _Finger, q: np.ndarray
     fg.x[fg.slot] = q
     root = model.kinematics(fg.x, p)[f"points_{f}"][:, 0]
     target = fg.target
-    reach = float(np.sum(np.asarray(p)[_param_slice(model, f"{f}.l")]))
+    points = model.kinematics(fg.x, p)[f"points_{f}"]   # joint origins, then the tip centre
+    reach = float(np.sum(np.linalg.norm(np.diff(points, axis=1), axis=0)))
     dist = float(np.linalg.norm(target - root))
     why = (f"the target is {dist * 1e3:.4g} mm from its root, the finger reaches "
            f"{reach * 1e3:.4g} mm" if dist > reach else "no joint angles found")
     return (f"{f}: fingertip centre misses its target by {residual * 1e3:.4g} mm "
             f"(target {np.array2string(target * 1e3, precision=3)} mm; {why})")
-
-
-def _param_slice(model: Model, name: str) -> slice:
-    for b in model.manifest["parameters"]["layout"]:
-        if b["name"] == name:
-            return slice(b["offset"], b["offset"] + b["size"])
-    raise KeyError(name)
 
 
 # ---------------------------------------------------------------------------------------------

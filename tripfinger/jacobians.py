@@ -29,7 +29,7 @@ import casadi as ca
 import numpy as np
 
 from .errors import CompileError
-from .model import cache_dir, compile_cached, generated_dir
+from .model import MODELS, cache_dir, compile_cached, generated_dir, model_dir
 
 SERIALIZED = "rhs.casadi"
 KINDS = ("jac_x", "jac_p", "jvp_p", "djac")
@@ -39,8 +39,9 @@ DERIV_CFLAGS = ("-O0", "-fPIC", "-shared", "-fno-fast-math")
 
 @functools.lru_cache(maxsize=None)
 def rhs_function(model_name: str) -> ca.Function:
-    """The serialized right-hand side f(x, p) of `model_name`, checked against its manifest."""
-    folder = generated_dir() / model_name
+    """The serialized right-hand side f(x, p) of `model_name` (a shipped model's name or a
+    derived model's folder), checked against its manifest."""
+    folder = generated_dir() / model_name if model_name in MODELS else model_dir(model_name)
     path = folder / SERIALIZED
     if not path.is_file():
         raise CompileError(f"{str(path)!r} missing: reinstall tripfinger or run `make derive`")
@@ -84,7 +85,7 @@ def _source(model_name: str, kind: str) -> Path:
     """The generated C of one derivative in the cache (written once, atomically)."""
     f = rhs_function(model_name)
     key = hashlib.sha256(f.serialize().encode() + kind.encode() + ca.__version__.encode())
-    src = cache_dir() / f"{model_name}_{kind}-{key.hexdigest()[:24]}.c"
+    src = cache_dir() / f"{Path(model_name).name}_{kind}-{key.hexdigest()[:24]}.c"
     if not src.is_file():
         with tempfile.TemporaryDirectory(dir=cache_dir()) as tmp:
             gen = ca.CodeGenerator(f"{kind}.c", {"with_header": False})
@@ -99,7 +100,7 @@ def _function(model_name: str, kind: str, compiled: bool) -> ca.Function:
     if not compiled:
         return symbolic(model_name, kind)
     src = _source(model_name, kind)
-    name = f"{model_name}_{kind}"
+    name = f"{Path(model_name).name}_{kind}"
     if not any(cache_dir().glob(f"{name}-*.so")):
         print(f"tripfinger: compiling {name} into {cache_dir()} (first use only)",
               file=sys.stderr)

@@ -210,7 +210,7 @@ def from_dict(data: dict | None = None, overrides: dict[str, Any] | None = None)
         own = {k.split(".", 1)[1]: v for k, v in blocks.items() if k.split(".", 1)[0] == name}
         n_hat = _vector(f"{name}.N_hat0", values[f"{name}.N_hat0"], 3) \
             if f"{name}.N_hat0" in known else None
-        return FingerParams(name=name, **{"Gamma_N": None, **own},
+        return FingerParams(name=name, blocks=own,
                             q0=_vector(f"{name}.q0", values[f"{name}.q0"], n),
                             qd0=_vector(f"{name}.qd0", values[f"{name}.qd0"], n), N_hat0=n_hat)
 

@@ -19,47 +19,35 @@ from .values import Mat, Vec, _fmt, _nonnegative, _positive
 
 @dataclass(frozen=True)
 class FingerParams:
-    """One finger: Table I's links, fingertip and gains, and its initial state.
-
-    root [m], l (link lengths) [m], lg (mass-centre distances) [m], m [kg],
-    I1..I3 (centroidal, link frame) [kg m²], r [m], k [N/m²], xi [N s/m³], eta [N s/m]
-    (ξ_j = xi·π(2rΔr − Δr²), η_j = eta·π(2rΔr − Δr²)), C [N m s/rad], Gamma_N [N/m],
-    q0 [rad], qd0 [rad/s], N_hat0 [m] (the manifest's units, checked by tests/test_units.py).
-    Gamma_N and N_hat0 are None for a model without the adaptive law (pair).
-    """
+    """One finger: its run-time parameter blocks exactly as the model's manifest declares them
+    (by key, e.g. `r`, `C`, `Gamma_N`, a format-1 finger's `l` and `I1`), and its initial state:
+    q0 [rad], qd0 [rad/s], N_hat0 [m] (None without the adaptive law). Nothing about a
+    finger's links or joints is typed here: `f.r` or `f.get("Gamma_N")` reads a block, whose
+    unit and meaning the manifest gives (checked by tests/test_units.py)."""
 
     name: str
-    root: Vec
-    l: Vec
-    lg: Vec
-    m: Vec
-    I1: Mat
-    I2: Mat
-    I3: Mat
-    r: float
-    k: float
-    xi: float
-    eta: float
-    C: Mat
-    Gamma_N: Mat | None   # None: the model has no adaptive law (pair controller)
+    blocks: dict[str, Any]
     q0: Vec
     qd0: Vec
-    N_hat0: Vec | None
-    # The finger's face on a polyhedral object (tripfinger/polyhedron.py), object frame at the
-    # centre of mass: outward unit normal, tangents, plane offset [m] and the polygon's edge
-    # half-planes face_a u + face_b v <= face_c [m]. None on the box models.
-    face_normal: Vec | None = None
-    face_u: Vec | None = None
-    face_v: Vec | None = None
-    face_offset: float | None = None
-    face_a: Vec | None = None
-    face_b: Vec | None = None
-    face_c: Vec | None = None
+    N_hat0: Vec | None = None
 
     def __post_init__(self) -> None:
-        n, p = len(self.C), self.name
-        if len(self.q0) != n or len(self.qd0) != n:
-            raise ConfigError(f"{p}.q0/qd0: expected {n} values for the {n}-joint {p}")
+        C, n, p = self.blocks.get("C"), len(self.q0), self.name
+        if len(self.qd0) != n or (C is not None and len(C) != n):
+            raise ConfigError(f"{p}.q0/qd0: expected {len(C) if C is not None else n} values "
+                              f"for the {n}-joint {p}")
+
+    def __getattr__(self, key: str) -> Any:
+        if key.startswith("__") or key == "blocks":
+            raise AttributeError(key)
+        try:
+            return self.blocks[key]
+        except KeyError:
+            raise AttributeError(f"finger {self.name!r} has no parameter block {key!r}") from None
+
+    def get(self, key: str, default: Any = None) -> Any:
+        """The block `key`, or `default` where the model has none (e.g. Gamma_N of a pair)."""
+        return self.blocks.get(key, default)
 
 
 @dataclass(frozen=True)
@@ -251,8 +239,10 @@ class ParamValues:
         """The configuration as nested plain data (TOML/JSON), enough to rebuild it."""
         out: dict[str, Any] = {"t_end": self.t_end}
         for f in self.hand:
-            out[f.name] = {k.name: _plain(getattr(f, k.name)) for k in fields(f)
-                           if k.name != "name" and getattr(f, k.name) is not None}
+            out[f.name] = {**{k: _plain(v) for k, v in f.blocks.items()}, "q0": list(f.q0),
+                           "qd0": list(f.qd0)}
+            if f.N_hat0 is not None:
+                out[f.name]["N_hat0"] = list(f.N_hat0)
         out["object"] = {k.name: _plain(getattr(self.object, k.name)) for k in fields(self.object)
                          if getattr(self.object, k.name) is not None}
         if self.object.faces is not None:  # the faces are in the object frame already

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from .errors import ConfigError
 from .model import MODELS, model_dir, read_manifest
-from .paramtypes import _CHECK_KEYS, FingerParams, IntegratorOptions
+from .paramtypes import _CHECK_KEYS, IntegratorOptions
 from .polyhedron import KEYS as POLYHEDRON_KEYS
 
 # `fingers = n` in a configuration: an alias of the shipped model with n fingers.
@@ -22,7 +22,6 @@ FINGERS_ALIAS = {3: "three_finger", 2: "two_finger"}
 DEFAULT_MODEL = "three_finger"
 
 
-FINGER_KEYS = [f.name for f in fields(FingerParams) if f.name != "name"]
 _INTEGRATOR_KEYS = [f.name for f in fields(IntegratorOptions)]
 # Keys of the configuration that are not parameter blocks of the generated model.
 INITIAL_KEYS = {"finger": ["q0", "qd0"], "object": ["x0", "R0", "xd0", "w0"]}

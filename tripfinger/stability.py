@@ -50,7 +50,7 @@ class Linearisation:
 def linearise(model: Model, x: np.ndarray, p: np.ndarray,
               deriv: Derivatives | None = None) -> Linearisation:
     """J_r = P (∂f/∂x) T at (x, p) and its modes."""
-    deriv = deriv or derivatives(model.name)
+    deriv = deriv or derivatives(str(model.dir))
     tan = tangent(model, x, model.kinematics(x, p)["A"])
     J = tan.P @ deriv.jac_x(x, p) @ tan.T
     return Linearisation(model, x, p, tan, J, modes(J))
@@ -222,7 +222,7 @@ def rotation_about(lin: Linearisation, axis_world: np.ndarray) -> dict[str, floa
 
 def analyse(model: Model, x: np.ndarray, p: np.ndarray) -> dict[str, Any]:
     """stability.json's content for state x of `model` with parameter vector p."""
-    deriv = derivatives(model.name)
+    deriv = derivatives(str(model.dir))
     lin = linearise(model, x, p, deriv)
     eq = eqm.find(model, deriv, x, p)
     eq_lin = linearise(model, eq.x, p, deriv)

@@ -59,8 +59,9 @@ def overrides(base: Params, theta: dict[str, float]) -> dict[str, Any]:
         if key in SCALES:
             what = SCALES[key]
             for f in base.hand:
-                if what == "Gamma_N" and base.fingers == 2:
-                    raise ConfigError(f"{key}: the two-finger controller has no adaptive gain")
+                if f.get(what) is None:
+                    raise ConfigError(f"{key}: the model's controller has no {what} (the pair "
+                                      "controller has no adaptive gain)")
                 out[f"{f.name}.{what}"] = (np.asarray(getattr(f, what)) * v).tolist()
         else:
             out[key] = v
@@ -118,7 +119,7 @@ def dp_dtheta(base: Params, theta: dict[str, float], manifest: dict) -> dict[str
 def jacobian_change(model: Model, lin: Any, dp: np.ndarray) -> np.ndarray:
     """dJ/dθ = ∂²f/∂x∂p·dp + ∂²f/∂x²·dx*, with dx* the equilibrium's shift: the minimum-norm
     solution of K dc = −(∂v̇/∂p)·dp at v = 0."""
-    d = derivatives(model.name)
+    d = derivatives(str(model.dir))
     tan = lin.tangent
     rows, cols = tan.blocks["velocity"], tan.static
     K = lin.J[rows][:, cols]
@@ -145,7 +146,7 @@ def evaluate(base: Params, theta: dict[str, float], x_near: np.ndarray,
     params = with_theta(base, theta)
     model = load(params.model_name)
     p = pack(params, model.manifest)
-    eq = eqm.find(model, derivatives(model.name), x_near, p)
+    eq = eqm.find(model, derivatives(str(model.dir)), x_near, p)
     if not eq.converged:
         raise ConfigError(f"θ = {theta}: no equilibrium found near the settled state "
                           f"(residual {eq.residual:.3g})")
@@ -162,7 +163,7 @@ def evaluate(base: Params, theta: dict[str, float], x_near: np.ndarray,
     if with_gradient:
         dJs = {k: jacobian_change(model, lin, dp)
                for k, dp in dp_dtheta(base, theta, model.manifest).items()}
-        sens = eigen_sensitivities(derivatives(model.name).jac_x(eq.x, p), slow, dJs)
+        sens = eigen_sensitivities(derivatives(str(model.dir)).jac_x(eq.x, p), slow, dJs)
         cands = [(float(-z.real), {k: float(-v.real) for k, v in s.items()})
                  for z, s in zip(slow, sens)]
         grad = min(cands, key=lambda c: c[0])[1]

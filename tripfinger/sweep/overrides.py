@@ -93,8 +93,8 @@ def _set_derived(ov: dict, key: str, v: float, bases: _Bases, fingers: int) -> N
     else:
         what = key.split(".")[1]
         for f in names:
-            if what == "Gamma_N" and fingers == 2:
-                continue  # the two-finger controller has no adaptive term (nothing to scale)
+            if bases.params(fingers).finger(f).get(what) is None:
+                continue  # no such gain (the pair controller has no adaptive term)
             ov[f"{f}.{what}"] = (np.asarray(bases.value(f"{f}.{what}", fingers)) * v).tolist()
 
 
