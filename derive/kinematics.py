@@ -73,9 +73,16 @@ def exact_vector(v) -> sp.Matrix:
 
 
 def unit_axis(v) -> sp.Matrix:
+    """The unit vector along `v`: exact when v is (3/5, 4/5, 0) or integers like (1, 1, 0);
+    a decimal that is a unit vector only to rounding is normalised in floating point."""
     a = exact_vector(v)
     n2 = (a.T * a)[0, 0]
-    return a if n2 == 1 else a / sp.sqrt(n2)
+    if n2 == 1:
+        return a
+    if sum(x != 0 for x in v) == 1 or all(float(x).is_integer() for x in v):
+        return a / sp.sqrt(n2)
+    n = math.sqrt(sum(float(x) ** 2 for x in v))
+    return sp.Matrix([sp.Float(float(x) / n) for x in v])
 
 
 @dataclass
