@@ -203,3 +203,27 @@ def chain_toml(chain: Chain) -> list[str]:
         if any(lk.inertia_rpy):
             lines.append(f"inertia_rpy = {_toml(lk.inertia_rpy)}")
     return lines
+
+
+def _rpy_np(rpy) -> np.ndarray:
+    r, p, y = rpy
+    cr, sr, cp, sp_, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    return (np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
+            @ np.array([[cp, 0, sp_], [0, 1, 0], [-sp_, 0, cp]])
+            @ np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]]))
+
+
+def _axis_np(axis, angle: float) -> np.ndarray:
+    a = np.asarray(axis, float) / np.linalg.norm(axis)
+    K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * (K @ K)
+
+
+def tip_pose(chain: Chain, q) -> tuple[np.ndarray, np.ndarray]:
+    """The tip-sphere centre (world) and the last link's rotation at joint angles q
+    (numbers, for `tripfinger hand show`; the derivation is derive/kinematics.py)."""
+    R, p = _rpy_np(chain.root_rpy), np.asarray(chain.root, float)
+    for j, qj in zip(chain.joints, q):
+        p = p + R @ np.asarray(j.xyz, float)
+        R = R @ _rpy_np(j.rpy) @ _axis_np(j.axis, qj)
+    return p + R @ np.asarray(chain.tip, float), R

@@ -32,6 +32,12 @@ class HandError(ValueError):
 
 
 FORMAT1_KEYS = ("joints", "link_axis")
+ROBOT_KEYS = ("urdf",)     # a format-2 hand's chains from a robot description
+IMPORT_KEYS = ("tip_link", "base_link")
+
+
+class HandEnvironmentError(RuntimeError):
+    """What reading the hand needs is not installed (Pinocchio for URDF/MJCF; exit 3)."""
 
 
 @dataclass(frozen=True)
@@ -172,7 +178,31 @@ def _numbers(where: str, v: Any, n: int | None = None) -> tuple[float, ...]:
     return tuple(float(x) for x in v)
 
 
-def _finger(where: str, t: dict, shared: dict, max_edges: int | None, fmt: int) -> Finger:
+def _imported(where: str, t: dict, robot: tuple[str, Path]) -> Chain:
+    """A finger's chain from the hand's URDF or MJCF file (derive/importer.py), named by its
+    tip link (and base link)."""
+    from . import importer
+    kind, path = robot
+    extra = [k for k in ("joint", "tip", "root", "root_rpy") if k in t]
+    if extra:
+        raise HandError(f"{where}.{extra[0]}: the chain comes from the {kind} file; give "
+                        "tip_link (and base_link) only")
+    tip = _need(where, t, "tip_link", str)
+    base = t.get("base_link")
+    if base is not None and not isinstance(base, str):
+        raise HandError(f"{where}.base_link = {base!r}: expected a link name")
+    dome = _numbers(f"{where}.dome", t["dome"], 3) if "dome" in t else None
+    try:
+        return importer.import_chain(str(path), kind, tip, base, dome, where)  # type: ignore
+    except importer.ImportError_ as exc:
+        raise HandError(f"{where}: {exc}" if not str(exc).startswith(where) else str(exc)) \
+            from None
+    except importer.NeedsPinocchio as exc:
+        raise HandEnvironmentError(str(exc)) from None
+
+
+def _finger(where: str, t: dict, shared: dict, max_edges: int | None, fmt: int,
+            robot: tuple[str, Path] | None = None) -> Finger:
     name = _need(where, t, "name", str)
     if not name.isidentifier():
         raise HandError(f"{where}.name = {name!r}: must be an identifier (letters, digits, _)")
@@ -199,11 +229,11 @@ def _finger(where: str, t: dict, shared: dict, max_edges: int | None, fmt: int) 
             raise HandError(f"{where}.{stray[0]}: a format-1 key; format 2 gives [[finger.joint]]"
                             " tables")
         try:
-            chain = parse_chain(where, t)
+            chain = parse_chain(where, t) if robot is None else _imported(where, t, robot)
         except ChainError as exc:
             raise HandError(str(exc)) from None
         joints, link_axis, dof, root = (), "", chain.dof, chain.root
-        structural = ("name", "face", "q0") + CHAIN_KEYS
+        structural = ("name", "face", "q0") + CHAIN_KEYS + IMPORT_KEYS
     q0 = _numbers(f"{where}.q0", _need(where, t, "q0", list), dof)
     defaults = {**shared, **{k: v for k, v in t.items() if k not in structural}}
     return Finger(name=name, joints=tuple(tuple(g) for g in joints), link_axis=link_axis,
@@ -247,6 +277,21 @@ def _read(text: str, where: str, folder: Path | None, depth: int = 0) -> tuple[d
     return _merge(base, data), base_bytes + b"\0" + text.encode()
 
 
+def _robot(where: str, data: dict, folder: Path | None, fmt: int) -> tuple[str, Path] | None:
+    """The hand's URDF file (`urdf = "..."`, a path relative to the hand file). MJCF is
+    refused: Pinocchio 4.1's MJCF reader drops the pos of a body without a joint."""
+    if "mjcf" in data:
+        raise HandError(f"{where}: mjcf: MJCF import is not supported (convert the hand to "
+                        "URDF)")
+    given = [k for k in ROBOT_KEYS if k in data]
+    if not given:
+        return None
+    if fmt != 2 or len(given) > 1 or not isinstance(data[given[0]], str):
+        raise HandError(f"{where}: {given[0]} = {data[given[0]]!r}: a format-2 hand file names "
+                        "one URDF file (a path relative to the hand file)")
+    return given[0], (folder or Path(".")) / data[given[0]]
+
+
 def parse_hand(text: str, where: str = "hand", folder: Path | None = None) -> Hand:
     """A Hand from a hand file's text; every problem is one HandError line. `folder` is where
     a file named by `extends` is looked for."""
@@ -272,7 +317,10 @@ def parse_hand(text: str, where: str = "hand", folder: Path | None = None) -> Ha
             raise HandError(f"{where}: max_edges = {max_edges!r}: a face has at least 3 edges")
     shared = data.get("finger_defaults", {})
     tables = _need(where, data, "finger", list)
-    fingers = tuple(_finger(f"{where}: finger[{i}]", t, shared, max_edges, fmt)
+    robot = _robot(where, data, folder, fmt)
+    if robot is not None and robot[1].is_file():  # its numbers are the hand's: hashed too
+        source += b"\0" + robot[1].read_bytes()
+    fingers = tuple(_finger(f"{where}: finger[{i}]", t, shared, max_edges, fmt, robot)
                     for i, t in enumerate(tables))
     names = [f.name for f in fingers]
     if len(set(names)) != len(names):

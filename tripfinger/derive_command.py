@@ -60,6 +60,8 @@ def cmd_derive(args: argparse.Namespace) -> int:
         hand = hand_mod.load_hand(args.hand)
     except hand_mod.HandError as exc:
         raise ConfigError(str(exc)) from None
+    except hand_mod.HandEnvironmentError as exc:  # URDF/MJCF without Pinocchio
+        raise EnvironmentFailure(str(exc)) from None
     out = Path(args.out)
     check_out(out, args.overwrite)  # before the lock: nothing written on bad input
     sys.setrecursionlimit(max(sys.getrecursionlimit(), 100000))
