@@ -17,8 +17,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .chain import CHAIN_KEYS, Chain, ChainError, parse_chain
+
 AXES = "xyz"
-FORMAT = 1
+FORMAT = 2      # the newest hand-file format this derive reads
+FORMATS = (1, 2)
 CONTROLLERS = ("tahara", "pair")
 # hands/ beside derive/ (a source checkout), or tripfinger/hands beside tripfinger/_derive.
 HANDS_DIR = Path(__file__).resolve().parent.parent / "hands"
@@ -26,6 +29,15 @@ HANDS_DIR = Path(__file__).resolve().parent.parent / "hands"
 
 class HandError(ValueError):
     """A hand file that cannot describe a hand (one line: file, key, what is allowed)."""
+
+
+FORMAT1_KEYS = ("joints", "link_axis")
+ROBOT_KEYS = ("urdf",)     # a format-2 hand's chains from a robot description
+IMPORT_KEYS = ("tip_link", "base_link")
+
+
+class HandEnvironmentError(RuntimeError):
+    """What reading the hand needs is not installed (Pinocchio for URDF/MJCF; exit 3)."""
 
 
 @dataclass(frozen=True)
@@ -76,11 +88,15 @@ OBJECTS = ("box", "polyhedron")
 class Finger:
     """One serial finger.
 
-    `joints[k]` lists the elementary rotation axes (of the moving frame) that come before
+    Format 1 (the paper's shape): `joints[k]` lists the elementary rotation axes (of the moving frame) that come before
     link k+1; link k's frame is the product of every rotation up to and including group k.
     Links point along `link_axis` of their own frame. The tip hemisphere's centre x_0j is
     at the end of the last link. `defaults` holds the finger's default parameter values
-    (keys of parameters.finger_blocks) and its initial joint angles q0.
+    (keys of parameters.finger_blocks) and its initial joint angles q0; its link lengths,
+    mass centres, masses and inertias are run-time parameters.
+    Format 2: `chain` (derive/chain.py) gives every joint's origin and axis, every link's
+    inertia, the tip and the dome axis as exact constants of the derivation; `joints` is
+    empty and `link_axis` "".
     """
 
     name: str
@@ -90,14 +106,27 @@ class Finger:
     root: tuple[float, float, float]
     q0: tuple[float, ...]
     defaults: dict[str, Any] = field(default_factory=dict, compare=False)
+    chain: Chain | None = None
 
     @property
     def dof(self) -> int:
+        if self.chain is not None:
+            return self.chain.dof
         return sum(len(g) for g in self.joints)
 
     @property
     def n_links(self) -> int:
+        if self.chain is not None:
+            return self.chain.dof
         return len(self.joints)
+
+    def record(self) -> dict:
+        """The manifest's description of the finger's structure (its face aside)."""
+        if self.chain is None:
+            return {"name": self.name, "dof": self.dof, "links": self.n_links,
+                    "joints": [list(g) for g in self.joints], "link_axis": self.link_axis}
+        return {"name": self.name, "dof": self.dof, "links": self.n_links,
+                "joint_names": [j.name for j in self.chain.joints]}
 
 
 @dataclass(frozen=True)
@@ -149,30 +178,67 @@ def _numbers(where: str, v: Any, n: int | None = None) -> tuple[float, ...]:
     return tuple(float(x) for x in v)
 
 
-def _finger(where: str, t: dict, shared: dict, max_edges: int | None) -> Finger:
+def _imported(where: str, t: dict, robot: tuple[str, Path]) -> Chain:
+    """A finger's chain from the hand's URDF or MJCF file (derive/importer.py), named by its
+    tip link (and base link)."""
+    from . import importer
+    kind, path = robot
+    extra = [k for k in ("joint", "tip", "root", "root_rpy") if k in t]
+    if extra:
+        raise HandError(f"{where}.{extra[0]}: the chain comes from the {kind} file; give "
+                        "tip_link (and base_link) only")
+    tip = _need(where, t, "tip_link", str)
+    base = t.get("base_link")
+    if base is not None and not isinstance(base, str):
+        raise HandError(f"{where}.base_link = {base!r}: expected a link name")
+    dome = _numbers(f"{where}.dome", t["dome"], 3) if "dome" in t else None
+    try:
+        return importer.import_chain(str(path), kind, tip, base, dome, where)  # type: ignore
+    except importer.ImportError_ as exc:
+        raise HandError(f"{where}: {exc}" if not str(exc).startswith(where) else str(exc)) \
+            from None
+    except importer.NeedsPinocchio as exc:
+        raise HandEnvironmentError(str(exc)) from None
+
+
+def _finger(where: str, t: dict, shared: dict, max_edges: int | None, fmt: int,
+            robot: tuple[str, Path] | None = None) -> Finger:
     name = _need(where, t, "name", str)
     if not name.isidentifier():
         raise HandError(f"{where}.name = {name!r}: must be an identifier (letters, digits, _)")
     where = f"finger {name!r}"
-    joints = _need(where, t, "joints", list)
-    if not joints or any(not isinstance(g, list) or not g or any(a not in AXES for a in g)
-                         for g in joints):
-        raise HandError(f"{where}.joints = {joints!r}: expected one non-empty list of axes "
-                        f"({', '.join(AXES)}) per link")
-    link_axis = _need(where, t, "link_axis", str)
-    if link_axis not in AXES:
-        raise HandError(f"{where}.link_axis = {link_axis!r}: must be one of x, y, z")
     face = _need(where, t, "face", str)
     if max_edges is None and face not in BOX_FACES:
         raise HandError(f"{where}.face = {face!r}: must be one of {', '.join(BOX_FACES)}")
-    dof = sum(len(g) for g in joints)
+    chain = None
+    if fmt == 1:
+        joints = _need(where, t, "joints", list)
+        if not joints or any(not isinstance(g, list) or not g or any(a not in AXES for a in g)
+                             for g in joints):
+            raise HandError(f"{where}.joints = {joints!r}: expected one non-empty list of axes "
+                            f"({', '.join(AXES)}) per link")
+        link_axis = _need(where, t, "link_axis", str)
+        if link_axis not in AXES:
+            raise HandError(f"{where}.link_axis = {link_axis!r}: must be one of x, y, z")
+        dof = sum(len(g) for g in joints)
+        root = _numbers(f"{where}.root", _need(where, t, "root", list), 3)
+        structural = ("name", "face", "root", "q0") + FORMAT1_KEYS
+    else:
+        stray = [k for k in FORMAT1_KEYS if k in t]
+        if stray:
+            raise HandError(f"{where}.{stray[0]}: a format-1 key; format 2 gives [[finger.joint]]"
+                            " tables")
+        try:
+            chain = parse_chain(where, t) if robot is None else _imported(where, t, robot)
+        except ChainError as exc:
+            raise HandError(str(exc)) from None
+        joints, link_axis, dof, root = (), "", chain.dof, chain.root
+        structural = ("name", "face", "q0") + CHAIN_KEYS + IMPORT_KEYS
     q0 = _numbers(f"{where}.q0", _need(where, t, "q0", list), dof)
-    defaults = {**shared, **{k: v for k, v in t.items()
-                             if k not in ("name", "joints", "link_axis", "face", "root", "q0")}}
-    root = _numbers(f"{where}.root", _need(where, t, "root", list), 3)
+    defaults = {**shared, **{k: v for k, v in t.items() if k not in structural}}
     return Finger(name=name, joints=tuple(tuple(g) for g in joints), link_axis=link_axis,
                   face=BOX_FACES[face] if max_edges is None else PolyFace(face, max_edges),
-                  root=root, q0=q0, defaults=defaults)  # type: ignore[arg-type]
+                  root=root, q0=q0, defaults=defaults, chain=chain)  # type: ignore[arg-type]
 
 
 def _merge(base: dict, over: dict) -> dict:
@@ -211,14 +277,29 @@ def _read(text: str, where: str, folder: Path | None, depth: int = 0) -> tuple[d
     return _merge(base, data), base_bytes + b"\0" + text.encode()
 
 
+def _robot(where: str, data: dict, folder: Path | None, fmt: int) -> tuple[str, Path] | None:
+    """The hand's URDF file (`urdf = "..."`, a path relative to the hand file). MJCF is
+    refused: Pinocchio 4.1's MJCF reader drops the pos of a body without a joint."""
+    if "mjcf" in data:
+        raise HandError(f"{where}: mjcf: MJCF import is not supported (convert the hand to "
+                        "URDF)")
+    given = [k for k in ROBOT_KEYS if k in data]
+    if not given:
+        return None
+    if fmt != 2 or len(given) > 1 or not isinstance(data[given[0]], str):
+        raise HandError(f"{where}: {given[0]} = {data[given[0]]!r}: a format-2 hand file names "
+                        "one URDF file (a path relative to the hand file)")
+    return given[0], (folder or Path(".")) / data[given[0]]
+
+
 def parse_hand(text: str, where: str = "hand", folder: Path | None = None) -> Hand:
     """A Hand from a hand file's text; every problem is one HandError line. `folder` is where
     a file named by `extends` is looked for."""
     data, source = _read(text, where, folder)
     fmt = data.get("format")
-    if fmt != FORMAT:
+    if fmt not in FORMATS or isinstance(fmt, bool):
         raise HandError(f"{where}: format = {fmt!r}; this derive reads hand files of format "
-                        f"{FORMAT}")
+                        f"{' or '.join(map(str, FORMATS))}")
     name = _need(where, data, "name", str)
     if not name.isidentifier():
         raise HandError(f"{where}: name = {name!r}: must be an identifier (letters, digits, _)")
@@ -236,7 +317,10 @@ def parse_hand(text: str, where: str = "hand", folder: Path | None = None) -> Ha
             raise HandError(f"{where}: max_edges = {max_edges!r}: a face has at least 3 edges")
     shared = data.get("finger_defaults", {})
     tables = _need(where, data, "finger", list)
-    fingers = tuple(_finger(f"{where}: finger[{i}]", t, shared, max_edges)
+    robot = _robot(where, data, folder, fmt)
+    if robot is not None and robot[1].is_file():  # its numbers are the hand's: hashed too
+        source += b"\0" + robot[1].read_bytes()
+    fingers = tuple(_finger(f"{where}: finger[{i}]", t, shared, max_edges, fmt, robot)
                     for i, t in enumerate(tables))
     names = [f.name for f in fingers]
     if len(set(names)) != len(names):

@@ -68,6 +68,8 @@ def read_hand(hand_mod: ModuleType, path: str) -> Any:
         hand = hand_mod.parse_hand(text, f"hand file {Path(path).name!r}", Path(path).parent)
     except hand_mod.HandError as exc:
         raise ConfigError(str(exc)) from None
+    except hand_mod.HandEnvironmentError as exc:  # URDF/MJCF without the importer's extra
+        raise EnvironmentFailure(str(exc)) from None
     except RecursionError:
         raise ConfigError(f"hand file {path!r}: nested too deeply") from None
     check_hand(hand, importlib.import_module(f"{hand_mod.__package__}.parameters"),

@@ -59,8 +59,9 @@ def overrides(base: Params, theta: dict[str, float]) -> dict[str, Any]:
         if key in SCALES:
             what = SCALES[key]
             for f in base.hand:
-                if what == "Gamma_N" and base.fingers == 2:
-                    raise ConfigError(f"{key}: the two-finger controller has no adaptive gain")
+                if f.get(what) is None:
+                    raise ConfigError(f"{key}: the model's controller has no {what} (the pair "
+                                      "controller has no adaptive gain)")
                 out[f"{f.name}.{what}"] = (np.asarray(getattr(f, what)) * v).tolist()
         else:
             out[key] = v
