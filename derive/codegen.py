@@ -23,6 +23,7 @@ from .contact import edge_margins, face_bounds
 from .contact_limits import friction_needed, output_checks, rim_angle
 from .equations import Model, build
 from .equilibrium import delta_D, lambda_symbols, net_wrench
+from .friction import ramp
 from .kinematics import christoffel_coriolis
 from .parameters import CONSTRAINTS
 from .serialize import write_serialized
@@ -86,6 +87,8 @@ class SympyToCasadi:
                 return 1 / b
             if ex == sp.Rational(1, 2):
                 return ca.sqrt(b)
+            if ex == sp.Rational(-1, 2):
+                return 1 / ca.sqrt(b)
             if ex.is_Integer and int(ex) > 0:
                 out = b
                 for _ in range(int(ex) - 1):
@@ -103,6 +106,8 @@ class SympyToCasadi:
             return ca.cos(self(e.args[0]))
         if isinstance(e, sp.atan2):
             return ca.atan2(self(e.args[0]), self(e.args[1]))
+        if isinstance(e, ramp):
+            return ca.fmax(self(e.args[0]), 0)
         raise NotImplementedError(f"SymPy node {type(e).__name__} in {e}")
 
 
@@ -194,8 +199,9 @@ def finger_labels(model: Model) -> list[str]:
 class Generated:
     """CasADi functions of one hand over (state, parameters)."""
 
-    def __init__(self, model: Model):
+    def __init__(self, model: Model, extra_inputs: list[sp.Symbol] | None = None):
         self.model = model
+        self.extra_inputs = list(extra_inputs or [])
         hand, s = model.hand, model.s
         self.triple = hand.adaptive
         n_q = len(s.q_all)
@@ -212,17 +218,18 @@ class Generated:
             for f in hand.fingers:
                 L.add(f"{f.name}.N_hat", 3, "adaptive estimate N̂_j (33)", "m")
         L.add("dissipated", 1, "∫ dissipation dt (docs/model.md §7)", "J")
+        self.add_states(L)
         self.state_layout = L
         self.nx = L.size
         self.xs = ca.SX.sym("x", self.nx)
-        self.ps = ca.SX.sym("p", len(model.P.symbols))
+        self.ps = ca.SX.sym("p", len(model.P.symbols) + len(self.extra_inputs))
         sl = {e["name"]: slice(e["offset"], e["offset"] + e["size"]) for e in L.entries}
         self.sl = sl
         xs = self.xs
         self.quat = xs[sl["object.quat"]]
         self.R = quat_to_R(self.quat)
         sym: dict[sp.Symbol, ca.SX] = {}
-        for k, p in enumerate(model.P.symbols):
+        for k, p in enumerate(model.P.symbols + self.extra_inputs):
             sym[p] = self.ps[k]
         for f in hand.fingers:
             fs = s.fingers[f.name]
@@ -246,6 +253,15 @@ class Generated:
         self.qd = ca.vertcat(*[sym[e] for e in s.qd_all])
         self.n_q = n_q
 
+        self.kkt()
+
+    def add_states(self, L: Layout) -> None:
+        """States after ∫dissipation (none in the rolling model)."""
+
+    def kkt(self) -> None:
+        """The KKT system of docs/model.md §5: λ, v̇, the state derivative, E, dissipation."""
+        model, cv, xs, sl, n_q = self.model, self.cv, self.xs, self.sl, self.n_q
+        hand = model.hand
         # Terms of the KKT system.
         self.H = [cv(Hb) for Hb in model.H_blocks]
         self.A = cv(model.A)
@@ -345,10 +361,14 @@ class Generated:
                 "rad")
         cvl = self.with_lambda()
         for c in m.contacts:
-            add(f"mu_{c.finger.name}", cvl(friction_needed(c, self.lambda_by_label())),
+            add(f"mu_{c.finger.name}", cvl(self.friction_coefficient(c)),
                 "friction coefficient the rolling needs, μ_j = |λ_tangential,j| / f_j "
                 "(docs/model.md §12)", "1")
         return L, ca.vertcat(*vals)
+
+    def friction_coefficient(self, c) -> sp.Expr:
+        """μ_j of the output mu_<finger> (docs/model.md §12), λ as symbols."""
+        return friction_needed(c, self.lambda_by_label())
 
     def lambda_by_label(self) -> dict[str, sp.Symbol]:
         """The multipliers as SymPy symbols by row label (bound by with_lambda)."""
@@ -485,9 +505,20 @@ def face_record(face: hd.Face | hd.PolyFace) -> dict:
 
 
 def generate(hand: hd.Hand, target: Path) -> dict:
-    """Derive `hand`, write its C sources, headers and manifest into the folder `target`."""
+    """Derive `hand`, write its C sources, headers and manifest into the folder `target`, and
+    the same with Coulomb contact modes (docs/model.md §15) into target/coulomb."""
+    from .coulomb_codegen import COULOMB_DIR, GeneratedCoulomb
+
     model = build(hand)
-    gen = Generated(model)
+    manifest = write_model(Generated(model), target)
+    coulomb = GeneratedCoulomb(model)
+    write_model(coulomb, target / COULOMB_DIR, coulomb.manifest_extra())
+    return manifest
+
+
+def write_model(gen: Generated, target: Path, extra: dict | None = None) -> dict:
+    """Write one generated model's C sources, headers and manifest into the folder `target`."""
+    model, hand = gen.model, gen.model.hand
     target.mkdir(parents=True, exist_ok=True)
     outputs, out_layout = gen.outputs()
     validity, validity_checks = gen.validity()
@@ -524,7 +555,7 @@ def generate(hand: hd.Hand, target: Path) -> dict:
         "velocity": {"size": gen.v.shape[0],
                      "doc": "v = (q̇ of each finger, ẋ, w), the generalized velocity"},
         "constraints": finger_labels(model),
-        "parameters": {"size": gen.ps.shape[0], "layout": model.P.layout(),
+        "parameters": {"size": len(model.P.symbols), "layout": model.P.layout(),
                        "constraints": CONSTRAINTS},
         "outputs": {"size": out_layout.size, "layout": out_layout.entries},
         "validity": validity_checks,
@@ -538,6 +569,7 @@ def generate(hand: hd.Hand, target: Path) -> dict:
         "derive_sources_sha256": source_hash(hand),
         "hand_sha256": hand.source_sha256,
         "c_sources_sha256": c_hash.hexdigest(),
+        **(extra or {}),
     }
     (target / "manifest.json").write_text(json.dumps(manifest, indent=1, ensure_ascii=False)
                                           + "\n")

@@ -92,6 +92,16 @@ CASES = [
     ("out-under-a-file", ["--out", "afile/sub"], ["afile", "cannot be created", "is a file"]),
     ("out-not-writable", ["--out", "/proc/tripfinger-out"], ["/proc", "cannot be written"]),
     ("unknown-option", ["--frobnicate"], ["unrecognized arguments", "--frobnicate"]),
+    # the contact model (docs/model.md §15)
+    ("contact-model-unknown", ["--set", "contact.model='sticky'"], ["contact.model", "sticky",
+                                                                    "rolling, coulomb"]),
+    ("coulomb-without-mu", ["--set", "contact.model='coulomb'"],
+     ["contact.model", "needs contact.mu_static"]),
+    ("mu-kinetic-above-static", ["--set", "contact.model='coulomb'", "--set",
+                                 "contact.mu_static=0.5", "--set", "contact.mu_kinetic=0.8"],
+     ["contact.mu_kinetic", "0.8", "must not exceed"]),
+    ("mu-negative", ["--set", "contact.model='coulomb'", "--set", "index.mu_static=-1"],
+     ["index.mu_static", "-1", ">= 0"]),
 ]
 
 

@@ -130,10 +130,25 @@ def human_summary(res: Result, out: Path, files: list[Path]) -> str:
         dr = ", ".join(f"{n} {res.output(f'delta_r_{n}')[-1] * 1e3:.4g}" for n in fingers)
         lines += [f"  final: |v| = {res.output('speed')[-1]:.3g}, f [N]: {f}; "
                   f"delta_r [mm]: {dr}"]
+    if res.contact is not None:   # Coulomb contact (docs/model.md §15)
+        lines += contact_lines(res.contact)
     for note in res.params.notes:
         lines.append(f"  note: {note}")
     lines.append(f"  wrote {out}/: " + " ".join(p.name for p in files))
     return "\n".join(lines)
+
+
+def contact_lines(contact: dict, shown: int = 12) -> list[str]:
+    """The transitions of a Coulomb run (the first `shown`), the time per mode, final modes."""
+    trs = contact["transitions"]
+    lines = [f"  contact transitions: {len(trs)}"
+             + (f" (first {shown} below; all in summary.json)" if len(trs) > shown else "")]
+    lines += [f"    t = {tr['t']:.6g} s  {tr['finger']}: {tr['from']} -> {tr['to']}"
+              for tr in trs[:shown]]
+    for f, times in contact["mode_time"].items():
+        lines.append(f"  {f}: " + ", ".join(f"{m} {v:.4g} s" for m, v in times.items())
+                     + f"; final {contact['final_modes'][f]}")
+    return lines
 
 
 def warn_crossings(res: Any) -> None:

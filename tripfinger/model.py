@@ -392,10 +392,20 @@ def _ptr(a: np.ndarray):
     return a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
 
 
-def load(name: str | os.PathLike = "three_finger") -> Model:
+# The Coulomb contact model's functions live in this sub-folder of a model folder.
+COULOMB_DIR = "coulomb"
+
+
+def load(name: str | os.PathLike = "three_finger", contact: str = "rolling") -> Model:
     """The compiled model `name` (a shipped model's name or a model folder), loaded once per
-    process."""
-    return _load(str(model_dir(name)))
+    process; contact = "coulomb": its Coulomb-contact functions (docs/model.md §15)."""
+    folder = model_dir(name)
+    if contact == "coulomb":
+        folder = folder / COULOMB_DIR
+        if not (folder / "manifest.json").is_file():
+            raise ConfigError(f"model {str(name)!r} has no Coulomb contact functions "
+                              f"({COULOMB_DIR}/ is missing); re-derive it with `tripfinger derive`")
+    return _load(str(folder))
 
 
 @functools.lru_cache(maxsize=None)

@@ -20,7 +20,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from . import polyhedron
+from . import contact_options, polyhedron
 from .errors import ConfigError
 from .ik import resolve_grasp
 from .model import MODELS, model_dir
@@ -240,8 +240,12 @@ def from_dict(data: dict | None = None, overrides: dict[str, Any] | None = None)
         key = f"checks.{k}"
         if key in values:
             checks[k] = _number(key, values[key]) if k == "mu_max" else values[key]
+    contact = contact_options.from_values(values, list(sch.fingers))
+    if not contact.coulomb and contact.given():
+        notes.append("contact.model = \"rolling\": the friction coefficients are not used "
+                     "(the rolling contacts never slip)")
     params = Params(
-        model=sch.ref, hand=tuple(finger(n) for n in sch.fingers), object=obj,
+        model=sch.ref, hand=tuple(finger(n) for n in sch.fingers), object=obj, contact=contact,
         f_d=blocks["control.f_d"], alpha=blocks["model.alpha"], gravity=blocks["model.gravity"],
         t_end=_number("t_end", values.get("t_end", 5.0)),
         integrator=IntegratorOptions(**integ), notes=tuple(notes), checks=CheckOptions(**checks))

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from .contact_options import ContactOptions, pack_modes
 from .errors import ConfigError
 from .values import Mat, Vec, _fmt, _nonnegative, _positive
 
@@ -225,6 +226,7 @@ class ParamValues:
     notes: tuple[str, ...] = ()
     checks: CheckOptions = field(default_factory=CheckOptions)  # docs/model.md §12
     grasp: GraspParams | None = None  # initial grasp: q0 then solved by IK
+    contact: ContactOptions = field(default_factory=ContactOptions)  # docs/model.md §15
 
     def __post_init__(self) -> None:
         _nonnegative("control.f_d", self.f_d)
@@ -264,6 +266,10 @@ class ParamValues:
                              if getattr(self.integrator, k.name) is not None}
         out["checks"] = {k: getattr(self.checks, k) for k in _CHECK_KEYS
                          if getattr(self.checks, k) is not None}
+        if self.contact != ContactOptions():
+            out["contact"] = self.contact.to_dict()
+            for f in self.hand:
+                out[f.name].update(self.contact.finger_dict(f.name))
         # --- initial grasp: the request, with q0 as the IK's reference posture ---
         if self.grasp is not None:
             out["grasp"] = self.grasp.to_dict()
@@ -303,4 +309,6 @@ def pack(params: ParamValues, manifest: dict) -> np.ndarray:
         if arr.size != b["size"]:
             raise ConfigError(f"{b['name']}: expected {b['size']} values, got {arr.size}")
         p[b["offset"]:b["offset"] + b["size"]] = arr
+    if "mode_inputs" in manifest:  # a Coulomb model: every contact sticking at first
+        p = np.concatenate([p, pack_modes(params.contact, manifest)])
     return p

@@ -180,4 +180,8 @@ def write_all(res: Result, folder: str | Path, output: FigureOutput | None = Non
         fig = make(res)
         if fig is not None:
             out.append(output.save(fig, folder / output.name(STEMS[key])))
+    from .mode_plots import STEM, contact_modes   # Coulomb runs only (docs/model.md §15)
+    fig = contact_modes(res)
+    if fig is not None:
+        out.append(output.save(fig, folder / output.name(STEM)))
     return out

@@ -149,6 +149,13 @@ def final_values(res: Result) -> dict | None:
     }
 
 
+def final_friction_work(res: Result) -> dict[str, float] | None:
+    """The work kinetic friction dissipated per finger by the end of the run [J]."""
+    if len(res.t) == 0:
+        return None
+    return dict(zip(res.model.fingers, map(float, res.state("friction_work")[-1])))
+
+
 def summary(res: Result, command: str | None = None) -> dict:
     """summary.json's content for a Result."""
     return {
@@ -168,6 +175,11 @@ def summary(res: Result, command: str | None = None) -> dict:
         "initial": res.initial,
         "event": res.event,
         "warnings": res.warnings,   # output checks crossed in "warn" mode (tripfinger.limits)
+        **({} if res.contact is None else {   # Coulomb contact (docs/model.md §15)
+            "contact_model": res.params.contact.model,
+            "transitions": res.contact["transitions"], "mode_time": res.contact["mode_time"],
+            "final_modes": res.contact["final_modes"],
+            "friction_work": final_friction_work(res)}),
         "notes": list(res.params.notes),
         "manifest_hash": res.manifest_hash,
         "versions": versions(res.model.manifest),
@@ -199,6 +211,7 @@ def trajectory_bytes(res: Result, command: str | None = None) -> bytes:
         "message": res.message,
         "event": json.dumps(_jsonable(res.event)),
         "warnings": json.dumps(_jsonable(res.warnings)),
+        **({} if res.contact is None else {"contact": json.dumps(_jsonable(res.contact))}),
         "certificate": json.dumps(_jsonable(res.certificate.to_dict())),
         "stats": json.dumps(_jsonable(res.stats)),
         "initial": res.initial,
@@ -393,7 +406,7 @@ def load(folder: str | Path) -> Result:
             raise _Bad(f"attribute 'params': {exc}") from None
         params = replace(params, notes=tuple(str(n) for n in _json_attr(attrs, "notes", (list,))))
         try:  # a shipped model's name, or the folder of a derived model (params.model)
-            model = load_model(params.model)
+            model = load_model(params.model, params.contact.model)
         except ConfigError as exc:
             raise _Bad(f"model {params.model!r}: {exc}") from None
         if model.name != name:
@@ -415,6 +428,8 @@ def load(folder: str | Path) -> Result:
                      warnings=(_json_attr(attrs, "warnings", (list,)) if "warnings" in attrs
                                else []),   # written since the rim and friction checks
                      manifest_hash=_str_attr(attrs, "manifest_hash"), _model=model,
+                     contact=(_json_attr(attrs, "contact", (dict,)) if "contact" in attrs
+                              else None),
                      folder=folder, attrs=attrs)
     except _Bad as exc:
         raise ConfigError(f"{str(path)!r}: {exc}") from None

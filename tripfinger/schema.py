@@ -12,6 +12,7 @@ import tomllib
 from dataclasses import dataclass, fields
 from pathlib import Path
 
+from .contact_options import CONTACT_KEYS, FINGER_MU_KEYS
 from .errors import ConfigError
 from .model import MODELS, model_dir, read_manifest
 from .paramtypes import _CHECK_KEYS, FingerParams, IntegratorOptions
@@ -74,6 +75,9 @@ def schema(ref: str = DEFAULT_MODEL) -> Schema:
         sections["object"] += POLYHEDRON_KEYS
     sections["integrator"] = list(_INTEGRATOR_KEYS)
     sections["checks"] = list(_CHECK_KEYS)
+    sections["contact"] = list(CONTACT_KEYS)   # docs/model.md §15
+    for f in fingers:
+        sections[f] += FINGER_MU_KEYS
     # --- initial grasp: [grasp] keys, resolved by ik.resolve_grasp ---------------
     sections["grasp"] = GRASP_POSE_KEYS[:3] + list(fingers) + GRASP_POSE_KEYS[3:]
     return Schema(ref=str(ref), folder=folder, manifest=m, fingers=fingers,

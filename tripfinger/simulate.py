@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from . import certificate as cert
-from . import limits
+from . import limits, modes
 from .errors import CallerError, ConfigError
 from .model import Model, load
 from .params import MAX_C_LONG, STEPS_PER_SECOND, Params, pack, table1
@@ -62,6 +62,9 @@ class Status(str, Enum):
     FRICTION_LIMIT = ("friction_limit",
                       "the rolling needed more friction than checks.mu_max (checks.friction = "
                       "\"stop\"; docs/model.md §12): the fingertip would slip")
+    CHATTERING = ("chattering",
+                  "the contact modes switched without end (Zeno-like accumulation of stick, "
+                  "slip and separation switches; docs/model.md §15)")
     INTERRUPTED = "interrupted", "stopped by the user"
 
 
@@ -119,6 +122,8 @@ class Result:
     manifest_hash: str = ""
     # First crossings of output checks in "warn" mode (tripfinger.limits), in time order.
     warnings: list[dict] = field(default_factory=list)
+    # Coulomb contact (docs/model.md §15): transitions, mode_time, final_modes; None: rolling.
+    contact: dict | None = None
     _model: Model | None = field(default=None, repr=False, compare=False)
     folder: Path | None = None
     summary: dict | None = field(default=None, repr=False)
@@ -127,7 +132,7 @@ class Result:
     @property
     def model(self) -> Model:
         if self._model is None:
-            self._model = load(self.params.model)
+            self._model = load(self.params.model, self.params.contact.model)
         return self._model
 
     @property
@@ -188,7 +193,7 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
     t_end = params.t_end if t_end is None else t_end
     params = replace(params, integrator=opts, t_end=float(t_end))
     n_samples = check_sample_count(params.t_end, opts.dt_out)
-    model = load(params.model_name)
+    model = load(params.model_name, params.contact.model)
     p = pack(params, model.manifest)
     if x0 is None:
         ini: InitialState | None = initial_state(model, params)
@@ -199,6 +204,10 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
         check_validity(model, x, p)
         initial_report = "initial state given directly"
 
+    switcher = modes.Switcher(model, params, p, opts.rtol, opts.atol) if params.contact.coulomb \
+        else None
+    if switcher is not None:
+        switcher.start(x)
     nx, ny = model.nx, model.ny
     n_chunk = max(1, min(int(round(chunk / opts.dt_out)), n_samples))  # buffers bounded too
     k_last = int(np.floor(t_end / opts.dt_out * (1 + 1e-12)))
@@ -263,6 +272,16 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
                     break
             if progress is not None:
                 progress(float(t.value), t_end)
+            if status_c == "event" and model.checks[ev.value]["status"] == "transition":
+                chatter = switcher.on_event(float(t.value), xbuf, model.checks[ev.value])
+                if chatter is not None:
+                    status, message = Status.CHATTERING, f"{chatter} ({Status.CHATTERING.hint})"
+                    event = {"t": float(t.value), "finger": model.checks[ev.value]["finger"],
+                             "quantity": "contact modes chattering"}
+                    _append(ts, xs, ys, model, float(t.value), xbuf, p)
+                    break
+                h.value = min(h.value, 1e-5)   # the dynamics changed: restart cautiously
+                continue
             if status_c == "event":
                 status, event = _event_status(model.checks[ev.value])
                 event["t"] = float(t.value)
@@ -301,7 +320,10 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
                   stats={"steps": int(stats[0]), "rejected": int(stats[1]),
                          "rhs_evaluations": int(stats[2]), "validity_evaluations": int(stats[3])},
                   initial=initial_report, event=event, manifest_hash=model.hash,
-                  warnings=limit_monitor.warnings(), _model=model)
+                  warnings=limit_monitor.warnings(),
+                  contact=None if switcher is None else switcher.summary(
+                      float(T[-1]) if len(T) else 0.0),
+                  _model=model)
 
 
 def _event_status(check: dict) -> tuple[Status, dict]:

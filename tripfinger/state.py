@@ -98,7 +98,8 @@ def config_state(model: Model, params: ParamValues) -> np.ndarray:
 def check_validity(model: Model, x: np.ndarray, p: np.ndarray) -> None:
     """Raise InitialStateError naming the finger and quantity if g(x) > 0 fails."""
     g = np.asarray(model.function("validity")(x, p)).ravel()
-    bad = [(check, val) for check, val in zip(model.checks, g) if not val > 0]
+    bad = [(check, val) for check, val in zip(model.checks, g)
+           if not val > 0 and check["status"] != "transition"]   # mode guards: not validity
     if bad:
         msgs = [_explain(check, val) for check, val in bad]
         raise InitialStateError("initial state outside the model: " + "; ".join(msgs))

@@ -51,6 +51,9 @@ def result_columns(fingers: tuple[str, ...] = FINGERS) -> list[tuple[str, str]]:
         ("cert_balance_residual", "float64"), ("cert_max_energy_increase", "float64"),
         ("cert_max_constraint_residual", "float64"), ("E0", "float64"), ("steps", "Int64"),
         ("notes", "string"),
+        # Coulomb contact (docs/model.md §15): the number of mode transitions and each
+        # finger's final mode; None under rolling contact
+        ("transitions", "Int64"), *[(f"mode_{f}_final", "string") for f in fingers],
     ]
 
 
@@ -112,6 +115,10 @@ def run_one(run: int, point: dict, ov: dict, ctx: dict) -> dict[str, Any]:
             row[f"delta_r_{f}_final"] = float(res.output(f"delta_r_{f}")[-1])
     for w in res.warnings:
         row[crossing_column(w["kind"], w["finger"])] = float(w["t"])
+    if res.contact is not None:
+        row["transitions"] = len(res.contact["transitions"])
+        for f, mode in res.contact["final_modes"].items():
+            row[f"mode_{f}_final"] = mode
     c = res.certificate
     row.update({"cert_passed": bool(c.passed), "cert_max_dE_dt": c.max_dE_dt,
                 "cert_balance_residual": c.balance_residual,
