@@ -436,7 +436,7 @@ def test_sweep_over_friction_records_transitions_and_final_modes():
     """A sweep axis over contact.mu_static under Coulomb contact: each run's row has its
     number of transitions and final modes; above the rolling need (μ = 100) there are none."""
     from tripfinger import sweep
-    sw = sweep.parse_sweep({"t_end": 0.02, "contact": {"model": "coulomb"},
+    sw = sweep.parse_sweep({"t_end": 0.02, "base": {"contact": {"model": "coulomb", "mu_static": 1.0}},
                             "axes": {"contact.mu_static": [0.5, 100.0]}})
     df = sweep.run_serial(sw)
     assert list(df["transitions"])[1] == 0 and df["transitions"][0] > 0

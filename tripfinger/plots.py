@@ -14,6 +14,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from . import mode_plots
 from .figures import FigureOutput, finger_colors
 from .simulate import Result
 
@@ -180,8 +181,7 @@ def write_all(res: Result, folder: str | Path, output: FigureOutput | None = Non
         fig = make(res)
         if fig is not None:
             out.append(output.save(fig, folder / output.name(STEMS[key])))
-    from .mode_plots import STEM, contact_modes   # Coulomb runs only (docs/model.md §15)
-    fig = contact_modes(res)
+    fig = mode_plots.contact_modes(res)   # Coulomb runs only (docs/model.md §15)
     if fig is not None:
-        out.append(output.save(fig, folder / output.name(STEM)))
+        out.append(output.save(fig, folder / output.name(mode_plots.STEM)))
     return out
