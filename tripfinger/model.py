@@ -281,11 +281,13 @@ class Slot:
 
 def is_shipped(folder: Path) -> bool:
     """A model folder shipped inside the package (generated/ or its copy in the wheel)."""
-    folder = Path(folder)
+    folder = Path(folder).resolve()
     try:
-        return folder.name in MODELS and folder.resolve().parent == generated_dir().resolve()
+        shipped = generated_dir().resolve()
     except CompileError:
         return False
+    # a shipped model's folder, or a part of one (its Coulomb-contact functions, coulomb/)
+    return any(folder == shipped / m or shipped / m in folder.parents for m in MODELS)
 
 
 def model_dir(ref: str | os.PathLike) -> Path:
@@ -428,10 +430,19 @@ def _ptr(a: np.ndarray):
     return a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
 
 
-def load(name: str | os.PathLike = "three_finger") -> Model:
+# The Coulomb contact model's functions live in this sub-folder of a model folder.
+COULOMB_DIR = "coulomb"
+
+
+def load(name: str | os.PathLike = "three_finger", contact: str = "rolling") -> Model:
     """The compiled model `name` (a shipped model's name or a model folder), loaded once per
-    process."""
+    process; contact = "coulomb": its Coulomb-contact functions (docs/model.md §15)."""
     folder = model_dir(name)
+    if contact == "coulomb":
+        folder = folder / COULOMB_DIR
+        if not (folder / "manifest.json").is_file():
+            raise ConfigError(f"model {str(name)!r} has no Coulomb contact functions "
+                              f"({COULOMB_DIR}/ is missing); re-derive it with `tripfinger derive`")
     return _load(str(folder), () if is_shipped(folder) else stamp(folder))
 
 

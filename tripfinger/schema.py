@@ -12,6 +12,7 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 
 from . import textfile
+from .contact_options import CONTACT_KEYS, FINGER_MU_KEYS
 from .errors import ConfigError
 from .model import MODELS, model_dir, read_manifest
 from .modelfiles import stamp
@@ -86,6 +87,9 @@ def _schema(ref: str, given: str | None = None, files: tuple = ()) -> Schema:
         sections["object"] += POLYHEDRON_KEYS
     sections["integrator"] = list(_INTEGRATOR_KEYS)
     sections["checks"] = list(_CHECK_KEYS)
+    sections["contact"] = list(CONTACT_KEYS)   # docs/model.md §15
+    for f in fingers:
+        sections[f] += FINGER_MU_KEYS
     # --- initial grasp: [grasp] keys, resolved by ik.resolve_grasp ---------------
     sections["grasp"] = GRASP_POSE_KEYS[:3] + list(fingers) + GRASP_POSE_KEYS[3:]
     # a shipped model by its name; a model folder by its absolute path (what a result
