@@ -194,8 +194,11 @@ def tex(e) -> str:
 
 
 def block(eq_no: str, title: str, lines: list[str], note: str | None) -> str:
-    out = [f"### {eq_no} {title}", "", "$$", r"\begin{aligned}"]
-    out += [rf"{line} \\" for line in lines[:-1]] + [lines[-1], r"\end{aligned}", "$$", ""]
+    """One equation block: a fenced `math` block, so that markdown never reads the LaTeX line
+    breaks (a `$$` block's `\\\\` is an escaped backslash to markdown, which runs the lines
+    together)."""
+    out = [f"### {eq_no} {title}", "", "```math", r"\begin{aligned}"]
+    out += [rf"{line} \\" for line in lines[:-1]] + [lines[-1], r"\end{aligned}", "```", ""]
     if note:
         out += [f"*Differs from the paper:* {note}", ""]
     return "\n".join(out)

@@ -10,7 +10,7 @@ import pytest
 
 from docsgen.compare import stored
 from conftest import random_state
-from tripfinger import cli, params as tp
+from tripfinger import cli, limits, params as tp
 from tripfinger.errors import ConfigError
 from tripfinger.limits import crossing, describe_over_runs, over_runs
 from tripfinger.simulate import Status, simulate
@@ -129,6 +129,26 @@ def test_cli_warns_on_stderr_and_records_in_summary(tmp_path, monkeypatch, capsy
     assert len(err) == 1 and "warning" in err[0] and "middle" in err[0] and "rim" in err[0]
     summary = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert [w["check"] for w in summary["warnings"]] == ["rim_angle_middle>pi/2"]
+
+
+def test_the_rim_warning_explains_its_settings_once(tmp_path, monkeypatch, capsys):
+    """The first warning of a kind says what checks.rim does; later ones are the crossing
+    alone (still one line each), per user cache; a cache that cannot remember always explains."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "cache").mkdir()    # the marker's folder (the compile cache stays the session's)
+    monkeypatch.setattr(limits, "cache_dir", lambda: tmp_path / "cache")
+    lines = []
+    for k in range(2):
+        assert cli.main(["simulate", "--t-end", str(T_SHORT), "--out", f"o{k}", "-q"]) == 0
+        (line,) = capsys.readouterr().err.strip().splitlines()
+        lines.append(line)
+    crossing_text = "tripfinger: warning: middle: contact past the hemisphere's rim (limit 90°)"
+    assert lines[0].startswith(crossing_text) and 'checks.rim = "stop"' in lines[0]
+    assert lines[1].startswith(crossing_text) and "checks.rim" not in lines[1]
+    assert (tmp_path / "cache" / "explained-rim").is_file()
+    (tmp_path / "a-file").write_text("")           # no marker can be made below a file
+    monkeypatch.setattr(limits, "cache_dir", lambda: tmp_path / "a-file" / "cache")
+    assert limits.explain_once("rim") and limits.explain_once("rim")
 
 
 def test_every_run_status_has_a_sweep_class():

@@ -1,5 +1,5 @@
-"""Notes around a compile (one line before, one after, on stderr; -q: none) and no library
-warnings on the command line's stderr."""
+"""Notes around a compile (one line before, the elapsed time while it runs, one after, on
+stderr; -q: none) and no library warnings on the command line's stderr."""
 from __future__ import annotations
 
 import re
@@ -19,7 +19,8 @@ def test_a_compile_is_announced_before_and_after(tmp_path, monkeypatch, capsys):
     _compile_tiny(tmp_path, monkeypatch, "a")
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 2, err
-    assert re.fullmatch(r"tripfinger: compiling tiny_a for first use, about \d+ s", err[0])
+    # no estimate: the time depends on the machine's load far more than on the source
+    assert err[0] == "tripfinger: compiling tiny_a for first use (once per model and machine)"
     assert re.fullmatch(r"tripfinger: compiled tiny_a in \d+\.\d s", err[1])
     _compile_tiny(tmp_path, monkeypatch, "a")      # cached: silent
     assert capsys.readouterr().err == ""
@@ -32,8 +33,35 @@ def test_quiet_silences_the_compile_notes(tmp_path, monkeypatch, capsys):
     assert tf_model.compile_notes is tf_model._stderr_note   # restored afterwards
 
 
-def test_estimate_follows_the_source_size(tmp_path):
-    """About 10 s for the 1 MB three_finger source (SECONDS_PER_SOURCE_BYTE's measurement)."""
-    big = tmp_path / "big.c"
-    big.write_bytes(b" " * 1_040_000)
-    assert round(tf_model.compile_estimate([big])) == 10
+def test_a_slow_compile_shows_its_elapsed_time(tmp_path, monkeypatch, capsys):
+    """Off a terminal, a note every PROGRESS_EVERY seconds while the compiler runs: a compiler
+    that takes 2.5 s with notes every 1 s gives 2 such notes, their times increasing."""
+    slow = tmp_path / "slow-cc"
+    slow.write_text('#!/bin/sh\ncase "$1" in --version) exec gcc --version;; esac\n'
+                    'sleep 2.5\nexec gcc "$@"\n')
+    slow.chmod(0o755)
+    monkeypatch.setenv("CC", str(slow))
+    monkeypatch.setattr(tf_model, "PROGRESS_EVERY", 1.0)
+    tf_model.reset_caches()
+    try:
+        _compile_tiny(tmp_path, monkeypatch, "c")
+    finally:
+        tf_model.reset_caches()
+    err = capsys.readouterr().err.splitlines()
+    ticks = [int(m.group(1)) for line in err
+             if (m := re.fullmatch(r"tripfinger: still compiling tiny_c: (\d+) s so far", line))]
+    assert len(ticks) == 2 and ticks[0] < ticks[1], err
+    assert re.fullmatch(r"tripfinger: compiled tiny_c in \d+\.\d s", err[-1])
+
+
+def test_a_failed_compile_reports_the_compiler_message(tmp_path, monkeypatch):
+    """The compiler's own message reaches the error (it goes through a file, not a pipe)."""
+    monkeypatch.setenv("TRIPFINGER_CACHE", str(tmp_path / "cache-d"))
+    src = tmp_path / "broken.c"
+    src.write_text("int broken(void) { return }\n")
+    try:
+        tf_model.compile_cached("broken", [src], ("-shared", "-fPIC"), tmp_path)
+    except tf_model.CompileError as exc:
+        assert "error" in str(exc) and "broken.c" in str(exc)
+    else:
+        raise AssertionError("a broken source compiled")

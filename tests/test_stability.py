@@ -133,6 +133,19 @@ def test_table1_decay_and_files(table1_run, table1_folder):
     assert cli.main(["stability", str(table1_folder / "nothing")]) == 2
 
 
+def test_a_moving_sample_is_flagged(table1_run, table1_folder):
+    """At rest means |v| below the settling threshold, 1e-3 (docs/model.md §9): Table I's
+    10 s sample is (|v| ≈ 3e-5), its 1 s sample is not (|v| ≈ 0.16), and only the moving one
+    carries the warning."""
+    at_end = json.loads((table1_folder / st.STABILITY_JSON).read_text())
+    assert at_end["at_rest"] is True and st.not_at_rest(at_end) is None
+    moving = st.stability(table1_folder, time=1.0, write=False)
+    k = int(np.argmin(np.abs(table1_run.t - 1.0)))
+    assert moving["speed_at_time"] == table1_run.speed[k] > 1e-3
+    assert moving["at_rest"] is False
+    assert f"|v| = {table1_run.speed[k]:.3g}" in st.not_at_rest(moving)
+
+
 # --- the docs' numbers (docs/numbers/stability.json, written by `make docs`) ----------------
 
 # How far a re-run may move each number. The JSON comes from runs at the same defaults (rtol
@@ -224,6 +237,8 @@ def test_stability_files_join_the_result_folder(tmp_path, capsys):
     out = tmp_path / "r"
     assert cli.main(["-q", "simulate", "--t-end", "0.2", "--out", str(out)]) == 0
     assert cli.main(["-q", "stability", str(out), "--fig-format", "svg"]) == 0
+    err = capsys.readouterr().err   # 0.2 s into Table I the grasp is still moving: one warning
+    assert err.count("\n") == 1 and err.startswith("tripfinger: warning: not at rest: "), err
     listed = json.loads((out / "summary.json").read_text())["files"]
     assert {st.STABILITY_JSON, "eigenvalues.svg"} <= set(listed)
     assert (out / "eigenvalues.svg").read_text().lstrip().startswith("<?xml")

@@ -1,6 +1,7 @@
 """Fig. 5: the hand and the box drawn from a result folder — an animation and a still.
 
-The scene is projected orthographically by a fixed `Camera` and drawn in 2-D with
+The scene is projected orthographically by one `Camera` for the whole run (`--view ELEV,AZIM`,
+or by default the view that hides no fingertip behind the object: auto_camera) and drawn in 2-D with
 matplotlib (Agg, no pyplot), depth-sorted by the painter's algorithm: the object's visible
 faces (the box's 8 corners from x, R and the face distances D_i, d, W_m, W_t, h; a polyhedron's
 faces as its configuration gave them, or only the faces the fingers touch when the run used
@@ -76,6 +77,64 @@ class Camera:
         u, v, d = self.basis()
         pts = np.atleast_2d(np.asarray(pts, dtype=float))
         return np.stack([pts @ u, pts @ v], axis=1), pts @ d
+
+
+def parse_view(text: str) -> Camera:
+    """`--view ELEV,AZIM` (degrees) as a Camera; one line for anything else."""
+    parts = text.split(",")
+    try:
+        elev, azim = (float(v) for v in parts)
+    except ValueError:
+        raise ConfigError(f"--view = {text!r}: expected ELEV,AZIM in degrees, e.g. 22,-35") \
+            from None
+    if not (math.isfinite(elev) and math.isfinite(azim)) or not -90 <= elev <= 90:
+        raise ConfigError(f"--view = {text!r}: the elevation must be within [-90, 90] degrees "
+                          "and both numbers finite")
+    return Camera(azimuth=azim, elevation=elev)
+
+
+# Candidate views for the automatic camera: every 15° of azimuth at three elevations.
+VIEW_AZIMUTHS = tuple(range(-180, 180, 15))
+VIEW_ELEVATIONS = (22.0, 40.0, 10.0)
+
+
+def hidden(points: np.ndarray, vertices: np.ndarray, towards: np.ndarray) -> np.ndarray:
+    """Which points the object hides from a camera looking along −`towards`: those whose ray
+    to the camera, p + s·towards (s > 0), enters the convex hull of `vertices`."""
+    hull = ConvexHull(vertices)
+    n, c = hull.equations[:, :3], hull.equations[:, 3]     # inside: n·x + c ≤ 0
+    a = points @ n.T + c                                     # (points × faces)
+    b = n @ towards                                          # the ray's rate per face
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = -a / b
+    # faces the ray leaves through bound s from above, faces it enters through from below
+    upper = np.where(b > 0, s, np.where((b == 0) & (a > 0), -np.inf, np.inf)).min(axis=1)
+    lower = np.maximum(np.where(b < 0, s, -np.inf).max(axis=1), 0.0)
+    return lower < upper
+
+
+def auto_camera(ps: list["Pose"]) -> Camera:
+    """A view that shows every finger: the candidate view hiding the fewest fingertip centres,
+    then the fewest joints, over the given poses (the first and last of a run), the nearest to
+    the classic view (Camera()) among equals. The object's convex hull is the occluder, so a
+    finger is seen beside or in front of the object, never through it."""
+    base = Camera()
+    best: tuple | None = None
+    for el in VIEW_ELEVATIONS:
+        for az in VIEW_AZIMUTHS:
+            cam = Camera(azimuth=float(az), elevation=el)
+            towards = cam.basis()[2]
+            tips = joints = 0
+            for pose in ps:
+                for pts in pose.links.values():
+                    h = hidden(pts, pose.corners, towards)
+                    tips += int(h[-1])
+                    joints += int(h[:-1].sum())
+            turn = abs((az - base.azimuth + 180) % 360 - 180) + abs(el - base.elevation)
+            score = (tips, joints, turn)
+            if best is None or score < best[0]:
+                best = (score, cam)
+    return best[1]
 
 
 def box_corners(x: np.ndarray, R: np.ndarray, obj: ObjectParams) -> np.ndarray:
@@ -319,22 +378,35 @@ def _figure(ncols: int = 1) -> Figure:
     return fig
 
 
-def frame_indices(n: int, every: int | None = None, max_frames: int = MAX_FRAMES) -> list[int]:
-    """Every `every`-th sample (default: spaced so at most `max_frames`), always the last."""
+def frame_indices(n: int, every: int | None = None, max_frames: int = MAX_FRAMES,
+                  t: np.ndarray | None = None, speed: np.ndarray | None = None) -> list[int]:
+    """The samples drawn, always the first and the last. With `every`, every `every`-th. Else
+    at most `max_frames`, evenly spaced in s = ½·t/T + ½·∫|v|dt / ∫₀ᵀ|v|dt when `t` and
+    `speed` are given — half the frames follow the clock, half the motion — so a fast
+    transient (Table I moves most in its first 0.3 s) gets frames in proportion to how much
+    happens in it, and the slow tail still advances; evenly in time without them."""
     if n <= 0:
         return []
-    k = every if every else max(1, math.ceil((n - 1) / max(1, max_frames - 1)))
-    idx = list(range(0, n, k))
-    if idx[-1] != n - 1:
-        idx.append(n - 1)
-    return idx
+    if every or t is None or speed is None or n <= max_frames:
+        k = every if every else max(1, math.ceil((n - 1) / max(1, max_frames - 1)))
+        idx = list(range(0, n, k))
+        if idx[-1] != n - 1:
+            idx.append(n - 1)
+        return idx
+    t = np.asarray(t, float)
+    v = np.nan_to_num(np.asarray(speed, float).ravel())
+    clock = (t - t[0]) / max(t[-1] - t[0], np.finfo(float).tiny)
+    moved = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))])
+    s = 0.5 * clock + (0.5 * moved / moved[-1] if moved[-1] > 0 else 0.5 * clock)
+    idx = np.searchsorted(s, np.linspace(0.0, s[-1], max_frames), side="left")
+    return sorted(set(np.clip(idx, 0, n - 1).tolist()) | {0, n - 1})
 
 
 def render_frames(res: Result, indices: list[int], camera: Camera | None = None
                   ) -> tuple[list[np.ndarray], "Scene", list[Pose]]:
     """RGB images (H × W × 3, uint8) of the given samples; also the scene and poses drawn."""
-    camera = camera or Camera()
     ps = poses(res, indices)
+    camera = camera or auto_camera([ps[0], ps[-1]])
     fig = _figure()
     scene = Scene(fig.add_subplot(1, 1, 1), camera, res.model, limits(ps, camera),
                   n_faces=len(ps[0].faces))
@@ -382,9 +454,9 @@ def annotate(scene: Scene, pose: Pose) -> None:
 def still(res: Result, path: str | Path, camera: Camera | None = None,
           figures: FigureOutput | None = None) -> tuple[Path, list]:
     """The initial and final poses side by side, one camera and one scale."""
-    camera = camera or Camera()
     figures = figures or FigureOutput()
     ps = poses(res, [0, len(res.t) - 1])
+    camera = camera or auto_camera(ps)
     lim = limits(ps, camera)
     fig = _figure(2)
     fig.subplots_adjust(left=0.07, right=0.99, bottom=0.07, top=0.92, wspace=0.12)
@@ -432,8 +504,9 @@ def animate(folder: str | Path, fps: float = 20.0, every: int | None = None,
             camera: Camera | None = None, mp4: bool | None = None,
             figures: FigureOutput | None = None) -> dict:
     """Write Fig. 5 for a result folder: GIF (+ MP4 if ffmpeg), and the still (in the format
-    and resolution of `figures`; the animation's frames are SIZE_PX pixels). Returns
-    {"gif", "mp4" (or None), "mp4_error" (or None), "still", "frames", "indices"}."""
+    and resolution of `figures`; the animation's frames are SIZE_PX pixels), from `camera`
+    or, by default, the automatic view (auto_camera). Returns {"gif", "mp4" (or None),
+    "mp4_error" (or None), "still", "frames", "indices", "camera"}."""
     figures = figures or FigureOutput()
     if not fps > 0 or not math.isfinite(fps):
         raise ConfigError(f"--fps = {fps!r}: must be a positive number")
@@ -441,17 +514,18 @@ def animate(folder: str | Path, fps: float = 20.0, every: int | None = None,
         raise ConfigError(f"--every = {every!r}: must be >= 1")
     folder = Path(folder)
     with locked(folder):  # the folder cannot be replaced while its figures are drawn
-        return _animate(load(folder), folder, fps, every, camera or Camera(), mp4, figures)
+        return _animate(load(folder), folder, fps, every, camera, mp4, figures)
 
 
-def _animate(res: Result, folder: Path, fps: float, every: int | None, camera: Camera,
+def _animate(res: Result, folder: Path, fps: float, every: int | None, camera: Camera | None,
              mp4: bool | None, figures: FigureOutput) -> dict:
     if len(res.t) == 0:
         raise ConfigError(f"{str(folder)!r}: the trajectory has no samples to draw")
-    idx = frame_indices(len(res.t), every)
+    idx = frame_indices(len(res.t), every, t=res.t, speed=res.speed)
+    camera = camera or auto_camera(poses(res, [0, len(res.t) - 1]))
     frames, _, _ = render_frames(res, idx, camera)
     out = {"gif": write_gif(frames, folder / GIF, fps), "mp4": None, "frames": len(frames),
-           "indices": idx}
+           "indices": idx, "camera": camera}
     ffmpeg = shutil.which("ffmpeg") if mp4 is None or mp4 else None
     out["mp4_error"] = None
     if ffmpeg:

@@ -15,14 +15,14 @@ from typing import Any
 
 from . import __version__, results
 from . import model as tf_model
-from .animate import animate
+from .animate import animate, parse_view
 from .arguments import parse_set
 from .arguments import positive_int as _positive_int
 from .errors import (CONTRACT, EXIT_BAD_INPUT, EXIT_FAILED_RUN, EXIT_INTERRUPTED, ConfigError,
                      Interrupted, RunFailed, TripfingerError, exit_code, status_exit_code)
 from .figures import add_arguments as add_figure_arguments
 from .figures import from_args as figures_from_args
-from .limits import describe
+from .limits import explain_once, warning_line
 from .model import load as load_model
 from .params import Params, flatten, from_dict, load_toml
 from .phases import pause_point
@@ -137,10 +137,10 @@ def human_summary(res: Result, out: Path, files: list[Path]) -> str:
 
 
 def warn_crossings(res: Any) -> None:
-    """One line on stderr per output check crossed in "warn" mode (docs/model.md §12)."""
+    """One line on stderr per output check crossed in "warn" mode (docs/model.md §12); what
+    the check's settings do is said the first time only (limits.explain_once)."""
     for w in res.warnings:
-        print(f"{PROG}: warning: {describe(w)}; checks.{w['kind']} = \"stop\" ends the run "
-              "there, \"off\" silences this", file=sys.stderr)
+        print(f"{PROG}: warning: {warning_line(w, explain_once(w['kind']))}", file=sys.stderr)
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
@@ -185,13 +185,17 @@ def cmd_animate(args: argparse.Namespace) -> int:
     folder = Path(args.dir)
     if not folder.is_dir():
         raise ConfigError(f"{str(folder)!r}: no such result folder")
-    out = animate(folder, fps=args.fps, every=args.every, figures=figures_from_args(args))
+    camera = parse_view(args.view) if args.view is not None else None
+    out = animate(folder, fps=args.fps, every=args.every, camera=camera,
+                  figures=figures_from_args(args))
     if out["mp4_error"]:
         print(f"{PROG}: warning: no MP4 ({out['mp4_error']}); the GIF is written",
               file=sys.stderr)
     if not args.quiet:
         names = [p.name for p in (out["gif"], out["mp4"], out["still"]) if p is not None]
-        print(f"{folder}/: {out['frames']} frames; wrote " + " ".join(names))
+        cam = out["camera"]
+        print(f"{folder}/: {out['frames']} frames, view {cam.elevation:g},{cam.azimuth:g} "
+              "(--view ELEV,AZIM); wrote " + " ".join(names))
     return 0
 
 
@@ -253,7 +257,11 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("dir", metavar="DIR", help="a result folder written by `tripfinger simulate`")
     a.add_argument("--fps", type=float, default=20.0, help="frames per second (default 20)")
     a.add_argument("--every", type=_positive_int, metavar="K",
-                   help="draw every K-th sample (default: at most 100 frames)")
+                   help="draw every K-th sample (default: at most 100 frames, spaced half by "
+                   "time and half by motion, so a fast transient gets its share)")
+    a.add_argument("--view", metavar="ELEV,AZIM", help="camera elevation and azimuth in "
+                   "degrees (azimuth from +X towards +Y; default: a view that hides no "
+                   "fingertip behind the object)")
     add_figure_arguments(a)
     a.set_defaults(func=cmd_animate)
 

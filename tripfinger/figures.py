@@ -69,6 +69,17 @@ class FigureOutput:
                                                           dpi=self.dpi))
 
 
+def legend_outside(ax: Any, fontsize: float = 7, max_cols: int = 4) -> None:
+    """The axes' legend below its plot area, never over the data: a layout="constrained"
+    figure makes room for it (every figure of the package is built so)."""
+    handles, labels = ax.get_legend_handles_labels()
+    if not handles:
+        return
+    ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.16),
+              ncol=min(max_cols, len(handles)), fontsize=fontsize, frameon=False,
+              borderaxespad=0.0)
+
+
 def all_names(stem: str) -> tuple[str, ...]:
     """Figure `stem` in every format (to remove a stale figure whatever its format)."""
     return tuple(f"{stem}.{f}" for f in FORMATS)

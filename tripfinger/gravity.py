@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .figures import FigureOutput
+from .figures import FigureOutput, legend_outside
 from .params import Params, table1
 from .results import check_out_files
 from .simulate import Result, simulate
@@ -115,14 +115,14 @@ def plot_gravity(g: GravityRun, path: Path, figures: FigureOutput | None = None)
     ax_x.set(xlabel="t [s]", ylabel="object.x(g) − object.x(0) [mm]",
              title=f"Table I under gravity: {g.with_g.status} at t = {g.t[-1]:.3g} s")
     ax_x.grid(True, alpha=0.3)
-    ax_x.legend()
+    legend_outside(ax_x)
     r = g.with_g
     for k in ("E", "V_g", "K", "phi"):
         ax_e.plot(r.t, r.output(k), label=k)
     ax_e.plot(r.t, r.output("E") + r.state("dissipated")[:, 0], "k:", label="E + ∫dissipation")
     ax_e.set(xlabel="t [s]", ylabel="J", title="certificate (45) with gravity's potential")
     ax_e.grid(True, alpha=0.3)
-    ax_e.legend(fontsize=8)
+    legend_outside(ax_e)
     (figures or FigureOutput()).save(fig, path)
 
 

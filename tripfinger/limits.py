@@ -13,6 +13,8 @@ import math
 
 import numpy as np
 
+from .errors import CacheError
+from .model import cache_dir
 from .paramtypes import CheckOptions
 
 
@@ -86,6 +88,30 @@ def describe(record: dict) -> str:
     """One line for a crossing, e.g. "middle: contact past the hemisphere's rim ... at t = ..."."""
     return (f"{record['finger']}: {record['quantity']} (limit {_limit(record)}) from t = "
             f"{record['t']:.4g} s")
+
+
+def explain_once(kind: str) -> bool:
+    """True the first time this user is warned of a crossing of check `kind` (a marker file
+    in the compile cache, "explained-<kind>", remembers it); False afterwards. Where the cache
+    cannot record it, always True: the explanation is then shown each time."""
+    try:
+        marker = cache_dir() / f"explained-{kind}"
+        if marker.exists():
+            return False
+        marker.touch()
+    except (OSError, CacheError):
+        pass
+    return True
+
+
+def warning_line(record: dict, explain: bool) -> str:
+    """The one stderr line of a crossing in "warn" mode; with `explain`, what the check's
+    settings do (said once per user: explain_once)."""
+    line = describe(record)
+    if explain:
+        line += (f'; checks.{record["kind"]} = "stop" ends the run there, "off" silences '
+                 "this (docs/model.md §12; said once)")
+    return line
 
 
 def over_runs(warnings: list[list[dict]]) -> list[dict]:

@@ -182,17 +182,16 @@ def _valid_record(lib: Path, record: Path, key: str) -> bool:
         return False
 
 
-# Compile time per byte of C source, for the note before a compile: three_finger (1.04 MB)
-# compiled in 11.4 s, two_finger (0.70 MB) in 6.5 s on 2 cores under load (uncached load()).
-SECONDS_PER_SOURCE_BYTE = 1e-5
-
-
 def _stderr_note(message: str) -> None:
     print(f"tripfinger: {message}", file=sys.stderr, flush=True)
 
 
-# Where the one-line notes before and after a compile go; None: nowhere (the CLI's -q).
+# Where the one-line notes before, during and after a compile go; None: nowhere (the CLI's -q).
 compile_notes = _stderr_note
+# While a compile runs: on a terminal, one line rewritten every second with the elapsed time;
+# elsewhere (logs, CI) a note every PROGRESS_EVERY seconds. No estimate is shown: the time
+# depends on the machine and its load far more than on the source size.
+PROGRESS_EVERY = 15.0
 
 
 def _note(message: str) -> None:
@@ -200,9 +199,36 @@ def _note(message: str) -> None:
         compile_notes(message)
 
 
-def compile_estimate(sources: list[Path]) -> float:
-    """Roughly how long compiling `sources` takes [s] (SECONDS_PER_SOURCE_BYTE)."""
-    return max(1.0, SECONDS_PER_SOURCE_BYTE * sum(p.stat().st_size for p in sources))
+def _run_compiler(cmd: list[str], name: str) -> tuple[int, str]:
+    """Run the compiler, showing the elapsed time while it runs; (return code, its stderr).
+    The compiler's messages go to a temporary file (a pipe could fill and stall it)."""
+    live = compile_notes is _stderr_note and sys.stderr.isatty()
+    t0 = time.perf_counter()
+    next_note = PROGRESS_EVERY
+    with tempfile.TemporaryFile(mode="w+") as err:
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err, text=True)
+        try:
+            while True:
+                try:
+                    proc.wait(timeout=1.0)
+                    break
+                except subprocess.TimeoutExpired:
+                    elapsed = time.perf_counter() - t0
+                    if live:
+                        print(f"\rtripfinger: compiling {name}: {elapsed:.0f} s", end="",
+                              file=sys.stderr, flush=True)
+                    elif elapsed >= next_note:
+                        _note(f"still compiling {name}: {elapsed:.0f} s so far")
+                        next_note += PROGRESS_EVERY
+        except BaseException:
+            proc.kill()
+            proc.wait()
+            raise
+        finally:
+            if live:
+                print("\r\033[K", end="", file=sys.stderr, flush=True)
+        err.seek(0)
+        return proc.returncode, err.read()
 
 
 def compile_cached(name: str, sources: list[Path], flags: tuple[str, ...],
@@ -239,16 +265,16 @@ def _build(name: str, sources: list[Path], flags: tuple[str, ...], include: Path
             fd, tmp = tempfile.mkstemp(dir=cdir, prefix=f".{name}-", suffix=".so")
             os.close(fd)
             cmd = [compiler(), *flags, f"-I{include}", *map(str, sources), "-o", tmp, "-lm"]
-            _note(f"compiling {name} for first use, about {compile_estimate(sources):.0f} s")
+            _note(f"compiling {name} for first use (once per model and machine)")
             t0 = time.perf_counter()
             try:
-                proc = subprocess.run(cmd, capture_output=True, text=True)
+                returncode, stderr = _run_compiler(cmd, name)
             except BaseException:
                 os.unlink(tmp)
                 raise
-            if proc.returncode != 0:
+            if returncode != 0:
                 os.unlink(tmp)
-                raise CompileError(f"compiling {name} failed: {proc.stderr.strip()[:2000]}")
+                raise CompileError(f"compiling {name} failed: {stderr.strip()[:2000]}")
             _note(f"compiled {name} in {time.perf_counter() - t0:.1f} s")
             rec_tmp = record.with_suffix(".json.tmp")
             try:

@@ -14,7 +14,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from .figures import FigureOutput, finger_colors
+from .figures import FigureOutput, finger_colors, legend_outside
 from .simulate import Result
 
 LINESTYLES = ("-", "--", ":", "-.")
@@ -42,9 +42,10 @@ def _columns(a: np.ndarray) -> np.ndarray:
 
 
 def _panel(ax: Axes, t: np.ndarray, series: list[tuple], title: str, ylabel: str,
-           log: bool = False) -> None:
+           log: bool = False, legend: bool = True) -> None:
     """Plot each (label, array[, matplotlib line style dict]) of `series`; without a style,
-    one line style per block and matplotlib's colour cycle."""
+    one line style per block and matplotlib's colour cycle. The legend (if `legend`) goes
+    below the axes, off the data."""
     multi = any(_columns(s[1]).shape[1] > 1 for s in series)
     for j, (label, a, *given) in enumerate(series):
         a = _columns(a)
@@ -60,8 +61,8 @@ def _panel(ax: Axes, t: np.ndarray, series: list[tuple], title: str, ylabel: str
     ax.set_xlabel("t [s]", fontsize=8)
     ax.tick_params(labelsize=7)
     ax.grid(True, alpha=0.3)
-    n = sum(_columns(s[1]).shape[1] for s in series)
-    ax.legend(fontsize=6, ncol=2 if n > 6 else 1, loc="best")
+    if legend:
+        legend_outside(ax, fontsize=6)
 
 
 def _style(colors: dict[str, str], finger: str, k: int) -> dict:
@@ -90,10 +91,10 @@ def delta_D(res: Result) -> Figure | None:
                        _style(colors, f, k)) for f in model.fingers
                       for k in range(_columns(res.output(f"Delta_N_{f}")).shape[1])]),
     ]
-    fig = _figure(12, 6.5)
+    fig = _figure(12, 8.5)
     axes = fig.subplots(2, 3)
-    for col, (ylabel, series) in enumerate(groups):
-        _panel(axes[0, col], t, series, f"{ylabel.split()[0]} (Fig. 6)", ylabel)
+    for col, (ylabel, series) in enumerate(groups):   # one legend per column, under both
+        _panel(axes[0, col], t, series, f"{ylabel.split()[0]} (Fig. 6)", ylabel, legend=False)
         _panel(axes[1, col], t, series, f"|{ylabel.split()[0]}|, log axis", ylabel, log=True)
     fig.suptitle("ΔD∞: contact force minus the controller's virtual spring, per component",
                  fontsize=10)
@@ -101,20 +102,26 @@ def delta_D(res: Result) -> Figure | None:
 
 
 def velocities(res: Result) -> Figure:
-    """Fig. 7: every velocity — each finger's q̇_j, the object's ẋ and w (object frame) — and
-    |v| of v = (q̇, ẋ, w) on a log axis."""
+    """Fig. 7: every velocity — each finger's q̇_j, the object's ẋ and w (object frame) — and,
+    on a log axis, |v| of v = (q̇, ẋ, w) beside its parts in one unit each: |q̇| and |w| in
+    rad/s, |ẋ| in m/s (|v| itself is one norm over both units: the `speed` output)."""
     model = res.model
     t = res.t
     panels = [(f"q̇_{f} [rad/s]", [(f"q̇_{f}", res.state(f"{f}.qd"))]) for f in model.fingers]
     panels += [("ẋ [m/s]", [("ẋ", res.state("object.xd"))]),
                ("w [rad/s] (object frame)", [("w", res.state("object.w"))])]
     rows = -(-(len(panels) + 1) // 3)  # one panel per finger, ẋ, w and |v|: 2 rows for 3 fingers
-    fig = _figure(12, 3.25 * rows)
+    fig = _figure(12, 3.9 * rows)
     axes = fig.subplots(rows, 3).ravel()
     for ax, (ylabel, series) in zip(axes, panels):
         _panel(ax, t, series, ylabel.split(" [")[0], ylabel)
-    _panel(axes[len(panels)], t, [("|v|", res.output("speed"))], "|v|, log axis (Fig. 7)",
-           "|v| [SI]", log=True)
+    qd = np.hstack([_columns(res.state(f"{f}.qd")) for f in model.fingers])
+    parts = [("|v| (rad/s and m/s in one norm)", res.output("speed"), {"color": "k", "lw": 1.6}),
+             ("|q̇| [rad/s]", np.linalg.norm(qd, axis=1), {"ls": "--"}),
+             ("|ẋ| [m/s]", np.linalg.norm(res.state("object.xd"), axis=1), {"ls": ":"}),
+             ("|w| [rad/s]", np.linalg.norm(res.state("object.w"), axis=1), {"ls": "-."})]
+    _panel(axes[len(panels)], t, parts, "|v| and its parts, log axis (Fig. 7)",
+           "rad/s (|q̇|, |w|); m/s (|ẋ|)", log=True)
     for ax in axes[len(panels) + 1:]:
         ax.set_visible(False)
     fig.suptitle("Fig. 7: transient responses of the velocities", fontsize=10)
@@ -128,14 +135,14 @@ def energy(res: Result) -> Figure:
     E = res.output("E")
     diss = res.state("dissipated")[:, 0]
     E0 = float(E[0])
-    fig = _figure(11, 4)
+    fig = _figure(11, 4.6)
     ax1, ax2 = fig.subplots(1, 2)
     ax1.plot(t, E, lw=2, label="E(t)")
     ax1.plot(t, E0 - diss, lw=1, ls="--", label="E(0) − ∫ dissipation")
     ax1.set_title("energy E = K + P + φ + V_N (45)", fontsize=9)
     ax1.set_xlabel("t [s]", fontsize=8)
     ax1.set_ylabel("E [J]", fontsize=8)
-    ax1.legend(fontsize=7)
+    legend_outside(ax1)
     ax1.grid(True, alpha=0.3)
     scale = abs(E0) if E0 != 0 else 1.0
     ax2.plot(t, _positive((E - E0 + diss) / scale), lw=1, label="|E − E(0) + ∫diss| / E(0)")
@@ -145,7 +152,8 @@ def energy(res: Result) -> Figure:
     ax2.set_yscale("log")
     ax2.set_title("balance residual", fontsize=9)
     ax2.set_xlabel("t [s]", fontsize=8)
-    ax2.legend(fontsize=7)
+    ax2.set_ylabel("relative residual [1]", fontsize=8)
+    legend_outside(ax2)
     ax2.grid(True, alpha=0.3)
     for ax in (ax1, ax2):
         ax.tick_params(labelsize=7)
@@ -160,7 +168,7 @@ def contact_forces(res: Result) -> Figure:
     """Normal forces f_j (21) and rolling-constraint forces λ against time."""
     model = res.model
     t = res.t
-    fig = _figure(11, 4)
+    fig = _figure(11, 5)
     ax1, ax2 = fig.subplots(1, 2)
     _panel(ax1, t, [(f"f_{f}", res.output(f"f_{f}")) for f in model.fingers],
            "normal forces f_j (21)", "f [N]")

@@ -11,6 +11,7 @@ into the folder. docs/README-stability.md explains the numbers.
 from __future__ import annotations
 
 import argparse
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -26,9 +27,10 @@ from .jacobians import Derivatives, derivatives
 from .linearize import EPS, Modes, Tangent, block_shares, modes, tangent, zero_tolerance
 from .model import Model
 from .params import pack
-from .figures import FigureOutput, add_arguments, from_args
+from .figures import FigureOutput, add_arguments, from_args, legend_outside
 from .plots import _figure
 from .resultdir import add_files, write_bytes_fully
+from .settling import THRESHOLD as SETTLED
 from .state import R_from_quat
 
 STABILITY_JSON = "stability.json"
@@ -265,7 +267,7 @@ def figure(data: dict[str, Any]) -> Figure:
     ax.set_xlabel("Re λ [1/s]")
     ax.set_ylabel("Im λ [1/s]")
     ax.set_title(f"{data['model']} at t = {data['time']:.4g} s")
-    ax.legend(fontsize=8, loc="upper right")
+    legend_outside(ax, fontsize=8, max_cols=2)
     return fig
 
 
@@ -327,6 +329,7 @@ def stability(folder: str | Path, time: float | None = None, write: bool = True,
     p = pack(res.params, model.manifest)
     data = {"model": model.name, "folder": str(folder), "time": float(res.t[k]),
             "speed_at_time": float(res.speed[k]),
+            "at_rest": bool(res.speed[k] < SETTLED), "settled_threshold": SETTLED,
             "same_model_build": res.manifest_hash == model.hash}
     data.update(analyse(model, res.x[k], p))
     data["creep"]["trend"] = creep_trend(res, k)
@@ -349,6 +352,19 @@ def summary_lines(d: dict[str, Any]) -> list[str]:
             f"decaying modes {d['creep']['velocity_from_decaying_modes']:.3g}"]
 
 
+def not_at_rest(d: dict[str, Any]) -> str | None:
+    """The warning for a sample that is still moving (|v| at or above the settled threshold):
+    the linearisation is then taken at a state on a trajectory, not at an equilibrium, and its
+    eigenvalues (a negative slowest decay rate among them) describe the motion near that
+    state. None at rest."""
+    if d["at_rest"]:
+        return None
+    return (f"not at rest: |v| = {d['speed_at_time']:.3g} at t = {d['time']:.4g} s is above "
+            f"the settled threshold {d['settled_threshold']:g}; the state is still moving, so "
+            "the eigenvalues describe the linearisation there, not an equilibrium's stability "
+            "(choose a later --time or a longer run)")
+
+
 def _cmd_stability(args: argparse.Namespace) -> int:
     folder = Path(args.dir)
     if not folder.is_dir():
@@ -356,6 +372,9 @@ def _cmd_stability(args: argparse.Namespace) -> int:
     figures = from_args(args)  # a bad --dpi is refused before the analysis
     results.check_writable(folder)
     d = stability(folder, args.time, figures=figures)
+    warning = not_at_rest(d)
+    if warning:
+        print(f"tripfinger: warning: {warning}", file=sys.stderr)
     if not args.quiet:
         print("\n".join(summary_lines(d)))
         print(f"  wrote {folder}/: {STABILITY_JSON} {figures.name(EIGENVALUES_STEM)}")

@@ -13,7 +13,7 @@ from matplotlib.figure import Figure
 from . import results
 from .arguments import parse_set
 from .errors import ConfigError
-from .figures import FigureOutput, add_arguments, all_names, from_args
+from .figures import FigureOutput, add_arguments, all_names, from_args, legend_outside
 from .limits import describe_over_runs, over_runs
 from .params import Params, from_dict, load_toml
 from .plots import _figure
@@ -74,10 +74,10 @@ def figure(tn: Tuning) -> Figure:
     ax.axhline(THRESHOLD, color="0.5", lw=0.8, ls="--")
     ax.set_ylim(bottom=0.1 * min(float(tn.base_run.speed[-1]), float(tn.tuned_run.speed[-1])))
     ax.set_xlabel("t [s]")
-    ax.set_ylabel("|v|")
+    ax.set_ylabel("|v| (rad/s and m/s in one norm)")
     ax.set_title(f"tune {', '.join(tn.names)}: settling {s['measured_factor'] or float('nan'):.3g}x "
                  f"faster (predicted {s['predicted_factor']:.3g}x)")
-    ax.legend(fontsize=8)
+    legend_outside(ax, fontsize=8, max_cols=2)
     return fig
 
 

@@ -60,3 +60,24 @@ def dataset_attrs(manifest: dict) -> dict[str, dict[str, str]]:
     """unit and description of each state and output block of a model, by block name."""
     return {e["name"]: {"unit": e["unit"] or "1", "description": e["doc"]}
             for e in manifest["state"]["layout"] + manifest["outputs"]["layout"]}
+
+
+# The configuration's initial-state keys and the state block each one starts (docs/model.md §9).
+INITIAL_STATE = {"q0": "q", "qd0": "qd", "x0": "x", "xd0": "xd", "w0": "w"}
+GRASP_UNITS = {"grasp.x": "m", "grasp.rotvec": "rad", "grasp.delta_r": "m", "grasp.R": "1",
+               "object.R0": "1"}
+
+
+def key_unit(manifest: dict, key: str) -> str | None:
+    """The unit of a configuration key (a sweep axis, `--set`): a parameter block's unit from
+    the manifest, an initial value's from the state block it starts, the grasp keys' own;
+    component indices ("[0]") are ignored. None when the key has no unit to state."""
+    key = key.split("[", 1)[0]
+    if key in GRASP_UNITS:
+        return GRASP_UNITS[key]
+    blocks = {e["name"]: e["unit"] for e in manifest["parameters"]["layout"]}
+    owner, _, leaf = key.rpartition(".")
+    if leaf in INITIAL_STATE:
+        blocks = {e["name"]: e["unit"] for e in manifest["state"]["layout"]}
+        key = f"{owner}.{INITIAL_STATE[leaf]}"
+    return blocks.get(key) or None

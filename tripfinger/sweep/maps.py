@@ -7,6 +7,8 @@ from typing import Any
 import numpy as np
 
 from ..figures import FigureOutput
+from ..model import model_dir, read_manifest
+from ..units import key_unit
 from .design import CLASSES, COLOURS
 from .spec import Sweep
 
@@ -21,9 +23,13 @@ def _map_axes(sw: Sweep, df: Any) -> tuple[str | None, str | None]:
     return mx, my
 
 
-def _label(sw: Sweep, name: str) -> str:
+def _label(sw: Sweep, name: str, manifest: dict) -> str:
+    """An axis label with its unit (from the manifest): "object.xd0[0] [m/s]"."""
     a = next(a for a in sw.axes if a.name == name)
-    return f"{name} (offset from the base)" if a.relative else name
+    units = {key_unit(manifest, str(t)) for t in a.targets}
+    unit = units.pop() if len(units) == 1 else None
+    label = f"{name} [{unit}]" if unit and unit != "1" else name
+    return f"{label} (offset from the base)" if a.relative else label
 
 
 def _edges(v: np.ndarray) -> np.ndarray:
@@ -44,6 +50,7 @@ def write_maps(df: Any, sw: Sweep, out: Path, max_slices: int = 8,
     mx, my = _map_axes(sw, df)
     if mx is None:
         return []
+    manifest = read_manifest(model_dir(sw.base_data.get("model", {}).get("name", "three_finger")))
     if my is None:
         df = df.assign(_y=0.0)
         my_col = "_y"
@@ -82,8 +89,8 @@ def write_maps(df: Any, sw: Sweep, out: Path, max_slices: int = 8,
                     ok = ~np.isnan(vals)
                     ax.scatter(g[mx][~ok], g[my_col][~ok], s=16, c="#777777", marker="x")
                     im = ax.scatter(g[mx][ok], g[my_col][ok], c=vals[ok], s=22, **kw)
-                ax.set_xlabel(_label(sw, mx))
-                ax.set_ylabel(_label(sw, my) if my else "")
+                ax.set_xlabel(_label(sw, mx, manifest))
+                ax.set_ylabel(_label(sw, my, manifest) if my else "")
                 n_conv = int((g["class"] == "converged").sum())
                 ax.set_title(f"{f} fingers: " + (f"class ({n_conv}/{len(g)} converged)" if row == 0
                                                  else "settling time [s] (grey: not converged)"),
