@@ -53,7 +53,7 @@ def unmarked(root: Path, config: dict) -> list[Unmarked]:
     (skip the file), and `sections.<heading>` with its own `literals` and `exempt`."""
     out = []
     files = config.get("files", {})
-    docs = [root / "README.md", *sorted((root / "docs").glob("*.md"))]
+    docs = [root / "README.md", *sorted((root / "docs").rglob("*.md"))]
     for doc in docs:
         rel = doc.relative_to(root).as_posix()
         spec = files.get(rel, {})

@@ -11,7 +11,10 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from scipy.integrate import trapezoid
+
 from tripfinger import animate, cli, figures, from_dict, results, simulate, table1
+from tripfinger.errors import ConfigError
 
 T_END = 1.0
 EVERY = 50
@@ -299,3 +302,51 @@ def test_default_polyhedral_faces_are_the_touched_faces_of_table1s_box():
     for (idx, normal), key in zip(pose.faces, ("+X", "+Y", "-Y")):  # index, middle, thumb
         _same_points(pose.corners[list(idx)], x + np.array(box[key]) @ R.T)
         _ordered_round(pose.corners[list(idx)], normal)
+
+
+def test_hidden_points_of_a_unit_cube():
+    """Occlusion by a convex hull against the geometry of a cube [-1, 1]³ seen from +X: a point
+    behind it (x = −2) on the axis is hidden, one beside it (y = 1.5) or in front (x = 2) is
+    not, and seen from +Z the same point behind is not hidden."""
+    cube = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
+    pts = np.array([[-2.0, 0.0, 0.0], [-2.0, 1.5, 0.0], [2.0, 0.0, 0.0], [-2.0, 0.9, 0.9]])
+    assert animate.hidden(pts, cube, np.array([1.0, 0.0, 0.0])).tolist() == [True, False,
+                                                                              False, True]
+    assert not animate.hidden(pts[:1], cube, np.array([0.0, 0.0, 1.0]))[0]
+
+
+def test_the_default_view_shows_every_fingertip(run_dir):
+    """The classic view (azimuth −35°, elevation 22°) hides the middle fingertip behind the box
+    (it touches the far +Y face); the automatic view hides no fingertip centre at the first or
+    the last sample, and `--view` overrides it."""
+    res = results.load(run_dir)
+    ps = animate.poses(res, [0, len(res.t) - 1])
+
+    def hidden_tips(cam):
+        towards = cam.basis()[2]
+        return {f for p in ps for f, pts in p.links.items()
+                if animate.hidden(pts[-1:], p.corners, towards)[0]}
+    assert hidden_tips(animate.Camera()) == {"middle"}
+    assert hidden_tips(animate.auto_camera(ps)) == set()
+    assert animate.parse_view("30,-60") == animate.Camera(azimuth=-60.0, elevation=30.0)
+    for bad in ("30", "a,b", "95,0", "nan,0"):
+        with pytest.raises(ConfigError, match="--view"):
+            animate.parse_view(bad)
+
+
+def test_frames_follow_the_motion_as_well_as_the_clock(run_dir):
+    """Default spacing: half by time, half by ∫|v|dt. Table I moves most early, so the first
+    0.3 s of the 1 s run, 30 % of the time, gets more than 30 % of the frames: at least
+    100·(0.5·0.3 + 0.5·m) − 2 of them, m the share of ∫|v|dt before 0.3 s computed here by the
+    trapezoid rule (the −2 allows for samples shared by two targets)."""
+    res = results.load(run_dir)
+    t, v = res.t, np.asarray(res.speed, float)
+    idx = animate.frame_indices(len(t), t=t, speed=v)
+    assert idx[0] == 0 and idx[-1] == len(t) - 1 and len(idx) <= animate.MAX_FRAMES
+    assert all(a < b for a, b in zip(idx, idx[1:]))
+    early = t <= 0.3
+    m = trapezoid(v[early], t[early]) / trapezoid(v, t)
+    assert m > 0.5
+    n_early = sum(1 for i in idx if t[i] <= 0.3)
+    assert n_early >= animate.MAX_FRAMES * (0.5 * 0.3 + 0.5 * m) - 2
+    assert animate.frame_indices(len(t), 50, t=t, speed=v) == list(range(0, len(t), 50))

@@ -236,6 +236,7 @@ def test_stability_files_join_the_result_folder(tmp_path, capsys):
     that is no result is one line, exit 2, nothing written."""
     out = tmp_path / "r"
     assert cli.main(["-q", "simulate", "--t-end", "0.2", "--out", str(out)]) == 0
+    capsys.readouterr()   # the run's own rim warning
     assert cli.main(["-q", "stability", str(out), "--fig-format", "svg"]) == 0
     err = capsys.readouterr().err   # 0.2 s into Table I the grasp is still moving: one warning
     assert err.count("\n") == 1 and err.startswith("tripfinger: warning: not at rest: "), err

@@ -155,6 +155,7 @@ class Result:
         return self.state(name)
 
     def names(self) -> list[str]:
+        """Every state and output block's name (the manifest's layouts)."""
         return list(self.model.state) + list(self.model.outputs)
 
     @property
@@ -166,6 +167,7 @@ class Result:
         return self.output("speed")
 
     def rotation(self) -> np.ndarray:
+        """The object's rotation matrix R (object → world) at every sample (samples × 3 × 3)."""
         return np.array([R_from_quat(q) for q in self.state("object.quat")])
 
 

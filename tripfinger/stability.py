@@ -298,7 +298,8 @@ def creep_trend(res: Any, k: int, window: float = TREND_WINDOW) -> dict[str, Any
     """From the samples in [t_k − window, t_k]: the slope of ln|v| (≈ −slowest rate for a
     decaying tail, ≈ 0 for the drift) and the mean power of each energy term [W]."""
     t = res.t
-    m = (t >= t[k] - window) & (t <= t[k])
+    # samples at rest (|v| = 0, e.g. a run's first sample) have no logarithm
+    m = (t >= t[k] - window) & (t <= t[k]) & (res.speed > 0)
     if m.sum() < 10 or t[k] - t[m][0] < window / 2:
         return None
     out: dict[str, Any] = {"window_s": float(t[k] - t[m][0]),
