@@ -33,6 +33,7 @@ from .figures import FigureOutput, add_arguments, all_names, from_args
 from .model import Model, load
 from .params import Params, from_dict, pack
 from .schema import FINGERS_ALIAS, schema
+from .settling import THRESHOLD
 from .simulate import Result, simulate
 from .state import R_from_quat, mass_matrix, project_velocity, velocity_indices
 from .gravity import GRAVITY_FILES, gravity_files, run_gravity
@@ -42,7 +43,7 @@ from .resultdir import building, check_replaceable, locked
 
 SETTLE_T = 10.0          # s, the settling run before a spin
 SPIN_T = 5.0             # s, the spin run
-SETTLED_SPEED = 1e-3     # |v| threshold of "settled" (docs/model.md §9)
+SETTLED_SPEED = THRESHOLD   # |v| threshold of "settled" (tripfinger/settling.py)
 OMEGAS = (0.5, 2.0)      # rad/s
 FINGER_COUNTS = (3, 2)
 STOP_FRACTION = 0.05     # "stopped": |θ̇| stays below this fraction of the achieved rate

@@ -39,12 +39,12 @@ from .jacobians import derivatives
 from .linearize import zero_tolerance
 from .model import Model, load
 from .params import Params, flatten, pack
+from .settling import THRESHOLD
 from .settling import settling_time as settled_from
 from .simulate import Result, simulate
 from .stability import linearise, slowest_index
 
 SCALES = {"scale.C": "C", "scale.Gamma_N": "Gamma_N"}
-THRESHOLD = 1e-3      # |v| of "settled" [SI]
 T0 = 2.0              # s: the start of the slowest mode's tail on Table I (docs/README-stability.md)
 
 
@@ -222,8 +222,8 @@ def optimise(base: Params, bounds: dict[str, tuple[float, float]], x_settled: np
 
 # ---------------------------------------------------------------- settling: model and measurement
 
-def settling_time(res: Result, threshold: float = THRESHOLD) -> float | None:
-    """A run's settling time (tripfinger/settling.py)."""
+def run_settling_time(res: Result, threshold: float = THRESHOLD) -> float | None:
+    """A run's settling time: settling.settling_time of its samples."""
     return settled_from(res.t, res.speed, threshold)
 
 
@@ -254,7 +254,7 @@ class Tuning:
     def summary(self) -> dict[str, Any]:
         pb = predicted_settling(self.base.rate, self.t0, self.speed_t0)
         pt = predicted_settling(self.tuned.rate, self.t0, self.speed_t0)
-        mb, mt = settling_time(self.base_run), settling_time(self.tuned_run)
+        mb, mt = run_settling_time(self.base_run), run_settling_time(self.tuned_run)
         out = {
             "parameters": self.names, "bounds": {k: list(v) for k, v in self.bounds.items()},
             "settling_model": "t_s = t0 + ln(|v|(t0)/threshold)/sigma; t0 = min(2 s, half the "
@@ -300,5 +300,5 @@ def tune(base: Params, bounds: dict[str, tuple[float, float]], t_settle: float =
 def tail_start(base_run: Result) -> float:
     """t₀ of the settling model: T0 (2 s, where Table I's ln|v| becomes a straight line), or
     half the base run's settling time if it settles sooner (two fingers: 1.5 s)."""
-    ts = settling_time(base_run)
+    ts = run_settling_time(base_run)
     return T0 if ts is None else min(T0, ts / 2)
