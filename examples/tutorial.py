@@ -18,7 +18,6 @@
 import os
 from pathlib import Path
 
-import pandas as pd
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
@@ -101,11 +100,16 @@ print(four.model.fingers, four.status, "| certificate passed:", four.certificate
 sw = sweep.load_sweep("examples/push.toml", {"t_end": 3.0,
                                               "axes.object.xd0[0].num": 3,
                                               "axes.object.xd0[2].num": 3})
-outcome = sweep.run(sw, OUT / "sweep", workers=2, overwrite=(OUT / "sweep").exists(),
-                    progress=False)
-table = pd.read_parquet(OUT / "sweep" / sweep.TABLE)
+table = sweep.run_serial(sw)          # in this process, one run after another
+(OUT / "sweep").mkdir(exist_ok=True)
+maps = sweep.write_maps(table, sw, OUT / "sweep")
 print(table.groupby("fingers")["class"].value_counts().unstack(fill_value=0))
-print("maps:", sorted(p.name for p in (OUT / "sweep").glob("map*")))
+print("maps:", [p.name for p in maps])
+
+# %% [markdown]
+# `sweep.run(sw, out, workers=N)` runs the same on Dask worker processes (or a cluster) and
+# writes a resumable sweep folder, as `tripfinger sweep` does. Worker processes import the
+# main script, so call it from a script under `if __name__ == "__main__":`.
 
 # %% [markdown]
 # Next: docs/api.md for the whole API, docs/hands.md for hand files, docs/README-sweep.md for

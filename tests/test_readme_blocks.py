@@ -73,5 +73,5 @@ def test_the_tutorial_runs(tmp_path, monkeypatch):
     runpy.run_path(str(ROOT / "examples" / "tutorial.py"), run_name="__main__")
     out = tmp_path / "tutorial"
     for name in ("settling.png", "table1/stability.json", "four_finger/manifest.json",
-                 "sweep/runs.parquet"):
+                 "sweep/map.png"):
         assert (out / name).is_file(), name
