@@ -108,6 +108,24 @@ int terms_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, 
 #define terms_SZ_RES 31
 #define terms_SZ_IW 0
 #define terms_SZ_W 0
+int grasp(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int grasp_checkout(void);
+void grasp_release(int mem);
+void grasp_incref(void);
+void grasp_decref(void);
+casadi_int grasp_n_in(void);
+casadi_int grasp_n_out(void);
+casadi_real grasp_default_in(casadi_int i);
+const char* grasp_name_in(casadi_int i);
+const char* grasp_name_out(casadi_int i);
+const casadi_int* grasp_sparsity_in(casadi_int i);
+const casadi_int* grasp_sparsity_out(casadi_int i);
+int grasp_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int grasp_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define grasp_SZ_ARG 2
+#define grasp_SZ_RES 12
+#define grasp_SZ_IW 0
+#define grasp_SZ_W 0
 void model_casadi_version(int* major, int* minor, int* patch);
 int model_casadi_int_size(void);
 int model_casadi_real_size(void);
