@@ -9,6 +9,7 @@ to install it and exits 3 (an environment failure). The model folder is written 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import sys
 import time
@@ -58,6 +59,19 @@ def check_out(out: Path, overwrite: bool) -> None:
     check_writable(out)
 
 
+@contextlib.contextmanager
+def deep_recursion(limit: int = 100000):
+    """SymPy's printers recurse deeply on the derived expressions: a high recursion limit
+    while deriving, the previous one restored afterwards (a high limit left behind would let
+    a parser recurse into a C stack overflow instead of a RecursionError)."""
+    saved = sys.getrecursionlimit()
+    sys.setrecursionlimit(max(saved, limit))
+    try:
+        yield
+    finally:
+        sys.setrecursionlimit(saved)
+
+
 def read_hand(hand_mod: ModuleType, path: str) -> Any:
     """The hand file through the bounded reader (size, file type, UTF-8, nesting), parsed
     and its values checked (tripfinger.hand_values) before anything is derived."""
@@ -90,11 +104,10 @@ def cmd_derive(args: argparse.Namespace) -> int:
     check_out_path(out)
     hand = read_hand(hand_mod, args.hand)
     check_out(out, args.overwrite)  # before the lock: nothing written on bad input
-    sys.setrecursionlimit(max(sys.getrecursionlimit(), 100000))
     t0 = time.perf_counter()
     with locked(out):  # built beside --out and renamed into place when complete
         check_out(out, args.overwrite)
-        with building(out) as staged:
+        with building(out) as staged, deep_recursion():
             try:
                 codegen.generate(hand, staged)
             except hand_mod.HandError as exc:

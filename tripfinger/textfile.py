@@ -73,8 +73,40 @@ def where(path: str | Path, kind: Kind) -> str:
     return f"{kind.what} {str(Path(path))!r}"
 
 
+def bracket_depth(text: str, syntax: str, limit: int = MAX_DEPTH + 1) -> int:
+    """The deepest nesting of [ and { in `text` outside strings (and TOML comments), counted
+    up to `limit` by one linear scan: checked before parsing, so that no parser recurses on
+    a deep file, whatever the interpreter's recursion limit."""
+    depth_now = deepest = 0
+    i, n = 0, len(text)
+    while i < n and deepest < limit:
+        c = text[i]
+        if c in "\"'":
+            triple = text.startswith(c * 3, i) and syntax == "toml"
+            close = c * 3 if triple else c
+            i += len(close)
+            while i < n and not text.startswith(close, i):
+                i += 2 if (text[i] == "\\" and c == '"') else 1
+            i += len(close)
+            continue
+        if c == "#" and syntax == "toml":
+            j = text.find("\n", i)
+            i = n if j < 0 else j
+            continue
+        if c in "[{":
+            depth_now += 1
+            deepest = max(deepest, depth_now)
+        elif c in "]}":
+            depth_now -= 1
+        i += 1
+    return deepest
+
+
 def parse(text: str, kind: Kind, at: str) -> Any:
     """`text` parsed as `kind.syntax`, nesting at most MAX_DEPTH; ConfigError naming `at`."""
+    if bracket_depth(text, kind.syntax) > MAX_DEPTH:
+        raise ConfigError(f"{at}: nested deeper than {MAX_DEPTH} levels; not a "
+                          f"tripfinger {kind.what}")
     try:
         if kind.syntax == "toml":
             data = tomllib.loads(text)
