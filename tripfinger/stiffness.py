@@ -29,7 +29,8 @@ import numpy as np
 import scipy.linalg as sl
 
 from .grasp import contact_forces
-from .linearize import quat_mul
+from .linearize import EPS, quat_mul
+from .stability import linearise, numerical_rank
 from .model import Model
 from .paramtypes import block_value
 
@@ -151,8 +152,6 @@ def manifold_comparison(model: Model, x: np.ndarray, p: np.ndarray, R: np.ndarra
     static Jacobian ∂v̇/∂(q, x, θ), threshold √eps·σ_max as there), projected on the object's
     displacement (δx, ρ δφ): its rank r (MANIFOLD_REL), and the principal angles between that span and the r
     softest eigenvectors of K_o (V_soft_first: eigenvectors, softest first)."""
-    from .linearize import EPS
-    from .stability import linearise, numerical_rank
     lin = linearise(model, x, p)
     tan = lin.tangent
     static = tan.static[:tan.blocks["q"].stop - tan.blocks["q"].start + 6]   # N̂ held

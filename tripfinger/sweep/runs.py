@@ -8,7 +8,8 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError, InitialStateError, UnreachableGraspError
-from ..params import from_dict
+from ..analysis import analyse_sample, choose_mu
+from ..params import from_dict, pack
 from ..paramtypes import CHECK_KINDS
 from ..simulate import simulate
 from ..settling import settling_time
@@ -134,8 +135,6 @@ def run_one(run: int, point: dict, ov: dict, ctx: dict) -> dict[str, Any]:
 
 def final_grasp(res: Any, mu: float | None) -> dict[str, Any]:
     """ε_L1, ε_L∞, force closure, μ_min and |internal force| at the run's last sample."""
-    from ..analysis import analyse_sample, choose_mu
-    from ..params import pack
     mu_val, _ = choose_mu(res.params, mu)
     k = len(res.t) - 1
     d = analyse_sample(res.model, res.x[k], pack(res.params, res.model.manifest), res.y[k],
