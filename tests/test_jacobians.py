@@ -1,12 +1,14 @@
 """Run-time derivatives from the serialized rhs against finite differences of the compiled C."""
 from __future__ import annotations
 
+import shutil
+
 import numpy as np
 import pytest
 
 from conftest import random_params, random_state
-from tripfinger import jacobians
-from tripfinger.errors import CompileError
+from tripfinger import jacobians, model, trust
+from tripfinger.errors import ConfigError
 
 # Central differences with step h_k = 1e-7·max(|z_k|, 1e-2): the truncation error is
 # ~h²·|f'''| ≈ 1e-14 relative, the rounding error ~eps·max|f|/h_k. An entry passes when
@@ -86,19 +88,13 @@ def test_compiled_derivative_equals_the_interpreted_one(model2, tmp_path, monkey
     assert np.abs(Jc - J).max() <= 1e-12 * np.abs(J).max()
 
 
-def test_unknown_derivative_and_tampered_file(tmp_path, monkeypatch):
+def test_unknown_derivative_and_tampered_file(tmp_path):
     with pytest.raises(ValueError, match="unknown derivative"):
         jacobians.symbolic("two_finger", "hessian_of_nothing")
+    # a model folder (trusted as it is) whose rhs.casadi no longer matches its manifest
     gen = tmp_path / "two_finger"
-    gen.mkdir()
-    from tripfinger import model
-    src = model.generated_dir() / "two_finger"
-    (gen / "manifest.json").write_text((src / "manifest.json").read_text())
-    (gen / jacobians.SERIALIZED).write_text((src / jacobians.SERIALIZED).read_text()[:-10])
-    monkeypatch.setattr(jacobians, "generated_dir", lambda: tmp_path)
-    jacobians.rhs_function.cache_clear()
-    try:
-        with pytest.raises(CompileError, match="does not match its manifest"):
-            jacobians.rhs_function("two_finger")
-    finally:
-        jacobians.rhs_function.cache_clear()
+    shutil.copytree(model.generated_dir() / "two_finger", gen)
+    (gen / jacobians.SERIALIZED).write_text((gen / jacobians.SERIALIZED).read_text()[:-10])
+    trust.record(gen, "trusted")
+    with pytest.raises(ConfigError, match="rhs.casadi does not match the manifest"):
+        jacobians.rhs_function(str(gen))

@@ -93,7 +93,7 @@ def test_shipped_models_are_trusted_and_match_their_manifests():
         m = json.loads((folder / "manifest.json").read_text())
         assert modelfiles.c_sources_sha256(folder) == m["c_sources_sha256"], name
         modelfiles.verify_files(folder, m, modelfiles.FILES, shipped=True)
-        trust.check(folder)
+        trust.check(folder, shipped=True)
         assert modelfiles.is_derived(folder)
 
 

@@ -34,7 +34,7 @@ from .state import initial_state
 
 PROG = "tripfinger"
 PLUGINS = ("tripfinger.sweep", "tripfinger.spin", "tripfinger.derive_command",
-           "tripfinger.stability", "tripfinger.tune_command", "tripfinger.trust")
+           "tripfinger.stability", "tripfinger.tune_command", "tripfinger.trust_command")
 DEFAULT_OUT = {"three_finger": Path("results") / "table1",
                "two_finger": Path("results") / "two_finger"}  # else results/<model name>
 

@@ -34,8 +34,10 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from . import textfile, trust
+from .cachedir import cache_dir, check_trusted_dir  # noqa: F401 (re-exported)
 from .errors import CacheError, CompileError, ConfigError
-from .modelfiles import stamp, verify_files
+from .modelfiles import check_name, stamp, verify_files
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 MODELS = ("three_finger", "two_finger", "three_finger_polyhedron")
@@ -54,51 +56,6 @@ def generated_dir() -> Path:
             return cand
     raise CompileError("generated/ not found beside the package: reinstall tripfinger or run "
                        "`make derive`")
-
-
-def cache_dir() -> Path:
-    """Per-user cache folder: $TRIPFINGER_CACHE or $XDG_CACHE_HOME/tripfinger (read each
-    call). Created 0700 if missing; an existing one must be this user's folder, not writable
-    by group or others (CacheError otherwise; its mode is never changed)."""
-    base = os.environ.get("TRIPFINGER_CACHE")
-    if base:
-        path, how = Path(base), "TRIPFINGER_CACHE"
-    else:
-        path = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "tripfinger"
-        how = "TRIPFINGER_CACHE (or XDG_CACHE_HOME)"
-    fix = f"set {how} to a folder of your own, or remove {str(path)!r}"
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.mkdir(mode=0o700)
-        os.chmod(path, 0o700)  # the folder just made, whatever the umask
-    except FileExistsError:
-        pass
-    except OSError as exc:
-        raise CacheError(f"compile cache {str(path)!r}: cannot be created ({exc.strerror or exc}); "
-                         f"{fix}") from None
-    check_trusted_dir(path, fix)
-    return path
-
-
-def check_trusted_dir(path: Path, fix: str) -> None:
-    """A cache folder must be a real folder of this user, writable by nobody else."""
-    try:
-        st = os.lstat(path)
-    except OSError as exc:
-        raise CacheError(f"compile cache {str(path)!r}: {exc.strerror or exc}; {fix}") from None
-    if stat.S_ISLNK(st.st_mode):
-        st = os.stat(path)
-    if not stat.S_ISDIR(st.st_mode):
-        raise CacheError(f"compile cache {str(path)!r}: is not a folder; {fix}")
-    if st.st_uid != os.getuid():
-        raise CacheError(f"compile cache {str(path)!r}: owned by uid {st.st_uid}, not by you "
-                         f"(uid {os.getuid()}); its libraries would run as you: {fix}")
-    if st.st_mode & 0o022:
-        raise CacheError(f"compile cache {str(path)!r}: writable by group or others (mode "
-                         f"{stat.S_IMODE(st.st_mode):o}); its libraries would run as you: "
-                         f"`chmod go-w {path}` or {fix}")
-    if not os.access(path, os.W_OK | os.X_OK):
-        raise CacheError(f"compile cache {str(path)!r}: not writable by you; {fix}")
 
 
 def _trusted_file(path: Path) -> bool:
@@ -313,9 +270,6 @@ def read_manifest(folder: Path, trusted: bool = False) -> dict:
     """A model folder's manifest, refused with one line if unreadable, of another format,
     missing a key, naming the model by anything but an identifier, or (unless `trusted`: the
     caller vouches) in a folder this user has not derived or trusted (tripfinger.trust)."""
-    from . import textfile, trust
-    from .modelfiles import check_name
-
     m = textfile.read(Path(folder) / "manifest.json", textfile.MANIFEST)
     if not isinstance(m, dict):
         raise ConfigError(f"model folder {str(folder)!r}: manifest.json is not a JSON object")
@@ -330,7 +284,7 @@ def read_manifest(folder: Path, trusted: bool = False) -> dict:
                               f"({kind.__name__}); re-derive it with `tripfinger derive`")
     check_name(m["model"], Path(folder))
     if not trusted:
-        trust.check(Path(folder))
+        trust.check(Path(folder), shipped=is_shipped(Path(folder)))
     return m
 
 

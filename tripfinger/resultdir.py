@@ -31,6 +31,7 @@ from typing import Any
 from .errors import ConfigError, EnvironmentFailure, Interrupted
 from .atomic import atomic_write, write_bytes_fully  # noqa: F401 (re-exported)
 from .figures import FORMATS, all_names
+from .modelfiles import is_derived
 from .phases import pause_point
 
 RESULT_FORMAT = "tripfinger-result/2"  # results.FORMAT; `marker` accepts any version
@@ -223,7 +224,6 @@ def recover(out: Path) -> None:
 def own_leftover(folder: Path) -> bool:
     """Whether a folder named like a stage or an old folder is tripfinger's: a real folder
     (not a link) carrying a stage mark, a result marker or derive's manifest, or empty."""
-    from .modelfiles import is_derived
     if folder.is_symlink() or not folder.is_dir():
         return False
     return ((folder / STAGE_MARK).is_file() or marker(folder) is not None or is_derived(folder)

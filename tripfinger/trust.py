@@ -10,7 +10,7 @@ only if this user vouched for it:
   SHA-256 of every file) in the user's cache, `<cache>/trusted/`;
 - any other folder (copied, downloaded, derived on another machine or under another
   cache) is refused with one line until `tripfinger trust DIR`, which shows what will be
-  compiled and loaded and records it the same way.
+  compiled and loaded and records it the same way (tripfinger.trust_command).
 
 A trusted folder whose files no longer match the record is refused with one line naming the
 file (derive or trust it again). The record lives beside the compiled libraries, under the
@@ -19,16 +19,14 @@ can make this user run their code anyway.
 """
 from __future__ import annotations
 
-import argparse
 import hashlib
 import json
 from pathlib import Path
-from typing import Any
 
 from .atomic import atomic_write, write_bytes_fully
+from .cachedir import cache_dir
 from .errors import CacheError, ConfigError
-from .model import cache_dir, is_shipped, read_manifest
-from .modelfiles import FILES, MANIFEST, sha256, verify_files
+from .modelfiles import FILES, MANIFEST, sha256
 from .textfile import RESULT_JSON, read
 
 RECORDS = "trusted"
@@ -60,11 +58,11 @@ def record(folder: Path, how: str) -> Path:
                          "TRIPFINGER_CACHE to another folder of your own") from None
 
 
-def check(folder: Path) -> None:
+def check(folder: Path, shipped: bool) -> None:
     """Refuse a model folder this user has not derived or trusted, or whose files changed
-    since (one line naming the file)."""
+    since (one line naming the file); a `shipped` model is trusted by construction."""
     folder = Path(folder).resolve()
-    if is_shipped(folder):
+    if shipped:
         return
     path = record_path(folder)
     how = (f"a model folder is code (its C is compiled and run as you): if you derived it "
@@ -105,43 +103,3 @@ def describe(folder: Path, manifest: dict) -> list[str]:
             lines.append(f"  {name:<13} {p.stat().st_size:>9} bytes  sha256 "
                          f"{sha256(p)[:16]}…  {roles[name]}")
     return lines
-
-
-def cmd_trust(args: argparse.Namespace) -> int:
-    folder = Path(args.dir).expanduser()
-    if not (folder / MANIFEST).is_file():
-        raise ConfigError(f"{str(args.dir)!r}: not a model folder (no {MANIFEST}); derive one "
-                          "with `tripfinger derive --hand FILE --out DIR`")
-    folder = folder.resolve()
-    if is_shipped(folder):
-        if not args.quiet:
-            print(f"{folder}: shipped with tripfinger, trusted already")
-        return 0
-    manifest = read_manifest(folder, trusted=True)
-    verify_files(folder, manifest, FILES, shipped=False)   # self-consistent before trusting
-    extra = sorted(p.name for p in folder.iterdir() if p.name not in FILES)
-    if not args.quiet:
-        print("\n".join(describe(folder, manifest)))
-        if extra:
-            print(f"  (not read by tripfinger: {', '.join(extra)})")
-    record(folder, "trusted")
-    if not args.quiet:
-        print(f"trusted: `tripfinger simulate --model {folder}` compiles and runs it")
-    return 0
-
-
-def register(subparsers: Any) -> None:
-    p = subparsers.add_parser(
-        "trust", help="trust a model folder you did not derive on this machine",
-        description="A model folder is code: --model DIR compiles its C and runs it as you. "
-        "Folders derived here with `tripfinger derive` are trusted (recorded in the compile "
-        "cache); any other folder is refused until you read it and run `tripfinger trust "
-        "DIR`, which lists what will be compiled and loaded and records the folder as it is "
-        "now. A file changed afterwards is refused again.")
-    p.add_argument("dir", metavar="DIR", help="the model folder")
-    p.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS,
-                   help="no listing on stdout")
-    p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
-                   help="show tracebacks on errors")
-    p.set_defaults(func=cmd_trust)
-
