@@ -281,3 +281,23 @@ def test_hand_values_are_checked_before_deriving():
         h = hand.parse_hand(text.replace(old, new, 1), "hand", ROOT / "hands")
         with pytest.raises(ConfigError, match=key.replace("[", r"\[").replace("]", r"\]")):
             check_hand(h, parameters, hand.HandError)
+
+
+def test_deep_nesting_is_refused_before_any_parser_runs(tmp_path):
+    """200 000 nested brackets: refused by the bracket count before json or tomllib recurse
+    (json's C scanner recurses per level: with a raised recursion limit, as during a
+    derivation, it would overflow the C stack and crash the process)."""
+    from tripfinger import textfile
+    from tripfinger.errors import ConfigError
+    deep = "[" * 200_000 + "]" * 200_000
+    limit = sys.getrecursionlimit()
+    sys.setrecursionlimit(1_000_000)
+    try:
+        for kind, text in ((textfile.MANIFEST, deep), (textfile.CONFIG, f"a = {deep}\n")):
+            f = tmp_path / f"deep.{kind.syntax}"
+            f.write_text(text)
+            with pytest.raises(ConfigError, match="nested deeper than 32"):
+                textfile.read(f, kind)
+    finally:
+        sys.setrecursionlimit(limit)
+    assert textfile.bracket_depth('a = ["[[[[", 1]  # ]]]]') == 1

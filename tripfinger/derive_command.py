@@ -88,15 +88,18 @@ def cmd_derive(args: argparse.Namespace) -> int:
     check_out_path(out)
     hand = read_hand(hand_mod, args.hand)
     check_out(out, args.overwrite)  # before the lock: nothing written on bad input
-    sys.setrecursionlimit(max(sys.getrecursionlimit(), 100000))
     t0 = time.perf_counter()
     with locked(out):  # built beside --out and renamed into place when complete
         check_out(out, args.overwrite)
         with building(out) as staged:
+            limit = sys.getrecursionlimit()
+            sys.setrecursionlimit(max(limit, 100000))   # SymPy's deep expression trees
             try:
                 codegen.generate(hand, staged)
             except hand_mod.HandError as exc:
                 raise ConfigError(str(exc)) from None
+            finally:
+                sys.setrecursionlimit(limit)   # the rest of the process keeps Python's limit
         trust.record(out, "derived")   # this user derived it: --model may compile it
     if not args.quiet:
         print(f"derived {hand.name} ({len(hand.fingers)} fingers, controller {hand.controller}) "

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import stat
 import tomllib
 from dataclasses import dataclass
@@ -73,8 +74,28 @@ def where(path: str | Path, kind: Kind) -> str:
     return f"{kind.what} {str(Path(path))!r}"
 
 
+# Quoted strings of TOML and JSON (basic "..." with escapes, literal '...'), and TOML comments:
+# brackets inside them do not nest.
+_INERT = re.compile(r'"(?:\\.|[^"\\\n])*"|\'[^\'\n]*\'|#[^\n]*')
+_BRACKET = re.compile(r"[\[\]{}]")
+
+
+def bracket_depth(text: str) -> int:
+    """How deeply brackets and braces nest in `text` outside strings and comments, found
+    without parsing: the parsers recurse once per level (C recursion in json, which a raised
+    recursion limit turns into a crash), so nesting is refused before they run."""
+    depth = deepest = 0
+    for m in _BRACKET.finditer(_INERT.sub("", text)):
+        depth += 1 if m.group() in "[{" else -1
+        deepest = max(deepest, depth)
+    return deepest
+
+
 def parse(text: str, kind: Kind, at: str) -> Any:
     """`text` parsed as `kind.syntax`, nesting at most MAX_DEPTH; ConfigError naming `at`."""
+    if bracket_depth(text) > MAX_DEPTH:
+        raise ConfigError(f"{at}: nested deeper than {MAX_DEPTH} levels; not a "
+                          f"tripfinger {kind.what}")
     try:
         if kind.syntax == "toml":
             data = tomllib.loads(text)
