@@ -9,7 +9,6 @@ to install it and exits 3 (an environment failure). The model folder is written 
 from __future__ import annotations
 
 import argparse
-import contextlib
 import importlib
 import sys
 import time
@@ -59,19 +58,6 @@ def check_out(out: Path, overwrite: bool) -> None:
     check_writable(out)
 
 
-@contextlib.contextmanager
-def deep_recursion(limit: int = 100000):
-    """SymPy's printers recurse deeply on the derived expressions: a high recursion limit
-    while deriving, the previous one restored afterwards (a high limit left behind would let
-    a parser recurse into a C stack overflow instead of a RecursionError)."""
-    saved = sys.getrecursionlimit()
-    sys.setrecursionlimit(max(saved, limit))
-    try:
-        yield
-    finally:
-        sys.setrecursionlimit(saved)
-
-
 def read_hand(hand_mod: ModuleType, path: str) -> Any:
     """The hand file through the bounded reader (size, file type, UTF-8, nesting), parsed
     and its values checked (tripfinger.hand_values) before anything is derived."""
@@ -82,8 +68,6 @@ def read_hand(hand_mod: ModuleType, path: str) -> Any:
         hand = hand_mod.parse_hand(text, f"hand file {Path(path).name!r}", Path(path).parent)
     except hand_mod.HandError as exc:
         raise ConfigError(str(exc)) from None
-    except hand_mod.HandEnvironmentError as exc:  # URDF/MJCF without the importer's extra
-        raise EnvironmentFailure(str(exc)) from None
     except RecursionError:
         raise ConfigError(f"hand file {path!r}: nested too deeply") from None
     check_hand(hand, importlib.import_module(f"{hand_mod.__package__}.parameters"),
@@ -107,11 +91,15 @@ def cmd_derive(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     with locked(out):  # built beside --out and renamed into place when complete
         check_out(out, args.overwrite)
-        with building(out) as staged, deep_recursion():
+        with building(out) as staged:
+            limit = sys.getrecursionlimit()
+            sys.setrecursionlimit(max(limit, 100000))   # SymPy's deep expression trees
             try:
                 codegen.generate(hand, staged)
             except hand_mod.HandError as exc:
                 raise ConfigError(str(exc)) from None
+            finally:
+                sys.setrecursionlimit(limit)   # the rest of the process keeps Python's limit
         trust.record(out, "derived")   # this user derived it: --model may compile it
     if not args.quiet:
         print(f"derived {hand.name} ({len(hand.fingers)} fingers, controller {hand.controller}) "
