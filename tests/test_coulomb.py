@@ -455,3 +455,33 @@ def test_friction_study_numbers_are_current():
                                                       "contact.mu_static": 1.0}), friction.T_END)
     fresh = {k: v for k, v in friction.numbers({"mu1": res}).items() if k.startswith("mu1")}
     compare.assert_matches("friction", fresh, compare.within(1e-6, residual_bound=1e-6))
+
+
+def test_animation_marks_slipping_and_separated_tips():
+    """animate's poses carry each finger's mode; the contact patch is drawn in the mode's
+    colour (sticking black as under rolling contact) and the slipping fingers are named."""
+    from matplotlib.colors import to_rgba
+
+    from tripfinger import animate
+    res = simulate(coulomb_params(0.5), 0.003)
+    pose = animate.poses(res, [1])[0]
+    assert pose.modes == {f: "slip" for f in FINGERS}       # all slip in the first ms
+    fig = animate._figure()
+    ax = fig.subplots()
+    scene = animate.Scene(ax, animate.Camera(), res.model, animate.limits([pose], animate.Camera()))
+    scene.draw(pose)
+    assert scene.patches["thumb"].get_edgecolor() == to_rgba(animate.PATCH_COLORS["slip"])
+    assert "thumb slip" in scene.text.get_text()
+    rolling = animate.poses(simulate(tf_params.table1(), 0.003), [1])[0]
+    assert rolling.modes is None
+
+
+def test_rolling_only_analyses_refuse_coulomb_runs():
+    """spin and tune analyse the rolling model only: a Coulomb configuration is refused with
+    one line, never silently analysed as rolling."""
+    from tripfinger import spin, tune
+    prm = coulomb_params(0.5)
+    with pytest.raises(ConfigError, match="rolling contact model only"):
+        spin.run_spin(prm, np.zeros(10), 1.0)
+    with pytest.raises(ConfigError, match="rolling contact model only"):
+        tune.evaluate(prm, {}, np.zeros(10))

@@ -33,12 +33,17 @@ from scipy.spatial import ConvexHull
 
 from .errors import ConfigError
 from .figures import FigureOutput, finger_colors
+from .modes import MODE_NAMES
 from .params import ObjectParams
 from .polyhedron import parse_faces
 from .resultdir import add_file, locked
 from .results import load
 from .simulate import Result
 from .paramtypes import pack
+
+# The contact patch's outline by contact mode: black while sticking (rolling), orange while
+# slipping, red once separated (Coulomb contact, docs/model.md §15).
+PATCH_COLORS = {"stick": "black", "slip": "#e08000", "separated": "#c0392b"}
 
 GIF = "fig5_animation.gif"
 MP4 = "fig5_animation.mp4"
@@ -193,6 +198,9 @@ class Pose:
     radius: dict[str, float]
     normals: dict[str, np.ndarray]            # finger → outward normal of its face (world)
     delta_r: dict[str, float]                 # finger → penetration Δr_j
+    # Coulomb contact (docs/model.md §15): finger → "stick", "slip" or "separated"; None:
+    # rolling contacts (every one sticks)
+    modes: dict[str, str] | None = None
 
     def contact(self, f: str) -> np.ndarray:
         """The contact centre x_0j − (r − Δr_j) n_j on the face (world)."""
@@ -230,6 +238,9 @@ def poses(res: Result, indices: list[int]) -> list[Pose]:
                         {f.name: f.r for f in params.hand},
                         {f: R @ contact_normal(params, model, f) for f in model.fingers},
                         {f: float(np.ravel(res.output(f"delta_r_{f}")[k])[0])
+                         for f in model.fingers},
+                        None if res.contact is None else
+                        {f: MODE_NAMES[int(round(float(res.output(f"mode_{f}")[k])))]
                          for f in model.fingers}))
     return out
 
@@ -294,7 +305,12 @@ class Scene:
             self.patches[f].set_xy(disc_outline(pose.contact(f), pose.normals[f],
                                                 pose.patch_radius(f), cam))
             self.patches[f].set_linestyle("-" if front else "--")
-        self.text.set_text(f"{self.label}t = {pose.t:6.3f} s")
+            mode = "stick" if pose.modes is None else pose.modes[f]
+            self.patches[f].set_edgecolor(PATCH_COLORS[mode])   # slipping, separated marked
+            self.patches[f].set_linewidth(1.3 if mode == "stick" else 2.5)
+        moving = "" if pose.modes is None else "  ".join(
+            f"{f} {m}" for f, m in pose.modes.items() if m != "stick")
+        self.text.set_text(f"{self.label}t = {pose.t:6.3f} s" + (f"\n{moving}" if moving else ""))
 
     def pixel(self, point: np.ndarray, height: int) -> tuple[int, int]:
         """(row, column) of a world point in the rendered image of `height` pixels."""

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
+from .contact_options import rolling_only
 from .errors import ConfigError, RunFailed
 from .figures import FigureOutput, add_arguments, all_names, from_args
 from .model import Model, load
@@ -231,6 +232,7 @@ def run_spin(params: Params, x_settled: np.ndarray, omega0: float,
     """One spin experiment from a settled state (twist damping as in `params`)."""
     if not np.isfinite(omega0):
         raise ConfigError(f"omega0 = {omega0!r}: must be a finite number (rad/s)")
+    rolling_only(params.contact, "tripfinger spin")
     model = load(params.model_name)
     start = spin_start(model, params, x_settled, omega0)
     res = simulate(params, t_end=t_end, x0=start.x)

@@ -19,6 +19,7 @@ import numpy as np
 import scipy.linalg as sl
 from matplotlib.figure import Figure
 
+from .contact_options import rolling_only
 from . import equilibrium as eqm
 from . import results
 from .errors import ConfigError
@@ -319,6 +320,7 @@ def stability(folder: str | Path, time: float | None = None, write: bool = True,
     add stability.json and the eigenvalues figure (in `figures`' format) to it."""
     folder = Path(folder)
     res = results.load(folder)
+    rolling_only(res.params.contact, "tripfinger stability")
     k = sample_index(res.t, time)
     model = res.model   # the model the folder was run with (a name or a derived model's folder)
     if res.x.shape[1] != model.nx:

@@ -33,6 +33,7 @@ import numpy as np
 import scipy.linalg as sl
 from scipy.optimize import linprog
 
+from .contact_options import rolling_only
 from . import equilibrium as eqm
 from .errors import ConfigError
 from .jacobians import derivatives
@@ -143,6 +144,7 @@ def evaluate(base: Params, theta: dict[str, float], x_near: np.ndarray,
              with_gradient: bool = True) -> Point:
     """σ(θ) at the equilibrium near x_near, and the sensitivities of the slow modes."""
     params = with_theta(base, theta)
+    rolling_only(params.contact, "tripfinger tune")
     model = load(params.model_name)
     p = pack(params, model.manifest)
     eq = eqm.find(model, derivatives(model.name), x_near, p)
