@@ -19,7 +19,8 @@ another mode is 1):
                     h = 2a exp(1 − |u_j|/a), a = REST_FLOOR: h > 2|u_j| while |u_j| ≤ a, so
                     it does not fire before a slip that starts from rest has a direction;
                     a reversal fires at |u_j| ≈ 1.4a
-    touch→separated f_j                   (the law (21))
+    touch→separated min(Δr_j, f_j/(k r))  (the law (21) or Δr_j reaches 0: the law has a
+                                           second root at Δr = 0, and a step may jump both)
     separated→touch −min(Δr_j, f_j/(k r))  (both Δr_j > 0 and the law positive)
 """
 from __future__ import annotations
@@ -40,7 +41,7 @@ GUARDS = [
     ("slip_align", "slip speed rose above the held band", "slip", "slip"),
     ("slip_hold", "slip speed fell into the held band", "slip", "slip"),
     ("slip_stop", "slip velocity reversed along its direction", "slip", "stick"),
-    ("separation", "normal force reached 0", "touch", "separated"),
+    ("separation", "normal force or penetration reached 0", "touch", "separated"),
     ("recontact", "penetration and normal force positive again", "separated", "touch"),
 ]
 
@@ -169,7 +170,8 @@ class GeneratedCoulomb(Generated):
                 "slip_align": held * (HOLD_SPEED - speed) + (1 - held),
                 "slip_hold": aligned * (speed - HOLD_SPEED / 2) + (1 - aligned),
                 "slip_stop": held * (ca.dot(u, cv(cm.d)) + rest) + (1 - held),
-                "separation": touch * f + (1 - touch),
+                "separation": touch * ca.fmin(cv(sp.Matrix([c.delta_r])),
+                                              f / cv(sp.Matrix([c.k * c.r]))) + (1 - touch),
                 "recontact": sep * -ca.fmin(cv(sp.Matrix([c.delta_r])),
                                             f / cv(sp.Matrix([c.k * c.r]))) + (1 - sep),
             }

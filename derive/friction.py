@@ -43,9 +43,9 @@ from .state import State
 
 MODES = ("stick", "slip", "separated")
 # Below HOLD_SPEED [m/s] of slip speed the friction direction is held (it switches to
-# held below HOLD_SPEED/2, to aligned above HOLD_SPEED): the stiffness of u/|u| is then at
-# most μ f/(m HOLD_SPEED/2), steps of ~10 µs on Table I's tips, and a slip crosses the held
-# band in about HOLD_SPEED/(μ_k g-like deceleration), some 10 µs.
+# held below HOLD_SPEED/2, to aligned above HOLD_SPEED): the stiffness of u/|u| across the
+# slip, μ_k f/(m_eff |u|), is then bounded by its value at HOLD_SPEED/2. With it Table I at
+# μ = 0.5 (24 transitions) takes as many steps per simulated second as the rolling run.
 HOLD_SPEED = 1e-4
 # The slip guards ignore slip speeds below REST_FLOOR [m/s] (the default atol): a slip that
 # starts from rest has no direction there yet.

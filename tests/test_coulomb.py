@@ -485,3 +485,50 @@ def test_rolling_only_analyses_refuse_coulomb_runs():
         spin.run_spin(prm, np.zeros(10), 1.0)
     with pytest.raises(ConfigError, match="rolling contact model only"):
         tune.evaluate(prm, {}, np.zeros(10))
+
+
+@pytest.mark.parametrize("model_name", ["two_finger", "three_finger_polyhedron"])
+def test_every_model_has_coulomb_functions_equal_to_rolling_above_the_need(model_name):
+    """The other shipped hands: with μ_s twice the largest `mu_<finger>` their rolling run
+    needs, the Coulomb run has no transition and is the rolling run, to the same 100·rtol of
+    the motion as for Table I."""
+    over = {"model.name": model_name}
+    rolling = simulate(tf_params.from_dict(overrides=over), 0.05)
+    need = max(float(rolling.output(f"mu_{f}").max()) for f in rolling.model.fingers)
+    res = simulate(coulomb_params(2 * need, **over), 0.05)
+    assert res.ok and res.certificate.passed and res.contact["transitions"] == []
+    a, b = res.state("object.x"), rolling.state("object.x")
+    assert np.abs(a - b).max() < 100 * 1e-8 * np.abs(b - b[0]).max()
+
+
+def test_a_slip_from_rest_starts_along_its_own_friction_direction(coulomb3):
+    """Table I at t = 0 with μ = 0.5: every contact starts slipping, and the held direction
+    d_j the switching gives each is the consistent one: the slip accelerates along d_j
+    (u̇_j = c d_j with c > 0, from the generated terms), so friction opposes the slip that
+    actually develops. 1e-9 of |u̇|: the bisection's and the Gauss–Seidel rounds' accuracy."""
+    from tripfinger import modes
+    prm = coulomb_params(0.5)
+    x = tf_state.initial_state(coulomb3, prm).x
+    p = tf_params.pack(prm, coulomb3.manifest)
+    sw = modes.Switcher(coulomb3, prm, p, 1e-8, 1e-10)
+    sw.start(x)
+    assert sw.modes() == dict.fromkeys(FINGERS, modes.SLIP)
+    u_dot = np.asarray(coulomb3.function("terms").call({"x": x, "p": p})["u_dot"]).ravel()
+    for f in FINGERS:
+        a = u_dot[sw._row_index(f)]
+        d = p[sw.i_d[f]:sw.i_d[f] + 2]
+        assert abs(a[0] * d[1] - a[1] * d[0]) < 1e-9 * np.linalg.norm(a)
+        assert a @ d > 0
+
+
+def test_a_fast_separation_is_not_jumped_over():
+    """Two fingers, the box pushed at (−1, 0, 1) m/s: a contact unloads so fast that the
+    normal force law kΔr² + ξ_jΔṙ crosses 0 at Δr* = −ξπ2rΔṙ/k and again at Δr = 0 within
+    one step; the separation guard min(Δr, f/(kr)) sees the pair, so the contact separates
+    instead of touching on with Δr < 0 (before the guard had Δr, this run failed its
+    certificate at t = 1 ms with a balance residual of 1.3e-5)."""
+    res = simulate(coulomb_params(0.5, fingers=2, **{"object.xd0": [-1.0, 0.0, 1.0]}), 0.01)
+    assert res.certificate.passed, res.message
+    touching = res.output("mode_thumb") < 2
+    assert np.all(res.output("delta_r_thumb")[touching] > 0)
+    assert np.all(res.output("delta_r_middle")[res.output("mode_middle") < 2] > 0)

@@ -70,7 +70,7 @@ class Switcher:
         self.i_mu_k = {f: by[f"{f}.mu_kinetic"] for f in self.model.fingers}
         self.i_align = {f: by[f"{f}.align"] for f in self.model.fingers}
         sd = self.model.manifest["slip_direction"]
-        self.hold_speed, self.rest_floor = sd["hold_speed"], sd["rest_floor"]
+        self.hold_speed = sd["hold_speed"]
         labels = self.model.manifest["constraints"]
         self.rows = {f: [self.model.outputs[f"lambda_{lab}"].offset for lab in labels
                          if lab.endswith(f"_{f}")] for f in self.model.fingers}
@@ -84,14 +84,6 @@ class Switcher:
 
     def _get(self, y: np.ndarray, name: str) -> np.ndarray:
         return y[self.model.outputs[name].slice]
-
-    def stop_speed(self, y: np.ndarray) -> float:
-        """The slip speed below which a contact counts as at rest relative to the object: the
-        per-step tolerance atol + rtol|v|, a hundredth of what the certificate's constraint
-        residual allows (so a stick entered there passes it), and at least four times the
-        speed below which the slip guards are quiet (REST_FLOOR, derive/friction.py)."""
-        return max(self.atol + self.rtol * float(self._get(y, "speed")[0]),
-                   4 * self.rest_floor)
 
     def _cone(self, y: np.ndarray, f: str) -> tuple[np.ndarray, float]:
         """(λ_j, μ_s f_j) of finger f in the outputs y."""
