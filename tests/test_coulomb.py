@@ -532,3 +532,13 @@ def test_a_fast_separation_is_not_jumped_over():
     touching = res.output("mode_thumb") < 2
     assert np.all(res.output("delta_r_thumb")[touching] > 0)
     assert np.all(res.output("delta_r_middle")[res.output("mode_middle") < 2] > 0)
+
+
+@pytest.mark.slow
+def test_push_study_numbers_are_current():
+    """docs/README-friction.md's push counts against fresh runs (150 runs of up to 10 s, hence
+    slow): the same code gives the same outcomes, so the counts agree exactly."""
+    from docsgen import compare
+    from docsgen.sources import push_friction
+    compare.assert_matches("push_friction", push_friction.numbers(push_friction.runs()),
+                           compare.within(0.0))

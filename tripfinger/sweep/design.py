@@ -45,13 +45,14 @@ DERIVED = {
 GEOMETRY = ("box.width", "box.depth", "fingertip.r")
 CLASSES = ("converged", "not_settled", "contact_lost", "left_face", "penetration_limit",
            "nonfinite", "integrator_failed", "certificate_failed", "past_rim", "friction_limit",
-           "interrupted", "invalid_initial", "unreachable", "invalid_config", "error")
+           "interrupted", "invalid_initial", "unreachable", "invalid_config", "error",
+           "chattering")
 COLOURS = {"converged": "#2ca02c", "not_settled": "#e6c229", "contact_lost": "#d62728",
            "left_face": "#ff7f0e", "penetration_limit": "#9467bd", "nonfinite": "#111111",
            "integrator_failed": "#8c564b", "certificate_failed": "#e377c2",
            "past_rim": "#bcbd22", "friction_limit": "#aec7e8",
            "interrupted": "#7f7f7f", "invalid_initial": "#c7c7c7", "unreachable": "#6f6f6f",
-           "invalid_config": "#17becf", "error": "#1f77b4"}
+           "invalid_config": "#17becf", "error": "#1f77b4", "chattering": "#9edae5"}
 # The paper's hand's fingers (its manifest): the order of grasp.delta_r and result columns.
 FINGERS = schema(DEFAULT_MODEL).fingers
 _KEY = re.compile(r"^([A-Za-z_][A-Za-z0-9_.]*)((?:\[\d+\])*)$")
