@@ -96,3 +96,8 @@ def test_five_and_six_joint_fingers(tmp_path_factory, tmp_path):
     assert cli.main(["stability", str(run), "-q"]) == 0
     st = json.loads((run / "stability.json").read_text())
     assert st["n_zero"] == st["n_zero_predicted"] and st["slowest_decay_rate"] > 0
+    # the initial grasp by inverse kinematics: a contact moved on the face, deeper Δr
+    P = tp.from_dict({"model": {"name": str(model.dir)}},
+                     {"grasp.delta_r": 8e-4, "grasp.five": [1e-3, 2e-3]})
+    assert all(g.residual < 1e-12 for g in P.grasp.fingers)
+    assert simulate(P, t_end=0.2).status == "success"
