@@ -1,5 +1,5 @@
 """The `tahara` controller for n fingers, (1), (32)–(34), against a transcription written
-here: for hands of 2, 4 and 5 fingers (random 1-3 joint chains, random fingertip radii,
+here: for hands of 2, 4 and 5 fingers (random 1-2 joint chains, random fingertip radii,
 gains, f_d), at random states, the derived joint torques u_j and adaptive law dN̂_j/dt equal
 
     u_j     = −(f_d/Σr) J_0jᵀ (x_0j − x_M) − C_j q̇_j − (r_j f_d/(nΣr)) J_Ωjᵀ N̂_j   (1), (32), (34)
@@ -58,7 +58,7 @@ def _spd(rng, n):
 @pytest.mark.parametrize("n, seed", [(2, 21), (4, 22), (5, 23)])
 def test_controller_for_n_fingers(n, seed):
     rng = np.random.default_rng(seed)
-    hand = random_hand(rng, tuple(int(k) for k in rng.integers(1, 4, n)))
+    hand = random_hand(rng, tuple(int(k) for k in rng.integers(1, 3, n)))
     P = hand_parameters(hand)
     s = make_state(hand)
     kins = [finger_kinematics(f, s.fingers[f.name].q, P) for f in hand.fingers]

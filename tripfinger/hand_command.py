@@ -43,11 +43,11 @@ def show_lines(hand: Any) -> list[str]:
     _, chain_mod, handfile, _ = _modules()
     lines = [f"{hand.name}: {len(hand.fingers)} fingers, controller {hand.controller}, "
              f"object {hand.object}"]
+    faces = handfile.box_face_names(hand)
     for f in hand.fingers:
         ch = handfile.finger_chain(f)
         tip, _ = chain_mod.tip_pose(ch, f.q0)
-        face = getattr(f.face, "name", None) or next(
-            k for k, v in _modules()[0].BOX_FACES.items() if v == f.face)
+        face = faces[f.name]
         mass = sum(j.link.mass for j in ch.joints)
         lines.append(f"  {f.name}: {ch.dof} DOF, face {face}, root {_fmt(ch.root)} m, "
                      f"links {mass:.6g} kg, tip at q0 {_fmt(tip)} m")
