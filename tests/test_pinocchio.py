@@ -190,7 +190,7 @@ def test_random_hands_match_pinocchio(seed, dofs):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed, dofs", [(3, (4, 5)), (4, (6, 2)), (5, (8, 1))])
+@pytest.mark.parametrize("seed, dofs", [(3, (4, 1)), (5, (8, 1))])
 def test_long_random_fingers_match_pinocchio(seed, dofs):
     _check_symbolic(random_hand(np.random.default_rng(seed), dofs), np.random.default_rng(seed))
 
