@@ -143,3 +143,34 @@ def test_hand_show_and_export(tmp_path, capsys):
         assert f"tip at q0 [{', '.join(f'{x:.6g}' for x in tip)}]" in out
     assert cli.main(["hand", "export", "--urdf", str(EXAMPLES / "one_two.toml"),
                      "--out", str(urdf)]) == 2   # exists, no --overwrite
+
+
+@pytest.mark.slow
+def test_urdf_paper_hand_reproduces_table1(tmp_path):
+    """The paper's hand from examples/hands/three_finger.urdf + three_finger_urdf.toml, derived
+    (about 1.5 min) and run: its right-hand side equals the shipped three_finger's at random
+    states to 1e-12 relative (the same products, its numbers folded in as constants instead of
+    parameters: rounding only), and Table I's 5 s state to 1e-9 (two runs at rtol 1e-8 whose
+    right-hand sides differ by rounding take the same steps to within that rounding's growth,
+    far below the 1e-8 a different step sequence could give)."""
+    from conftest import random_state
+    from tripfinger import params as tp
+    from tripfinger.model import load
+    from tripfinger.paramtypes import pack
+    from tripfinger.simulate import simulate
+    out = tmp_path / "urdf_model"
+    assert cli.main(["derive", "--hand", str(EXAMPLES / "three_finger_urdf.toml"),
+                     "--out", str(out), "-q"]) == 0
+    mine, ref = load(out), load("three_finger")
+    assert mine.nx == ref.nx
+    P_mine = tp.from_dict({"model": {"name": str(out)}})
+    P_ref = tp.table1()
+    rng = np.random.default_rng(3)
+    for _ in range(5):   # Table I's parameters (the URDF's are Table I's), random states
+        x, _ = random_state(ref, P_ref, rng, consistent=False)
+        a = ref.c_rhs(x, pack(P_ref, ref.manifest))
+        b = mine.c_rhs(x, pack(P_mine, mine.manifest))
+        assert np.abs(a - b).max() <= 1e-12 * np.abs(a).max()
+    ra, rb = simulate(P_ref, t_end=5.0), simulate(P_mine, t_end=5.0)
+    assert rb.status == "success" and rb.certificate.passed
+    assert np.abs(ra.x[-1] - rb.x[-1]).max() <= 1e-9 * np.abs(ra.x[-1]).max()
