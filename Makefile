@@ -22,7 +22,7 @@ simulate: $(STAMP)
 
 # Two worker processes (pytest-xdist); `pytest -q` alone runs the same tests in one process.
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -n 2
+	$(BIN)/python -m pytest -q -n 2 --durations=15
 
 test-slow: $(STAMP)
 	$(BIN)/python -m pytest -q -n 2 -m slow
