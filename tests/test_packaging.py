@@ -19,6 +19,7 @@ def test_wheel_contains_generated_and_runs(tmp_path):
     for model in ("three_finger", "two_finger", "three_finger_polyhedron"):
         for f in ("model.c", "model.h", "rhs.casadi", "manifest.json", "table1.toml"):
             assert f"tripfinger/_generated/{model}/{f}" in names
+            assert f"tripfinger/_generated/{model}/coulomb/{f}" in names   # contact.model
     assert "tripfinger/csrc/integrator.c" in names
     for model in ("three_finger", "two_finger", "three_finger_polyhedron"):
         assert f"tripfinger/_generated/{model}/tf_status.h" in names
