@@ -379,6 +379,14 @@ def test_sweep_analyze_mu_bad_input(tmp_path, capsys):
 
 # --- the docs' numbers ---------------------------------------------------------------------------
 
+# The stiffnesses (and the manifold angles taken from them) are central differences at
+# stiffness.H_Q = 1e-7: each entry carries rounding of about eps·|f|/H_Q ≈ 2e-9 of the forces
+# differenced, which exceed the result by up to ~1e2 (k Δr against the preload's geometric
+# term), so another build's rounding (portable C, NumPy's baseline kernels) moves them by
+# ~1e-7 relative (measured: 2e-7 on Ko_min); 1e-6 leaves a factor 5.
+FINITE_DIFFERENCE_KEYS = ("t1_KA_", "t1_Ko_", "t1_Kq_", "t1_manifold_angle_")
+
+
 def test_docs_table1_numbers_are_what_analyze_gives(t1):
     """docs/README-analysis.md's Table I numbers (docs/numbers/analysis.json, written by
     docsgen/sources/analysis.py from `tripfinger analyze` on a 10 s run) against the session's
@@ -402,5 +410,7 @@ def test_docs_table1_numbers_are_what_analyze_gives(t1):
             return v == old
         if key in bounds:
             return v < bounds[key] and old < bounds[key]
+        if key.startswith(FINITE_DIFFERENCE_KEYS):
+            return v == pytest.approx(old, rel=1e-6)
         return v == pytest.approx(old, rel=1e-9, abs=1e-12)
     compare.assert_matches("analysis", fresh, agrees)
