@@ -227,8 +227,6 @@ def flagged_library(tmp: Path, model, flags: tuple[str, ...]) -> ctypes.CDLL:
         if hasattr(lib, name):
             getattr(lib, name).restype = ctypes.c_int
             getattr(lib, name).argtypes = model._c.tf_integrate.argtypes
-    lib.tf_rhs_loop.restype = ctypes.c_double
-    lib.tf_rhs_loop.argtypes = model._c.tf_rhs_loop.argtypes
     return lib
 
 
@@ -245,7 +243,7 @@ def library(model, lib):
 
 
 def flags_rows(tab: Table, model, P, x, p, entries: dict[str, str], reps: int,
-               quick: bool, baseline_5s: float | None) -> None:
+               quick: bool, baseline_5s: float | None, cl) -> None:
     """The portable build (no -march) beside the shipped one, which uses x86-64-v3 where the
     CPU has it (tripfinger.model.cflags())."""
     if "-march=x86-64-v3" not in tmodel.cflags():
@@ -257,12 +255,7 @@ def flags_rows(tab: Table, model, P, x, p, entries: dict[str, str], reps: int,
         lib = flagged_library(Path(tmp), model, SUGGESTED_FLAGS)
         build = time.perf_counter() - t0
         n, rreps = (5000, 3) if quick else (50000, 7)
-        out = np.empty(model.nx)
-
-        def c_loop():
-            lib.tf_rhs_loop(x.ctypes.data_as(DP), p.ctypes.data_as(DP), out.ctypes.data_as(DP),
-                            n)
-        us = median_time(c_loop, rreps) / n * 1e6
+        us = c_loop_us(cl, lib, "rhs", x, p, model.nx, n, rreps)
         tab.add(Row("RHS, C loop, portable build (" + " ".join(SUGGESTED_FLAGS[:1])
                     + ", no -march; TRIPFINGER_PORTABLE=1)", f"{us:.2f} µs",
                     details=f"gcc build {build:.0f} s",
@@ -285,8 +278,8 @@ def flags_rows(tab: Table, model, P, x, p, entries: dict[str, str], reps: int,
                         "met" if v1 == v2 == "met" else f"wall {v1}; ratio {v2}"))
 
 
-def c_loop_us(cl, model, fname: str, x, p, n_out: int, n: int, repeats: int) -> float:
-    lib = model._c
+def c_loop_us(cl, lib, fname: str, x, p, n_out: int, n: int, repeats: int) -> float:
+    """µs per call of the library `lib`'s function `fname`, n calls in cloop.c's C loop."""
     fn = ctypes.cast(getattr(lib, fname), ctypes.c_void_p)
     work = ctypes.cast(getattr(lib, fname + "_work"), ctypes.c_void_p)
     out = np.empty(n_out)
@@ -299,17 +292,12 @@ def c_loop_us(cl, model, fname: str, x, p, n_out: int, n: int, repeats: int) -> 
 
 def rhs_rows(tab: Table, model, x, p, baselines, cl, quick: bool) -> dict[str, float]:
     n, reps = (5000, 3) if quick else (50000, 7)
-    out = np.empty(model.nx)
-    loop = model._c.tf_rhs_loop
-
-    def c_loop():
-        loop(x.ctypes.data_as(DP), p.ctypes.data_as(DP), out.ctypes.data_as(DP), n)
-    us_loop = median_time(c_loop, reps) / n * 1e6
+    us_loop = c_loop_us(cl, model._c, "rhs", x, p, model.nx, n, reps)
     cost = {"rhs": us_loop,
-            "outputs": c_loop_us(cl, model, "outputs", x, p, model.ny, n // 10, reps),
-            "validity": c_loop_us(cl, model, "validity", x, p, len(model.validity_names),
+            "outputs": c_loop_us(cl, model._c, "outputs", x, p, model.ny, n // 10, reps),
+            "validity": c_loop_us(cl, model._c, "validity", x, p, len(model.validity_names),
                                   n, reps)}
-    tab.add(Row("RHS, compiled, C loop (`tf_rhs_loop`)", f"{us_loop:.2f} µs",
+    tab.add(Row("RHS, compiled, C loop (bench/cloop.c)", f"{us_loop:.2f} µs",
                 details=f"median of {reps} loops × {n:,}; outputs() {cost['outputs']:.2f} µs, "
                         f"validity() {cost['validity']:.2f} µs per call the same way",
                 target="≤ 4 µs", verdict=verdict(us_loop, 4.0)))
@@ -612,12 +600,12 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         cl = cloop_library(Path(tmp))
         cost = rhs_rows(tab, model, x, p, baselines, cl, quick)
-    fastest = min(baselines, key=lambda b: cost[f"baseline_{b.modules}"])
-    summary = table1_rows(tab, model, P, p, fastest, entries, default, reps, bl_window,
-                          args.baseline_repeats, cost)
-    first = next(iter(entries))
-    flags_rows(tab, model, P, x, p, entries, reps, quick,
-               summary.get((1e-8, first), {}).get("baseline_5s"))
+        fastest = min(baselines, key=lambda b: cost[f"baseline_{b.modules}"])
+        summary = table1_rows(tab, model, P, p, fastest, entries, default, reps, bl_window,
+                              args.baseline_repeats, cost)
+        first = next(iter(entries))
+        flags_rows(tab, model, P, x, p, entries, reps, quick,
+                   summary.get((1e-8, first), {}).get("baseline_5s"), cl)
     batch_rows(tab, entries, default, n_batch, batch_t)
     first_use_row(tab)
     derive_row(tab)

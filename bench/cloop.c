@@ -2,8 +2,9 @@
  *
  * bench.py compiles this file into a small library and passes it the addresses of a
  * function and its work-size query (e.g. `outputs` and `outputs_work` of the tripfinger
- * model library), so that rhs, outputs and validity are timed the same way as
- * tf_rhs_loop, without any Python in the loop.
+ * model library), so that rhs, outputs and validity are timed the same way, without any
+ * Python in the loop. It is the bench's own library: the model library a user compiles
+ * carries no timing loop.
  */
 #include <stdlib.h>
 

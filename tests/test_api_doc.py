@@ -67,7 +67,7 @@ def entries() -> list[tuple[str, str | None, str]]:
 def test_the_page_documents_the_public_api():
     names = {e[0] for e in entries()}
     import tripfinger
-    for name in ("simulate", "Result", "table1", "from_dict", "load_toml"):
+    for name in ("simulate", "Result", "table1", "from_dict", "load_toml", "simulate_batch"):
         assert f"tripfinger.{name}" in names and name in tripfinger.__all__
 
 

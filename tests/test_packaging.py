@@ -17,10 +17,11 @@ def test_wheel_contains_generated_and_runs(tmp_path):
     (whl,) = wheels.glob("tripfinger-*.whl")
     names = set(zipfile.ZipFile(whl).namelist())
     for model in ("three_finger", "two_finger", "three_finger_polyhedron"):
-        for f in ("model.c", "model.h", "rhs.casadi", "manifest.json", "table1.toml"):
+        for f in ("model.c", "model.h", "rhs.casadi", "manifest.json", "table1.toml",
+                  "terms.c", "terms.h"):
             assert f"tripfinger/_generated/{model}/{f}" in names
             assert f"tripfinger/_generated/{model}/coulomb/{f}" in names   # contact.model
-    assert "tripfinger/csrc/integrator.c" in names
+    assert {"tripfinger/csrc/integrator.c", "tripfinger/csrc/tf_integrator.h"} <= names
     for model in ("three_finger", "two_finger", "three_finger_polyhedron"):
         assert f"tripfinger/_generated/{model}/tf_status.h" in names
         assert f"tripfinger/hands/{model}.toml" in names

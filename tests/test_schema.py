@@ -10,6 +10,7 @@ import pytest
 
 import importlib
 
+from tripfinger import integrator_abi as abi
 from tripfinger import params
 from tripfinger.errors import CallerError
 from tripfinger.state import initial_state
@@ -75,16 +76,11 @@ def test_full_output_buffer_is_a_caller_error(model3):
     P = params.table1()
     p = params.pack(P, model3.manifest)
     x = np.ascontiguousarray(initial_state(model3, P).x)
-    dp = ctypes.POINTER(ctypes.c_double)
-    t, k, h = ctypes.c_double(0.0), ctypes.c_long(0), ctypes.c_double(1e-5)
-    n_out, ev = ctypes.c_int(0), ctypes.c_int(-1)
-    stats = np.zeros(4, dtype=np.int64)
-    out_t, out_x, out_y = np.empty(1), np.empty((1, model3.nx)), np.empty((1, model3.ny))
-    rc = model3.integrators["dop853"](
-        p.ctypes.data_as(dp), x.ctypes.data_as(dp), ctypes.byref(t), 0.01, 1e-3,
-        ctypes.byref(k), 1e-8, 1e-10, ctypes.byref(h), 1e-2, 100000, out_t.ctypes.data_as(dp),
-        out_x.ctypes.data_as(dp), out_y.ctypes.data_as(dp), 1, ctypes.byref(n_out),
-        ctypes.byref(ev), stats.ctypes.data_as(ctypes.POINTER(ctypes.c_long)))
+    opt = abi.Options(abi.METHODS["dop853"], 1e-8, 1e-10, 1e-3, 1e-2, 100000)
+    cur, stats = abi.Cursor(0.0, 1e-5, 0, -1), abi.Stats()
+    out = abi.samples(np.empty(1), np.empty((1, model3.nx)), np.empty((1, model3.ny)))
+    rc = model3.integrate(ctypes.byref(opt), abi.ptr(p), abi.ptr(x), 0.01, ctypes.byref(cur),
+                          ctypes.byref(out), ctypes.byref(stats))
     codes = {e["name"]: e["code"] for e in model3.manifest["integrator_status"]}
     assert rc == codes["TF_OUT_FULL"]
     with pytest.raises(CallerError, match="TF_OUT_FULL"):

@@ -34,16 +34,19 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from . import integrator_abi as abi
 from . import textfile, trust
 from .cachedir import cache_dir, check_trusted_dir  # noqa: F401 (re-exported)
 from .errors import CacheError, CompileError, ConfigError
-from .modelfiles import check_name, stamp, verify_files
+from .modelfiles import TERMS_SOURCES, check_name, stamp, verify_files
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 MODELS = ("three_finger", "two_finger", "three_finger_polyhedron")
 # The model-folder format this runtime reads (derive/codegen.py MANIFEST_FORMAT).
 MANIFEST_FORMAT = 2
-BASE_CFLAGS = ("-O2", "-fPIC", "-shared", "-fno-fast-math")
+TERMS_SOURCE = TERMS_SOURCES[0]   # terms.c: compiled on demand, never with model.c
+# -pthread: tf_integrate_batch runs on POSIX threads.
+BASE_CFLAGS = ("-O2", "-fPIC", "-shared", "-fno-fast-math", "-pthread")
 # x86-64-v3 (AVX2, FMA) where this CPU has it: the right-hand side 3.2 → 2.3 µs (`make bench`).
 # The flags are part of the cache key, so a library built for one CPU is never loaded on another.
 X86_64_V3 = {"avx", "avx2", "bmi1", "bmi2", "f16c", "fma", "movbe", "xsave", "abm"}
@@ -333,7 +336,7 @@ class Model:
         verify_files(self.dir, m, ("model.c",), shipped=is_shipped(self.dir))
         self.library = compile_cached(
             self.name, [self.dir / "model.c", PACKAGE_DIR / "csrc" / "integrator.c"], cflags(),
-            self.dir, headers=(self.dir / "tf_status.h",))
+            self.dir, headers=(self.dir / "tf_status.h", PACKAGE_DIR / "csrc" / abi.HEADER))
         try:
             self._c = ctypes.CDLL(str(self.library))
         except OSError as exc:
@@ -341,6 +344,7 @@ class Model:
                                f"loaded ({exc}); remove it to rebuild") from None
         self._declare()
         self._fns: dict[str, ca.Function] = {}
+        self._terms_lib: Path | None = None
 
     def _layout(self, m: dict) -> None:
         """The state, parameter and output layout, fingers and checks from the manifest."""
@@ -370,25 +374,36 @@ class Model:
     def _declare(self) -> None:
         c = self._c
         dp = ctypes.POINTER(ctypes.c_double)
-        lp = ctypes.POINTER(ctypes.c_long)
-        ip = ctypes.POINTER(ctypes.c_int)
-        for fn in (c.tf_integrate, c.tf_integrate_dop853):
-            fn.restype = ctypes.c_int
-            fn.argtypes = [dp, dp, dp, ctypes.c_double, ctypes.c_double, lp, ctypes.c_double,
-                           ctypes.c_double, dp, ctypes.c_double, ctypes.c_long, dp, dp, dp,
-                           ctypes.c_int, ip, ip, lp]
-        self.integrators = {"dopri5": c.tf_integrate, "dop853": c.tf_integrate_dop853}
+        abi.declare(c)
+        # tf_integrate(options, p, x, t_stop, cursor, samples, stats) and
+        # tf_integrate_batch(runs, n, threads, cancel, done): tripfinger.integrator_abi
+        self.integrate = c.tf_integrate
+        self.integrate_batch = c.tf_integrate_batch
         c.tf_rhs.restype = ctypes.c_int
         c.tf_rhs.argtypes = [dp, dp, dp]
-        c.tf_rhs_loop.restype = ctypes.c_double
-        c.tf_rhs_loop.argtypes = [dp, dp, dp, ctypes.c_long]
 
     def function(self, fname: str) -> ca.Function:
-        """A generated CasADi function (rhs, outputs, validity, kinematics, terms); the
-        derivatives are in tripfinger.jacobians."""
+        """A generated CasADi function (rhs, outputs, validity, kinematics, grasp, terms); the
+        derivatives are in tripfinger.jacobians. `terms` lives in its own library, compiled
+        the first time it is asked for (terms_library)."""
         if fname not in self._fns:
-            self._fns[fname] = ca.external(fname, str(self.library))
+            lib = self.terms_library() if fname in self._terms_functions() else self.library
+            self._fns[fname] = ca.external(fname, str(lib))
         return self._fns[fname]
+
+    def _terms_functions(self) -> list[str]:
+        """The functions of terms.c (none in a folder derived before terms.c was split off:
+        there `terms` is in model.c)."""
+        return list(self.manifest.get("functions", {}).get(TERMS_SOURCE, []))
+
+    def terms_library(self) -> Path:
+        """The library of terms.c (the KKT terms: tests, the stiffness analysis, the Coulomb
+        slip direction), compiled into the cache on first use; never part of a plain run."""
+        if self._terms_lib is None:
+            verify_files(self.dir, self.manifest, TERMS_SOURCES, shipped=is_shipped(self.dir))
+            self._terms_lib = compile_cached(f"{self.name}_terms", [self.dir / TERMS_SOURCE],
+                                             cflags(), self.dir)
+        return self._terms_lib
 
     def c_rhs(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
         x = np.ascontiguousarray(x, dtype=float)

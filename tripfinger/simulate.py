@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from . import certificate as cert
+from . import integrator_abi as abi
 from . import limits, modes
 from .errors import CallerError, ConfigError
 from .model import Model, load
@@ -188,6 +189,46 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
     is called after each chunk. The run stops at the first validity event or certificate
     violation; its status says which (see STATUSES) and the samples so far are kept.
     """
+    run = prepare(params, t_end, rtol=rtol, atol=atol, dt_out=dt_out, x0=x0, chunk=chunk)
+    wall0 = time.perf_counter()
+    return finish(run, LiveChunks(run), check_certificate, progress, wall0)
+
+
+@dataclass
+class Run:
+    """One run set up: its parameters, compiled model, packed parameters, initial state and
+    the chunking of its output grid (the same for simulate and simulate_batch)."""
+    params: Params
+    model: Model
+    p: np.ndarray
+    x: np.ndarray               # the state, advanced in place by the integrator
+    initial_report: str
+    switcher: modes.Switcher | None
+    n_chunk: int                # output samples per call of the integrator
+    k_last: int                 # grid index of the last sample at or before t_end
+    max_steps: int              # accepted steps of the whole run
+
+    @property
+    def options(self) -> abi.Options:
+        o = self.params.integrator
+        return abi.Options(abi.METHODS[o.method], o.rtol, o.atol, o.dt_out, o.h_max,
+                           self.max_steps)
+
+    def t_stop(self, k_next: int) -> float:
+        """The end of the chunk that starts at grid index k_next (what tf_integrate_batch's
+        run_one computes the same way)."""
+        dt, t_end = self.params.integrator.dt_out, self.params.t_end
+        if k_next > self.k_last:
+            return t_end
+        return min((k_next + self.n_chunk - 1) * dt, self.k_last * dt)
+
+
+def prepare(params: Params | None = None, t_end: float | None = None, *,
+            rtol: float | None = None, atol: float | None = None,
+            dt_out: float | None = None, x0: np.ndarray | None = None,
+            chunk: float = 0.05) -> Run:
+    """Set up one run as simulate() does (arguments as simulate's): the errors of a bad
+    configuration or initial state are raised here."""
     params = params or table1()
     opts = params.integrator
     opts = replace(opts, **{k: v for k, v in (("rtol", rtol), ("atol", atol),
@@ -205,54 +246,78 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
         x = np.array(x0, dtype=float)
         check_validity(model, x, p)
         initial_report = "initial state given directly"
-
     switcher = modes.Switcher(model, params, p, opts.rtol, opts.atol) if params.contact.coulomb \
         else None
     if switcher is not None:
         switcher.start(x)
-    nx, ny = model.nx, model.ny
     n_chunk = max(1, min(int(round(chunk / opts.dt_out)), n_samples))  # buffers bounded too
     k_last = int(np.floor(t_end / opts.dt_out * (1 + 1e-12)))
+    max_steps = opts.max_steps or min(MAX_C_LONG, max(100_000, int(STEPS_PER_SECOND * t_end)))
+    return Run(params, model, p, np.ascontiguousarray(x), initial_report, switcher, n_chunk,
+               k_last, max_steps)
+
+
+def first_cursor(run: Run) -> abi.Cursor:
+    """Where every run's integration starts: t = 0, the first step min(1e-5 s, dt_out)."""
+    return abi.Cursor(0.0, min(1e-5, run.params.integrator.dt_out), 0, -1)
+
+
+class LiveChunks:
+    """The chunks of a run as tf_integrate computes them, one call per chunk."""
+
+    def __init__(self, run: Run):
+        self.run = run
+        self.cursor = first_cursor(run)
+        self.stats = abi.Stats()
+        rows = run.n_chunk + 2
+        self.buf = (np.empty(rows), np.empty((rows, run.model.nx)), np.empty((rows, run.model.ny)))
+        self.samples = abi.samples(*self.buf)
+
+    def next(self) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+        """Integrate one more chunk: (code, t, x, y of its samples)."""
+        run = self.run
+        opt = run.options
+        opt.max_steps = max(1, run.max_steps - self.stats.steps)
+        rc = run.model.integrate(ctypes.byref(opt), abi.ptr(run.p), abi.ptr(run.x),
+                                 run.t_stop(self.cursor.k_next), ctypes.byref(self.cursor),
+                                 ctypes.byref(self.samples), ctypes.byref(self.stats))
+        n = self.samples.n
+        return rc, self.buf[0][:n].copy(), self.buf[1][:n].copy(), self.buf[2][:n].copy()
+
+    def restart(self) -> None:
+        """The dynamics changed (a contact mode switched): restart with a cautious step."""
+        self.cursor.h = min(self.cursor.h, 1e-5)
+
+    def wall(self, wall0: float) -> float:
+        """The run's wall time, s: since wall0, when the chunks began."""
+        return time.perf_counter() - wall0
+
+
+def finish(run: Run, chunks, check_certificate: bool,
+           progress: Callable[[float, float], None] | None, wall0: float) -> Result:
+    """Feed the chunks of a run (LiveChunks, or a batch's records) through the certificate
+    (45), the output checks and the contact-mode switcher, chunk by chunk, into its Result."""
+    model, p, xbuf, params = run.model, run.p, run.x, run.params
+    opts, t_end, switcher = params.integrator, params.t_end, run.switcher
+    nx, ny = model.nx, model.ny
     ts, xs, ys = [], [], []
-    t = ctypes.c_double(0.0)
-    k_next = ctypes.c_long(0)
-    h = ctypes.c_double(min(1e-5, opts.dt_out))
-    n_out = ctypes.c_int(0)
-    ev = ctypes.c_int(-1)
-    stats = np.zeros(4, dtype=np.int64)
-    out_t = np.empty(n_chunk + 2)
-    out_x = np.empty((n_chunk + 2, nx))
-    out_y = np.empty((n_chunk + 2, ny))
-    dp = ctypes.POINTER(ctypes.c_double)
     status, message, event = Status.SUCCESS, "", None
     monitor = cert.Monitor(opts.rtol, opts.atol)
     limit_monitor = limits.Monitor(model, params.checks)
-    max_steps = opts.max_steps or min(MAX_C_LONG, max(100_000, int(STEPS_PER_SECOND * t_end)))
-    integrate = model.integrators[opts.method]
     slot_E = model.outputs["E"].slice
     slot_Av = slice(model.outputs[f"Av_{model.manifest['constraints'][0]}"].offset,
                     model.outputs[f"Av_{model.manifest['constraints'][-1]}"].offset + 1)
     slot_speed = model.outputs["speed"].slice
     i_diss = model.state["dissipated"].offset
-    wall0 = time.perf_counter()
-    xbuf = np.ascontiguousarray(x)
     try:
         while True:
-            t_stop = min((k_next.value + n_chunk - 1) * opts.dt_out, k_last * opts.dt_out)
-            if k_next.value > k_last:
-                t_stop = t_end
-            rc = integrate(
-                p.ctypes.data_as(dp), xbuf.ctypes.data_as(dp), ctypes.byref(t), t_stop,
-                opts.dt_out, ctypes.byref(k_next), opts.rtol, opts.atol, ctypes.byref(h),
-                opts.h_max, max(1, max_steps - int(stats[0])), out_t.ctypes.data_as(dp),
-                out_x.ctypes.data_as(dp),
-                out_y.ctypes.data_as(dp), len(out_t), ctypes.byref(n_out), ctypes.byref(ev),
-                stats.ctypes.data_as(ctypes.POINTER(ctypes.c_long)))
-            n = n_out.value
+            rc, t_c, x_c, y_c = chunks.next()
+            n = len(t_c)
+            t, ev = chunks.cursor.t, chunks.cursor.event_index
             if n:
-                ts.append(out_t[:n].copy())
-                xs.append(out_x[:n].copy())
-                ys.append(out_y[:n].copy())
+                ts.append(t_c)
+                xs.append(x_c)
+                ys.append(y_c)
             status_c = c_status(model, rc)
             if check_certificate and n:
                 yy = ys[-1]
@@ -273,39 +338,40 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
                     message = f"{limits.describe(event)} ({status.hint})"
                     break
             if progress is not None:
-                progress(float(t.value), t_end)
-            if status_c == "event" and model.checks[ev.value]["status"] == "transition":
-                chatter = switcher.on_event(float(t.value), xbuf, model.checks[ev.value])
+                progress(float(t), t_end)
+            if status_c == "event" and model.checks[ev]["status"] == "transition":
+                chatter = switcher.on_event(float(t), xbuf, model.checks[ev])
                 if chatter is not None:
                     status, message = Status.CHATTERING, f"{chatter} ({Status.CHATTERING.hint})"
-                    event = {"t": float(t.value), "finger": model.checks[ev.value]["finger"],
+                    event = {"t": float(t), "finger": model.checks[ev]["finger"],
                              "quantity": "contact modes chattering"}
-                    _append(ts, xs, ys, model, float(t.value), xbuf, p)
+                    _append(ts, xs, ys, model, float(t), xbuf, p)
                     break
-                h.value = min(h.value, 1e-5)   # the dynamics changed: restart cautiously
+                chunks.restart()
                 continue
             if status_c == "event":
-                status, event = _event_status(model.checks[ev.value])
-                event["t"] = float(t.value)
-                message = (f"{event['finger']}: {event['quantity']} at t = {t.value:.6g} s "
+                status, event = _event_status(model.checks[ev])
+                event["t"] = float(t)
+                message = (f"{event['finger']}: {event['quantity']} at t = {t:.6g} s "
                            f"({status.hint})")
-                _append(ts, xs, ys, model, float(t.value), xbuf, p)
+                _append(ts, xs, ys, model, float(t), xbuf, p)
                 limit_monitor.update(ts[-1], ys[-1])
                 break
             if status_c != Status.SUCCESS:
                 status = Status(status_c)
-                message = f"{status} at t = {t.value:.6g} s: {status.hint}"
+                message = f"{status} at t = {t:.6g} s: {status.hint}"
                 if status == Status.NONFINITE:
-                    event = {"t": float(t.value)}
+                    event = {"t": float(t)}
                 break
-            if t.value >= t_end:
+            if t >= t_end:
                 if not ts or ts[-1][-1] < t_end - 1e-12 * max(1.0, t_end):
-                    _append(ts, xs, ys, model, float(t.value), xbuf, p)
+                    _append(ts, xs, ys, model, float(t), xbuf, p)
                     limit_monitor.update(ts[-1], ys[-1])
                 break
     except KeyboardInterrupt:
-        status, message = Status.INTERRUPTED, f"interrupted by the user at t = {t.value:.6g} s"
-    wall = time.perf_counter() - wall0
+        status = Status.INTERRUPTED
+        message = f"interrupted by the user at t = {chunks.cursor.t:.6g} s"
+    wall = chunks.wall(wall0)
     T = np.concatenate(ts) if ts else np.empty(0)
     X = np.concatenate(xs) if xs else np.empty((0, nx))
     Y = np.concatenate(ys) if ys else np.empty((0, ny))
@@ -319,10 +385,8 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
         message = f"success: {t_end:g} s simulated"
     return Result(model_name=model.name, params=params, t=T, x=X, y=Y, status=status,
                   message=message, certificate=certificate, wall_time=wall,
-                  stats={"steps": int(stats[0]), "rejected": int(stats[1]),
-                         "rhs_evaluations": int(stats[2]), "validity_evaluations": int(stats[3])},
-                  initial=initial_report, event=event, manifest_hash=model.hash,
-                  warnings=limit_monitor.warnings(),
+                  stats=chunks.stats.as_dict(), initial=run.initial_report, event=event,
+                  manifest_hash=model.hash, warnings=limit_monitor.warnings(),
                   contact=None if switcher is None else switcher.summary(
                       float(T[-1]) if len(T) else 0.0),
                   _model=model)

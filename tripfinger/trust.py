@@ -96,7 +96,9 @@ def describe(folder: Path, manifest: dict) -> list[str]:
     roles = {"model.c": "C source, compiled and run as you",
              "model.h": "C header, compiled", "tf_status.h": "C header, compiled",
              "rhs.casadi": "CasADi function, loaded and evaluated",
-             "table1.toml": "default parameters", MANIFEST: "manifest (layout, hashes)"}
+             "table1.toml": "default parameters", MANIFEST: "manifest (layout, hashes)",
+             "terms.c": "C source, compiled and run as you when its terms are asked for",
+             "terms.h": "C header, compiled with terms.c"}
     for name in FILES:
         p = folder / name
         if p.is_file():

@@ -18,13 +18,17 @@
  * fewer evaluations per simulated second, and far fewer at rtol 1e-10.
  */
 #include <math.h>
+#include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "model.h"
 /* TF_OK, TF_EVENT, ...: the return codes, generated from derive/statuses.py (the manifest's
  * "integrator_status" lists the same codes for the runtime). */
 #include "tf_status.h"
+/* tf_options, tf_cursor, tf_stats, tf_samples, tf_run: the call interface as data. */
+#include "tf_integrator.h"
 
 typedef int (*casadi_fn)(const casadi_real **, casadi_real **, casadi_int *, casadi_real *, int);
 typedef int (*casadi_work)(casadi_int *, casadi_int *, casadi_int *, casadi_int *);
@@ -80,19 +84,6 @@ int tf_rhs(const double *x, const double *p, double *xdot) {
   int rc = call2(&c, x, p, xdot);
   call_free(&c);
   return rc ? TF_EVAL_FAILED : TF_OK;
-}
-
-/* n evaluations of the right-hand side in a C loop, for `make bench`. */
-double tf_rhs_loop(const double *x, const double *p, double *xdot, long n) {
-  call_t c;
-  double acc = 0.0;
-  if (call_init(&c, rhs, rhs_work)) return NAN;
-  for (long i = 0; i < n; i++) {
-    call2(&c, x, p, xdot);
-    acc += xdot[0];
-  }
-  call_free(&c);
-  return acc;
 }
 
 /* ---------------------------------------------------------------------------------------
@@ -155,7 +146,7 @@ typedef struct {
   int dense_ready;
   call_t *f;
   const double *p;
-  long *stats;
+  tf_stats *stats;
 } rk_t;
 
 enum { TF_DP5 = 0, TF_DOP853 = 1 };
@@ -193,7 +184,7 @@ static void rk_combine(rk_t *w, const double *x, const double *a, int n, double 
 }
 
 static int rk_eval(rk_t *w, const double *y, double *out) {
-  w->stats[2]++;
+  w->stats->rhs_evaluations++;
   return call2(w->f, y, w->p, out);
 }
 
@@ -314,13 +305,19 @@ static int emit_sample(call_t *fy, const double *y, const double *p, double ts, 
   return TF_OK;
 }
 
-static int integrate(int method, const double *p, double *x, double *t, double t_stop,
-                     double dt_out, long *k_next, double rtol, double atol, double *h_io,
-                     double h_max, long max_steps, double *out_t, double *out_x, double *out_y,
-                     int max_out, int *n_out, int *event_index, long *stats) {
+static int integrate(const tf_options *o, const double *p, double *x, double t_stop,
+                     tf_cursor *cur, tf_samples *out, tf_stats *stats) {
   int nx, np, ny, ng;
   tf_sizes(&nx, &np, &ny, &ng);
   (void)np;
+  int method = o->method;
+  if (method != TF_DP5 && method != TF_DOP853) return TF_EVAL_FAILED;
+  const double rtol = o->rtol, atol = o->atol, dt_out = o->dt_out, h_max = o->h_max;
+  const long max_steps = o->max_steps;
+  double *t = &cur->t, *h_io = &cur->h;
+  long *k_next = &cur->k_next;
+  int *event_index = &cur->event_index, *n_out = &out->n, max_out = out->capacity;
+  double *out_t = out->t, *out_x = out->x, *out_y = out->y;
   const rk_method_t *M = &RK_METHODS[method];
   call_t f, fy, fg;
   if (call_init(&f, rhs, rhs_work) || call_init(&fy, outputs, outputs_work) ||
@@ -352,7 +349,7 @@ static int integrate(int method, const double *p, double *x, double *t, double t
   if (rk_eval(&w, x, w.k[0])) { status = TF_EVAL_FAILED; goto done; }
   if (!all_finite(x, nx) || !all_finite(w.k[0], nx)) { status = TF_NONFINITE; goto done; }
   if (call2(&fg, x, p, g_old)) { status = TF_EVAL_FAILED; goto done; }
-  stats[3]++;
+  stats->validity_evaluations++;
 
   while (tt < t_stop) {
     /* Samples that fall exactly on the current time (e.g. the very start of a chunk). */
@@ -373,25 +370,25 @@ static int integrate(int method, const double *p, double *x, double *t, double t
     if (rk_step(&w, x, h, rtol, atol, &err)) { status = TF_EVAL_FAILED; goto done; }
     if (!isfinite(err)) {
       /* A non-finite trial: retry smaller; if that cannot help, the state is lost. */
-      stats[1]++;
+      stats->rejected++;
       h = fmin(h, h_prop) * 0.1;
       rejected = 1;
       if (h <= 1e-14 * fmax(1.0, fabs(tt))) { status = TF_NONFINITE; goto done; }
       continue;
     }
     if (err > 1.0) {
-      stats[1]++;
+      stats->rejected++;
       h *= fmax(M->fac_min, M->safe * pow(err, -M->expo));
       rejected = 1;
       continue;
     }
     double t_new = last ? t_stop : tt + h;
     steps++;
-    stats[0]++;
+    stats->steps++;
 
     /* Validity events on the new state. */
     if (call2(&fg, w.ynew, p, g_new)) { status = TF_EVAL_FAILED; goto done; }
-    stats[3]++;
+    stats->validity_evaluations++;
     double t_end_step = t_new;
     int ev = -1;
     for (int i = 0; i < ng; i++) {
@@ -403,7 +400,7 @@ static int integrate(int method, const double *p, double *x, double *t, double t
           double mid = 0.5 * (lo + hi);
           rk_dense_eval(&w, mid, ybis);
           if (call2(&fg, ybis, p, g_bis)) { status = TF_EVAL_FAILED; goto done; }
-          stats[3]++;
+          stats->validity_evaluations++;
           if (g_bis[i] > 0.0) lo = mid; else hi = mid;
         }
         if (ev < 0 || hi < t_end_step) { ev = i; t_end_step = hi; }
@@ -472,26 +469,114 @@ done:
 }
 
 /*
- * Integrate from (*t, x) towards t_stop with Dormand–Prince 5(4).
- * Output samples are written at grid times k·dt_out for k = *k_next, *k_next + 1, ... while
- * k·dt_out <= t_stop (and before an event): out_t[j], out_x[j·nx..], out_y[j·ny..].
- * On return *t and x hold the final time and state (the event time on TF_EVENT, with
- * *event_index the first validity function to cross zero), *h the next step size.
- * stats[0..3]: accepted steps, rejected steps, rhs evaluations, validity evaluations (added).
+ * Integrate from (cur->t, x) towards t_stop with opt->method (0: Dormand–Prince 5(4),
+ * 1: DOP853). Output samples are written at grid times k·dt_out for k = cur->k_next,
+ * cur->k_next + 1, ... while k·dt_out <= t_stop (and before an event) into out (out->n rows).
+ * On return cur->t and x hold the final time and state (the event time on TF_EVENT, with
+ * cur->event_index the first validity function to cross zero), cur->h the next step size;
+ * stats is added to.
  */
-int tf_integrate(const double *p, double *x, double *t, double t_stop, double dt_out,
-                 long *k_next, double rtol, double atol, double *h_io, double h_max,
-                 long max_steps, double *out_t, double *out_x, double *out_y, int max_out,
-                 int *n_out, int *event_index, long *stats) {
-  return integrate(TF_DP5, p, x, t, t_stop, dt_out, k_next, rtol, atol, h_io, h_max,
-                   max_steps, out_t, out_x, out_y, max_out, n_out, event_index, stats);
+int tf_integrate(const tf_options *opt, const double *p, double *x, double t_stop,
+                 tf_cursor *cur, tf_samples *out, tf_stats *stats) {
+  return integrate(opt, p, x, t_stop, cur, out, stats);
 }
 
-/* The same contract as tf_integrate, with Dormand–Prince 8(5,3) (DOP853). */
-int tf_integrate_dop853(const double *p, double *x, double *t, double t_stop, double dt_out,
-                        long *k_next, double rtol, double atol, double *h_io, double h_max,
-                        long max_steps, double *out_t, double *out_x, double *out_y,
-                        int max_out, int *n_out, int *event_index, long *stats) {
-  return integrate(TF_DOP853, p, x, t, t_stop, dt_out, k_next, rtol, atol, h_io, h_max,
-                   max_steps, out_t, out_x, out_y, max_out, n_out, event_index, stats);
+/* ---------------------------------------------------------------------------------------
+ * Batches: many runs, each a sequence of chunks as tripfinger.simulate makes them, on
+ * `threads` POSIX threads (the runs are independent; each thread takes the next run).
+ */
+typedef struct {
+  tf_run *runs;
+  int n_runs;
+  int next;                    /* the next run to take (atomic) */
+  volatile const int *cancel;  /* nonzero: stop (between chunks) and skip what is left */
+  volatile int *done;          /* runs finished (atomic), for the caller's progress */
+} batch_t;
+
+static int cancelled(const batch_t *b) { return b->cancel && *b->cancel; }
+
+/* One run: the chunk loop of tripfinger.simulate.simulate (rolling contact: no transitions):
+ * t_stop = min((k_next + n_chunk − 1)·dt_out, k_last·dt_out), or t_end once the grid is past
+ * k_last; stop at the first code other than TF_OK or at t_end. */
+static double now(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static void run_one(tf_run *r, const batch_t *b) {
+  double t0 = now();
+  const tf_options *o = &r->options;
+  tf_cursor *cur = &r->cursor;
+  tf_stats *st = &r->stats;
+  int nx, np, ny, ng;
+  tf_sizes(&nx, &np, &ny, &ng);
+  r->n_chunks = 0;
+  r->code = TF_OK;
+  int total = 0;
+  while (1) {
+    if (cancelled(b)) { r->code = TF_CANCELLED; break; }
+    if (r->n_chunks >= r->max_chunks) { r->code = TF_OUT_FULL; break; }
+    double t_stop = fmin((double)(cur->k_next + r->n_chunk - 1) * o->dt_out,
+                         (double)r->k_last * o->dt_out);
+    if (cur->k_next > r->k_last) t_stop = r->t_end;
+    tf_options oc = *o;
+    long left = r->max_steps - st->steps;
+    oc.max_steps = left > 1 ? left : 1;
+    tf_samples chunk = {r->samples.t + total, r->samples.x + (size_t)total * nx,
+                        r->samples.y + (size_t)total * ny, r->n_chunk + 2, 0};
+    if (total + chunk.capacity > r->samples.capacity) { r->code = TF_OUT_FULL; break; }
+    int rc = integrate(&oc, r->p, r->x, t_stop, cur, &chunk, st);
+    total += chunk.n;
+    int j = r->n_chunks++;
+    r->chunk_n[j] = chunk.n;
+    r->chunk_code[j] = rc;
+    r->chunk_cursor[j] = *cur;
+    r->chunk_stats[j] = *st;
+    r->code = rc;
+    if (rc != TF_OK || cur->t >= r->t_end) break;
+  }
+  r->samples.n = total;
+  r->seconds = now() - t0;
+}
+
+static void *batch_worker(void *arg) {
+  batch_t *b = (batch_t *)arg;
+  while (1) {
+    int i = __atomic_fetch_add(&b->next, 1, __ATOMIC_RELAXED);
+    if (i >= b->n_runs) break;
+    tf_run *r = &b->runs[i];
+    if (cancelled(b)) {
+      r->n_chunks = 0;
+      r->samples.n = 0;
+      r->code = TF_CANCELLED;
+      r->seconds = 0.0;
+    } else {
+      run_one(r, b);
+    }
+    if (b->done) __atomic_add_fetch(b->done, 1, __ATOMIC_RELAXED);
+  }
+  return NULL;
+}
+
+/* Integrate runs[0 .. n_runs) on `threads` threads (at least 1; more than n_runs is clipped).
+ * Each run's results are in its own tf_run (code, cursor, stats, samples, chunk records).
+ * Returns 0, or TF_EVAL_FAILED when no thread could be started (then nothing ran). */
+int tf_integrate_batch(tf_run *runs, int n_runs, int threads, volatile const int *cancel,
+                       volatile int *done) {
+  batch_t b = {runs, n_runs, 0, cancel, done};
+  if (threads > n_runs) threads = n_runs;
+  if (threads <= 1) {
+    batch_worker(&b);
+    return 0;
+  }
+  pthread_t *tid = (pthread_t *)malloc(sizeof(pthread_t) * (size_t)threads);
+  if (!tid) return TF_EVAL_FAILED;
+  int started = 0;
+  for (int i = 0; i < threads; i++)
+    if (pthread_create(&tid[started], NULL, batch_worker, &b) == 0) started++;
+  if (started == 0) batch_worker(&b);  /* no thread: the caller's thread does the work */
+  for (int i = 0; i < started; i++) pthread_join(tid[i], NULL);
+  free(tid);
+  return 0;
 }

@@ -90,24 +90,6 @@ int kinematics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz
 #define kinematics_SZ_RES 14
 #define kinematics_SZ_IW 0
 #define kinematics_SZ_W 0
-int terms(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int terms_checkout(void);
-void terms_release(int mem);
-void terms_incref(void);
-void terms_decref(void);
-casadi_int terms_n_in(void);
-casadi_int terms_n_out(void);
-casadi_real terms_default_in(casadi_int i);
-const char* terms_name_in(casadi_int i);
-const char* terms_name_out(casadi_int i);
-const casadi_int* terms_sparsity_in(casadi_int i);
-const casadi_int* terms_sparsity_out(casadi_int i);
-int terms_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int terms_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define terms_SZ_ARG 2
-#define terms_SZ_RES 25
-#define terms_SZ_IW 0
-#define terms_SZ_W 0
 int grasp(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int grasp_checkout(void);
 void grasp_release(int mem);
