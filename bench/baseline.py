@@ -71,12 +71,12 @@ class Run:
 def symbolic() -> dict:
     """The SymPy terms of the three-finger KKT system and the argument symbols (built once)."""
     from derive.equations import build
-    from derive.hand import THREE_FINGERS
+    from derive.hand import load_hand, shipped_hands
     from derive.state import time_derivative
 
     sys.setrecursionlimit(max(sys.getrecursionlimit(), 100000))
     t0 = time.perf_counter()
-    m = build(THREE_FINGERS)
+    m = build(load_hand(shipped_hands()["three_finger"]))
     s = m.s
     fingers = list(s.fingers)
     Adot_v = time_derivative(m.A * s.v, s)

@@ -47,6 +47,7 @@ for _p in (str(ROOT), str(BENCH)):
 import casadi as ca  # noqa: E402
 import scipy  # noqa: E402
 
+import tripfinger.integrator_abi as abi  # noqa: E402
 import tripfinger.model as tmodel  # noqa: E402
 from tripfinger.params import pack, table1  # noqa: E402
 from tripfinger.simulate import simulate  # noqa: E402
@@ -54,8 +55,8 @@ from tripfinger.state import initial_state  # noqa: E402
 
 T_END = 5.0
 TOLERANCES = ((1e-8, 1e-10), (1e-10, 1e-12))
-# The compiled integrator's entries (tripfinger/csrc/integrator.c), same contract.
-ENTRIES = {"DOPRI5": "tf_integrate", "DOP853": "tf_integrate_dop853"}
+# The compiled integrator's methods (tripfinger/csrc/integrator.c, tf_options.method).
+ENTRIES = {"DOPRI5": "dopri5", "DOP853": "dop853"}
 AGREE_FACTOR = 100.0
 DP = ctypes.POINTER(ctypes.c_double)
 
@@ -79,41 +80,36 @@ def per_call_us(fn, n: int, repeats: int) -> float:
     return median_time(loop, repeats) / n * 1e6
 
 
-class _Entry(dict):
-    """Stands in for Model.integrators so that simulate() calls one chosen integrator entry
+class _Entry:
+    """Stands in for Model.integrate so that simulate() integrates with one chosen method
     whatever integrator.method says (name None: the shipped choice, recorded in `seen`)."""
 
-    def __init__(self, lib, name: str | None, shipped: dict):
-        super().__init__(shipped)
-        self._fn = None
-        self._shipped = shipped
+    def __init__(self, fn, name: str | None):
+        self._fn, self._name = fn, name
         self.seen: set[str] = set()
-        if name is not None:
-            fn = getattr(lib, name)
-            fn.restype = ctypes.c_int
-            fn.argtypes = lib.tf_integrate.argtypes
-            self._fn = fn
 
-    def __getitem__(self, method):
-        fn = self._shipped[method]
-        self.seen.add(fn.__name__)
-        return self._fn if self._fn is not None else fn
+    def __call__(self, opt, *args):
+        o = opt._obj                        # the tf_options behind ctypes.byref
+        self.seen.add({v: k for k, v in abi.METHODS.items()}[o.method])
+        if self._name is not None:
+            o.method = abi.METHODS[self._name]
+        return self._fn(opt, *args)
 
 
 @contextmanager
 def entry(model, name: str | None):
     """simulate() with the integrator entry `name` (None: as shipped, recording its choice)."""
-    saved = model.integrators
-    proxy = _Entry(model._c, name, saved)
-    model.integrators = proxy
+    saved = model.integrate
+    proxy = _Entry(saved, name)
+    model.integrate = proxy
     try:
         yield proxy
     finally:
-        model.integrators = saved
+        model.integrate = saved
 
 
 def available_entries(model) -> dict[str, str]:
-    return {k: v for k, v in ENTRIES.items() if hasattr(model._c, v)}
+    return dict(ENTRIES)
 
 
 def default_entry(model) -> str:
@@ -223,23 +219,19 @@ def flagged_library(tmp: Path, model, flags: tuple[str, ...]) -> ctypes.CDLL:
     cmd = [tmodel.compiler(), *flags, f"-I{model.dir}", *map(str, src), "-o", str(so), "-lm"]
     subprocess.run(cmd, check=True, capture_output=True)
     lib = ctypes.CDLL(str(so))
-    for name in ("tf_integrate", "tf_integrate_dop853"):
-        if hasattr(lib, name):
-            getattr(lib, name).restype = ctypes.c_int
-            getattr(lib, name).argtypes = model._c.tf_integrate.argtypes
+    abi.declare(lib)
     return lib
 
 
 @contextmanager
 def library(model, lib):
     """simulate() with the integrator of another build of the same sources."""
-    saved = model._c, model.integrators
-    model._c = lib
-    model.integrators = {"dopri5": lib.tf_integrate, "dop853": lib.tf_integrate_dop853}
+    saved = model._c, model.integrate
+    model._c, model.integrate = lib, lib.tf_integrate
     try:
         yield
     finally:
-        model._c, model.integrators = saved
+        model._c, model.integrate = saved
 
 
 def flags_rows(tab: Table, model, P, x, p, entries: dict[str, str], reps: int,
@@ -436,7 +428,7 @@ def _worker_init(entry_name: str) -> None:
     global _WORKER_ENTRY
     _WORKER_ENTRY = entry_name
     m = tmodel.load("three_finger")
-    m.integrators = _Entry(m._c, entry_name, m.integrators)
+    m.integrate = _Entry(m.integrate, entry_name)
 
 
 def _batch_run(args: tuple[dict, float]) -> tuple[str, float, float]:
@@ -499,6 +491,40 @@ def batch_rows(tab: Table, entries: dict[str, str], default: str, n: int, t_end:
 
 
 # --- one-off costs --------------------------------------------------------------------------
+def simulate_batch_rows(tab: Table, n: int, t_end: float) -> None:
+    """tripfinger.simulate_batch on 1 and 2 threads in this process: the same variants as the
+    process-pool rows, integrated in C (GIL released), certificate and checks in Python."""
+    from tripfinger import simulate_batch
+    runs = [table1().with_values(**v) for v in batch_variants(n)]
+    scale = T_END / t_end
+    simulate_batch(runs[:2], 0.05, threads=2)           # load the library, start threads once
+    out = {}
+    for threads in (1, 2):
+        load = os.getloadavg()[0]
+        t0, c0 = time.perf_counter(), time.process_time()
+        res = simulate_batch(runs, t_end, threads=threads)
+        out[threads] = (time.perf_counter() - t0, time.process_time() - c0, load, res)
+    alone = simulate(runs[0], t_end)
+    same = all(np.array_equal(alone.x, r[3][0].x) for r in out.values())
+    bad = sum(r.status != "success" for v in out.values() for r in v[3])
+    wall1, cpu1, load1, _ = out[1]
+    wall2, cpu2, load2, _ = out[2]
+    per_cpu_hour = 3600 * n / cpu1 / scale
+    tab.add(Row(f"simulate_batch: {n} Table I variants × {t_end:g} s, 1 thread",
+                f"{n / wall1:.2f} /s", details=f"{wall1:.1f} s wall, load {load1:.1f} before; "
+                f"= {3600 * n / wall1 / scale:,.0f} five-second runs per hour of wall, "
+                f"{per_cpu_hour:,.0f} per core-hour of CPU; run 0 bit-identical to simulate(): "
+                f"{'yes' if same else 'NO'}; {bad} of {2 * n} runs not 'success'",
+                target="≥ 20,000 per core-hour", verdict=verdict(per_cpu_hour, 20000, False)))
+    tab.add(Row(f"simulate_batch: same, 2 threads", f"{n / wall2:.2f} /s",
+                ratio=f"{wall1 / wall2:.2f}× one thread",
+                details=f"{wall2:.1f} s wall, load {load2:.1f} before; CPU s per run "
+                f"{cpu2 / n:.3f} ({cpu2 / cpu1:.2f}× one thread's)",
+                target="≥ 1.9× one thread", verdict=verdict(wall1 / wall2, 1.9, False)))
+    if not same or bad:
+        tab.failures.append(f"simulate_batch: bit-identical {same}, {bad} runs not 'success'")
+
+
 def first_use_row(tab: Table) -> None:
     code = ("import time; t = time.perf_counter(); import tripfinger.model as m; "
             "m.load('three_finger'); print(time.perf_counter() - t)")
@@ -607,6 +633,7 @@ def main(argv: list[str] | None = None) -> int:
         flags_rows(tab, model, P, x, p, entries, reps, quick,
                    summary.get((1e-8, first), {}).get("baseline_5s"), cl)
     batch_rows(tab, entries, default, n_batch, batch_t)
+    simulate_batch_rows(tab, n_batch, batch_t)
     first_use_row(tab)
     derive_row(tab)
     peak_rss_row(tab)

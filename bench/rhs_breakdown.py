@@ -55,10 +55,10 @@ def main() -> int:
     sys.setrecursionlimit(100000)
     from derive.codegen import Generated
     from derive.equations import build
-    from derive.hand import THREE_FINGERS
+    from derive.hand import load_hand, shipped_hands
 
     t0 = time.perf_counter()
-    m = build(THREE_FINGERS)
+    m = build(load_hand(shipped_hands()["three_finger"]))
     g = Generated(m)
     fns = [(label, ca.Function(f"piece{k}", [g.xs, g.ps], [e], ["x", "p"], ["y"],
                                {"cse": True}))

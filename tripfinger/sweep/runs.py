@@ -11,6 +11,7 @@ from ..errors import ConfigError, InitialStateError, UnreachableGraspError
 from ..analysis import analyse_sample, choose_mu
 from ..params import from_dict, pack
 from ..paramtypes import CHECK_KINDS
+from ..batch import simulate_batch
 from ..simulate import simulate
 from ..settling import settling_time
 from ..state import R_from_quat
@@ -74,28 +75,63 @@ RESULT_COLUMNS = result_columns()   # the paper's hand (three_finger)
 
 def run_one(run: int, point: dict, ov: dict, ctx: dict) -> dict[str, Any]:
     """Build, simulate and classify one run; a bad initial grasp is a row, not an error."""
-    from scipy.spatial.transform import Rotation
+    return run_batch([(run, point, ov)], ctx)[0]
+
+
+def _setup(run: int, point: dict, ov: dict, ctx: dict) -> tuple[dict[str, Any], Any]:
+    """The run's blank row and its parameters (None, the row filled, if they are refused)."""
     fingers = int(ov.get("fingers", ctx["base_data"].get("fingers", 3)))
     row = _blank_row(run, point, fingers)
     try:
         P = from_dict(_run_data(ctx["base_data"], ov), ov)
-        row["fingers"] = P.fingers   # the run's model, whatever selected it
-        row["notes"] = "; ".join(P.notes)
-        res = simulate(P)
-    except UnreachableGraspError as exc:
-        row.update({"class": "unreachable", "status": "unreachable", "message": str(exc)})
-        return row
-    except InitialStateError as exc:
-        row.update({"class": "invalid_initial", "status": "invalid_initial",
-                    "message": str(exc)})
-        return row
-    except ConfigError as exc:
-        row.update({"class": "invalid_config", "status": "invalid_config", "message": str(exc)})
-        return row
     except Exception as exc:  # noqa: BLE001 - one broken run must not end a sweep of thousands
-        row.update({"class": "error", "status": "error",
-                    "message": f"{type(exc).__name__}: {exc}"})
-        return row
+        row.update(_refused(exc))
+        return row, None
+    row["fingers"] = P.fingers   # the run's model, whatever selected it
+    row["notes"] = "; ".join(P.notes)
+    return row, P
+
+
+def _refused(exc: Exception) -> dict[str, Any]:
+    """The class, status and message of a run that raised instead of running."""
+    for kind, name in ((UnreachableGraspError, "unreachable"),
+                       (InitialStateError, "invalid_initial"), (ConfigError, "invalid_config")):
+        if isinstance(exc, kind):
+            return {"class": name, "status": name, "message": str(exc)}
+    return {"class": "error", "status": "error", "message": f"{type(exc).__name__}: {exc}"}
+
+
+def run_batch(batch: list[tuple[int, dict, dict]], ctx: dict) -> list[dict[str, Any]]:
+    """Several runs in one call (a Dask task: the compiled library loads once per worker),
+    integrated together by simulate_batch; a run that raises is a row, not an error."""
+    rows, todo = [], []
+    for i, point, ov in batch:
+        row, P = _setup(i, point, ov, ctx)
+        rows.append(row)
+        if P is not None:
+            todo.append((row, P))
+    try:
+        results = simulate_batch([P for _, P in todo], errors="return")
+    except Exception:  # noqa: BLE001 - isolate the run that fails: one by one
+        results = [_simulate_one(P) for _, P in todo]
+    for (row, _), res in zip(todo, results):
+        if isinstance(res, Exception):
+            row.update(_refused(res))
+        else:
+            classify(row, res, ctx)
+    return rows
+
+
+def _simulate_one(P) -> Any:
+    try:
+        return simulate(P)
+    except Exception as exc:  # noqa: BLE001 - the run's row says what went wrong
+        return exc
+
+
+def classify(row: dict[str, Any], res: Any, ctx: dict) -> None:
+    """Fill a run's row from its Result: class, settling time, final values, certificate."""
+    from scipy.spatial.transform import Rotation
     speed = res.speed
     ts = settling_time(res.t, speed, ctx["threshold"]) if len(res.t) else None
     cls = res.status if res.status != "success" else ("converged" if ts is not None
@@ -137,7 +173,6 @@ def run_one(run: int, point: dict, ov: dict, ctx: dict) -> dict[str, Any]:
         except Exception as exc:  # noqa: BLE001 - the run stands; its grasp columns stay NaN
             row["notes"] = "; ".join(filter(None, [row["notes"], f"grasp analysis failed: "
                                                    f"{type(exc).__name__}: {exc}"]))
-    return row
 
 
 def final_grasp(res: Any, mu: float | None) -> dict[str, Any]:
@@ -149,11 +184,6 @@ def final_grasp(res: Any, mu: float | None) -> dict[str, Any]:
     return {"grasp_epsilon_L1": d["epsilon_L1"], "grasp_epsilon_Linf": d["epsilon_Linf"],
             "grasp_force_closure": d["force_closure"], "grasp_mu_min": d["mu_min_closure"],
             "grasp_internal_force": d["internal_norm"], "grasp_mu": mu_val}
-
-
-def run_batch(batch: list[tuple[int, dict, dict]], ctx: dict) -> list[dict[str, Any]]:
-    """A Dask task: several runs in one worker process (the compiled library loads once)."""
-    return [run_one(i, point, ov, ctx) for i, point, ov in batch]
 
 
 def frame(rows: list[dict], axes: list[str], fingers: tuple[str, ...] = FINGERS) -> Any:
@@ -170,9 +200,14 @@ def frame(rows: list[dict], axes: list[str], fingers: tuple[str, ...] = FINGERS)
     return df
 
 
+# Runs per simulate_batch call of run_serial: each holds all its samples until the call returns.
+SERIAL_BATCH = 16
+
+
 def run_serial(sw: Sweep, runs: list[int] | None = None) -> Any:
     """The sweep's runs one by one in this process (no Dask): the reference table."""
-    ids = range(sw.n) if runs is None else runs
+    ids = list(range(sw.n) if runs is None else runs)
     ctx = sw.context()
-    rows = [run_one(i, sw.points[i], sw.overrides[i], ctx) for i in ids]
+    rows = [row for k in range(0, len(ids), SERIAL_BATCH) for row in run_batch(
+        [(i, sw.points[i], sw.overrides[i]) for i in ids[k:k + SERIAL_BATCH]], ctx)]
     return frame(rows, [a.name for a in sw.axes], sw.fingers)
