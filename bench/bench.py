@@ -215,7 +215,7 @@ def cpu_has_x86_64_v3() -> bool:
 def flagged_library(tmp: Path, model, flags: tuple[str, ...]) -> ctypes.CDLL:
     """The model + integrator library built as tripfinger.model does, with other flags."""
     so = tmp / "flagged.so"
-    src = [model.dir / "model.c", tmodel.PACKAGE_DIR / "csrc" / "integrator.c"]
+    src = model.sources
     cmd = [tmodel.compiler(), *flags, f"-I{model.dir}", *map(str, src), "-o", str(so), "-lm"]
     subprocess.run(cmd, check=True, capture_output=True)
     lib = ctypes.CDLL(str(so))

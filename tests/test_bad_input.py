@@ -552,7 +552,7 @@ TRUST = [
      _model(edit=_append("manifest.json", b"\n"))),
     ("model-c-missing", MSIM, ["model.c missing"],
      _model(edit=lambda m: (m / "model.c").unlink())),
-    ("model-c-and-record-edited", MSIM, ["model.c, model.h or tf_status.h",
+    ("model-c-and-record-edited", MSIM, ["model.c, model.h, outputs.c, outputs.h or tf_status.h",
                                         "does not match the manifest"],
      _model(edit=lambda m: (_append("model.c", b"\n")(m), __import__("tripfinger.trust")
                             .trust.record(m, "trusted")))),
@@ -591,7 +591,7 @@ TRUST = [
     ("trust-not-a-model-folder", ["trust", "u"], ["'u'", "not a model folder"],
      _user_folder("u", "notes.txt")),
     ("trust-missing-folder", ["trust", "nowhere"], ["'nowhere'", "not a model folder"], None),
-    ("trust-inconsistent-folder", ["trust", "m"], ["model.c, model.h or tf_status.h",
+    ("trust-inconsistent-folder", ["trust", "m"], ["model.c, model.h, outputs.c, outputs.h or tf_status.h",
                                                    "does not match the manifest"],
      _model(trusted=False, edit=_append("model.c", b"\n"))),
     ("trust-bad-name", ["trust", "m"], ["identifier"],

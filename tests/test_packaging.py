@@ -18,7 +18,7 @@ def test_wheel_contains_generated_and_runs(tmp_path):
     names = set(zipfile.ZipFile(whl).namelist())
     for model in ("three_finger", "two_finger", "three_finger_polyhedron"):
         for f in ("model.c", "model.h", "rhs.casadi", "manifest.json", "table1.toml",
-                  "terms.c", "terms.h"):
+                  "terms.c", "terms.h", "outputs.c", "outputs.h"):
             assert f"tripfinger/_generated/{model}/{f}" in names
             assert f"tripfinger/_generated/{model}/coulomb/{f}" in names   # contact.model
     assert {"tripfinger/csrc/integrator.c", "tripfinger/csrc/tf_integrator.h"} <= names

@@ -65,3 +65,26 @@ def test_a_failed_compile_reports_the_compiler_message(tmp_path, monkeypatch):
         assert "error" in str(exc) and "broken.c" in str(exc)
     else:
         raise AssertionError("a broken source compiled")
+
+
+def test_sources_compile_side_by_side_into_one_library(tmp_path, monkeypatch):
+    """Several sources are compiled each on its own (side by side), then linked: the functions
+    of both are in the one library; a broken one fails the build with its own message, and
+    no library or object is left in the cache."""
+    import ctypes
+    cache = tmp_path / "cache-e"
+    monkeypatch.setenv("TRIPFINGER_CACHE", str(cache))
+    a, b, bad = tmp_path / "a.c", tmp_path / "b.c", tmp_path / "bad.c"
+    a.write_text("int f_a(void) { return 3; }\n")
+    b.write_text("int f_b(void) { return 4; }\n")
+    bad.write_text("int f_bad(void) { return }\n")
+    lib = ctypes.CDLL(str(tf_model.compile_cached("pair_c", [a, b], ("-shared", "-fPIC"),
+                                                  tmp_path)))
+    assert (lib.f_a(), lib.f_b()) == (3, 4)
+    try:
+        tf_model.compile_cached("pair_bad", [a, bad], ("-shared", "-fPIC"), tmp_path)
+    except tf_model.CompileError as exc:
+        assert "bad.c" in str(exc) and "a.c" not in str(exc).replace("bad.c", "")
+    else:
+        raise AssertionError("a broken source compiled")
+    assert not list(cache.glob("pair_bad*.so")) and not list(cache.glob(".pair_bad-*"))

@@ -38,7 +38,8 @@ from . import integrator_abi as abi
 from . import textfile, trust
 from .cachedir import cache_dir, check_trusted_dir  # noqa: F401 (re-exported)
 from .errors import CacheError, CompileError, ConfigError
-from .modelfiles import TERMS_SOURCES, check_name, stamp, verify_files
+from .modelfiles import (TERMS_SOURCES, check_name, library_files, library_sources, stamp,
+                         verify_files)
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 MODELS = ("three_finger", "two_finger", "three_finger_polyhedron")
@@ -160,36 +161,50 @@ def _note(message: str) -> None:
         compile_notes(message)
 
 
-def _run_compiler(cmd: list[str], name: str) -> tuple[int, str]:
-    """Run the compiler, showing the elapsed time while it runs; (return code, its stderr).
-    The compiler's messages go to a temporary file (a pipe could fill and stall it)."""
+def _run_compiler(cmds: list[list[str]], name: str) -> tuple[int, str]:
+    """Run the compiler commands side by side (at most one per CPU), showing the elapsed time
+    while they run; (the first nonzero return code or 0, that command's stderr). The
+    compilers' messages go to temporary files (a pipe could fill and stall one)."""
     live = compile_notes is _stderr_note and sys.stderr.isatty()
     t0 = time.perf_counter()
-    next_note = PROGRESS_EVERY
-    with tempfile.TemporaryFile(mode="w+") as err:
-        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err, text=True)
-        try:
-            while True:
-                try:
-                    proc.wait(timeout=1.0)
-                    break
-                except subprocess.TimeoutExpired:
-                    elapsed = time.perf_counter() - t0
-                    if live:
-                        print(f"\rtripfinger: compiling {name}: {elapsed:.0f} s", end="",
-                              file=sys.stderr, flush=True)
-                    elif elapsed >= next_note:
-                        _note(f"still compiling {name}: {elapsed:.0f} s so far")
-                        next_note += PROGRESS_EVERY
-        except BaseException:
+    next_tick, next_note = 1.0, PROGRESS_EVERY
+    jobs = max(1, min(len(cmds), os.cpu_count() or 1))
+    waiting, running, result = list(cmds), [], (0, "")
+    try:
+        while running or (waiting and result[0] == 0):
+            while waiting and len(running) < jobs and result[0] == 0:
+                err = tempfile.TemporaryFile(mode="w+")
+                running.append((subprocess.Popen(waiting.pop(0), stdout=subprocess.DEVNULL,
+                                                 stderr=err, text=True), err))
+            for proc, err in [r for r in running if r[0].poll() is not None]:
+                running.remove((proc, err))
+                err.seek(0)
+                text = err.read()
+                err.close()
+                if proc.returncode != 0 and result[0] == 0:
+                    result = (proc.returncode, text)
+            if not running:
+                continue
+            time.sleep(0.05)
+            elapsed = time.perf_counter() - t0
+            if elapsed >= next_tick:
+                next_tick += 1.0
+                if live:
+                    print(f"\rtripfinger: compiling {name}: {elapsed:.0f} s", end="",
+                          file=sys.stderr, flush=True)
+                elif elapsed >= next_note:
+                    _note(f"still compiling {name}: {elapsed:.0f} s so far")
+                    next_note += PROGRESS_EVERY
+    except BaseException:
+        for proc, err in running:
             proc.kill()
             proc.wait()
-            raise
-        finally:
-            if live:
-                print("\r\033[K", end="", file=sys.stderr, flush=True)
-        err.seek(0)
-        return proc.returncode, err.read()
+            err.close()
+        raise
+    finally:
+        if live:
+            print("\r\033[K", end="", file=sys.stderr, flush=True)
+    return result
 
 
 def compile_cached(name: str, sources: list[Path], flags: tuple[str, ...],
@@ -212,6 +227,21 @@ def compile_cached(name: str, sources: list[Path], flags: tuple[str, ...],
                          "set TRIPFINGER_CACHE to another folder of your own") from None
 
 
+def build_commands(sources: list[Path], flags: tuple[str, ...], include: Path, objects: Path,
+                   out: str) -> list[list[list[str]]]:
+    """The compiler commands that build the library `out` from `sources`, in steps whose
+    commands may run side by side: one command for one source; else each source compiled to
+    an object in `objects`, then the link. (Each .c is compiled on its own either way: the
+    code is the same.)"""
+    cc, inc = compiler(), f"-I{include}"
+    if len(sources) == 1:
+        return [[[cc, *flags, inc, str(sources[0]), "-o", out, "-lm"]]]
+    compile_flags = tuple(f for f in flags if f != "-shared")
+    objs = [str(objects / f"{k}-{s.stem}.o") for k, s in enumerate(sources)]
+    return [[[cc, *compile_flags, inc, "-c", str(s), "-o", o] for s, o in zip(sources, objs)],
+            [[cc, *flags, *objs, "-o", out, "-lm"]]]
+
+
 def _build(name: str, sources: list[Path], flags: tuple[str, ...], include: Path, key: str,
            cdir: Path, lib: Path, record: Path) -> Path:
     lock_path = cdir / f"{name}.lock"
@@ -225,17 +255,21 @@ def _build(name: str, sources: list[Path], flags: tuple[str, ...], include: Path
                 return lib
             fd, tmp = tempfile.mkstemp(dir=cdir, prefix=f".{name}-", suffix=".so")
             os.close(fd)
-            cmd = [compiler(), *flags, f"-I{include}", *map(str, sources), "-o", tmp, "-lm"]
+            objects = Path(tempfile.mkdtemp(dir=cdir, prefix=f".{name}-objects-"))
+            steps = build_commands(sources, flags, include, objects, tmp)
+            cmd = steps[-1][0]
             _note(f"compiling {name} for first use (once per model and machine)")
             t0 = time.perf_counter()
             try:
-                returncode, stderr = _run_compiler(cmd, name)
+                for step in steps:       # the sources side by side, then the link
+                    returncode, stderr = _run_compiler(step, name)
+                    if returncode != 0:
+                        raise CompileError(f"compiling {name} failed: {stderr.strip()[:2000]}")
             except BaseException:
                 os.unlink(tmp)
                 raise
-            if returncode != 0:
-                os.unlink(tmp)
-                raise CompileError(f"compiling {name} failed: {stderr.strip()[:2000]}")
+            finally:
+                shutil.rmtree(objects, ignore_errors=True)
             _note(f"compiled {name} in {time.perf_counter() - t0:.1f} s")
             rec_tmp = record.with_suffix(".json.tmp")
             try:
@@ -334,9 +368,12 @@ class Model:
                               f"({type(exc).__name__}: {exc}); re-derive it with "
                               "`tripfinger derive`") from None
         verify_files(self.dir, m, ("model.c",), shipped=is_shipped(self.dir))
-        self.library = compile_cached(
-            self.name, [self.dir / "model.c", PACKAGE_DIR / "csrc" / "integrator.c"], cflags(),
-            self.dir, headers=(self.dir / "tf_status.h", PACKAGE_DIR / "csrc" / abi.HEADER))
+        # the model's C files (model.c, outputs.c: compiled side by side) and the integrator
+        self.sources = [*(self.dir / f for f in library_sources(m)),
+                        PACKAGE_DIR / "csrc" / "integrator.c"]
+        headers = [self.dir / f for f in library_files(m) if f.endswith(".h")]
+        self.library = compile_cached(self.name, self.sources, cflags(), self.dir,
+                                      headers=(*headers, PACKAGE_DIR / "csrc" / abi.HEADER))
         try:
             self._c = ctypes.CDLL(str(self.library))
         except OSError as exc:

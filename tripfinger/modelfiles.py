@@ -2,12 +2,12 @@
 identifier, never a path) and the SHA-256 of every file tripfinger compiles or loads.
 
 A model folder is what `tripfinger derive` (or `make derive`) writes: manifest.json, the C
-sources model.c, model.h and tf_status.h (compiled into a library this user runs), terms.c
-and terms.h (the KKT terms, compiled into a second library only when asked for), rhs.casadi
-(loaded by CasADi) and table1.toml (the default parameters). The manifest records the hash of
-the C sources (`c_sources_sha256`, `terms_sources_sha256`) and of rhs.casadi
-(`serialized.sha256`), so
-a file edited after derive is refused, with one line naming it. The manifest itself cannot
+sources model.c, outputs.c, their headers and tf_status.h (compiled into a library this user
+runs; a folder derived before outputs.c was split off has model.c alone), terms.c and terms.h
+(the KKT terms, compiled into a second library only when asked for), rhs.casadi (loaded by
+CasADi) and table1.toml (the default parameters). The manifest records the hash of the C
+sources (`c_sources_sha256`, `terms_sources_sha256`) and of rhs.casadi (`serialized.sha256`),
+so a file edited after derive is refused, with one line naming it. The manifest itself cannot
 vouch for the folder (whoever edits the C can edit the manifest): which folders this user
 trusts is tripfinger.trust's job.
 """
@@ -22,7 +22,8 @@ from typing import Any
 from .errors import CompileError, ConfigError
 
 MANIFEST = "manifest.json"
-C_SOURCES = ("model.c", "model.h")       # hashed with their names, then tf_status.h
+# the library's C files: each hashed after its name, then tf_status.h (c_sources_sha256)
+C_SOURCES = ("model.c", "model.h", "outputs.c", "outputs.h")
 STATUS_HEADER = "tf_status.h"
 TERMS_SOURCES = ("terms.c", "terms.h")  # hashed with their names (terms_sources_sha256)
 SERIALIZED = "rhs.casadi"
@@ -56,24 +57,40 @@ def sha256(path: Path) -> str:
     return h.hexdigest()
 
 
-def c_sources_sha256(folder: Path) -> str:
-    """The hash derive/codegen.py records as `c_sources_sha256`: model.c and model.h, each
-    after its name, then tf_status.h after its name."""
+def _hash(folder: Path, names) -> str:
+    """SHA-256 of the files `names` of `folder`, each after its name."""
     h = hashlib.sha256()
-    for name in (*C_SOURCES, STATUS_HEADER):
+    for name in names:
         h.update(name.encode())
         h.update((folder / name).read_bytes())
     return h.hexdigest()
+
+
+def library_sources(manifest: dict) -> list[str]:
+    """The C files of the library every run compiles, from the manifest's "functions" (terms.c
+    aside): model.c and outputs.c, or model.c alone in a folder derived before the split."""
+    functions = manifest.get("functions")
+    files = [f for f in functions if f not in TERMS_SOURCES and f.endswith(".c")] \
+        if isinstance(functions, dict) else []
+    return files or ["model.c"]
+
+
+def library_files(manifest: dict) -> tuple[str, ...]:
+    """Every file of the library's build the manifest's c_sources_sha256 covers, in the hash's
+    order: each C file and its header, then tf_status.h."""
+    return (*[n for f in library_sources(manifest) for n in (f, f[:-2] + ".h")], STATUS_HEADER)
+
+
+def c_sources_sha256(folder: Path) -> str:
+    """The hash derive/codegen.py records as `c_sources_sha256`: the library's C files present
+    (model.c, model.h, outputs.c, outputs.h), each after its name, then tf_status.h."""
+    return _hash(folder, [n for n in C_SOURCES if (folder / n).is_file()] + [STATUS_HEADER])
 
 
 def terms_sources_sha256(folder: Path) -> str:
     """The hash derive/codegen.py records as `terms_sources_sha256`: terms.c and terms.h,
     each after its name."""
-    h = hashlib.sha256()
-    for name in TERMS_SOURCES:
-        h.update(name.encode())
-        h.update((folder / name).read_bytes())
-    return h.hexdigest()
+    return _hash(folder, TERMS_SOURCES)
 
 
 def expected(manifest: dict) -> dict[str, Any]:
@@ -86,8 +103,8 @@ def expected(manifest: dict) -> dict[str, Any]:
 
 def verify_files(folder: Path, manifest: dict, names: tuple[str, ...], shipped: bool) -> None:
     """Refuse, with one line naming the file, a file of `names` (C sources: any of model.c,
-    model.h, tf_status.h; terms.c, terms.h; rhs.casadi) that is missing or differs from the manifest's hash. A
-    shipped model's mismatch is a broken install (CompileError, exit 3); a user's folder's
+    model.h, outputs.c, outputs.h, tf_status.h; terms.c, terms.h; rhs.casadi) that is missing
+    or differs from the manifest's hash. A shipped model's mismatch is a broken install (CompileError, exit 3); a user's folder's
     is bad input (ConfigError, exit 2)."""
     want = expected(manifest)
     fix = ("reinstall tripfinger or run `make derive`" if shipped else
@@ -96,7 +113,7 @@ def verify_files(folder: Path, manifest: dict, names: tuple[str, ...], shipped: 
     error = CompileError if shipped else ConfigError
     groups = []
     if any(n in (*C_SOURCES, STATUS_HEADER) for n in names):
-        groups.append(("c", (*C_SOURCES, STATUS_HEADER)))
+        groups.append(("c", library_files(manifest)))
     if any(n in TERMS_SOURCES for n in names):
         groups.append(("terms", TERMS_SOURCES))
     if SERIALIZED in names:
@@ -106,14 +123,12 @@ def verify_files(folder: Path, manifest: dict, names: tuple[str, ...], shipped: 
         if missing:
             raise error(f"model folder {str(folder)!r}: {missing[0]} missing; {fix}")
         try:
-            got = {"c": c_sources_sha256, "terms": terms_sources_sha256}.get(
-                key, lambda f: sha256(f / SERIALIZED))(folder)
+            got = _hash(folder, files) if key != SERIALIZED else sha256(folder / SERIALIZED)
         except OSError as exc:
             raise error(f"model folder {str(folder)!r}: {' or '.join(files)} cannot be read "
                         f"({exc.strerror or exc}); {fix}") from None
         if got != want[key]:
-            which = {"c": "model.c, model.h or tf_status.h",
-                     "terms": " or ".join(TERMS_SOURCES)}.get(key, SERIALIZED)
+            which = f"{', '.join(files[:-1])} or {files[-1]}" if len(files) > 1 else files[0]
             raise error(f"model folder {str(folder)!r}: {which} does not match the manifest's "
                         f"sha256; {fix}")
 

@@ -97,6 +97,7 @@ def describe(folder: Path, manifest: dict) -> list[str]:
              "model.h": "C header, compiled", "tf_status.h": "C header, compiled",
              "rhs.casadi": "CasADi function, loaded and evaluated",
              "table1.toml": "default parameters", MANIFEST: "manifest (layout, hashes)",
+             "outputs.c": "C source, compiled and run as you", "outputs.h": "C header, compiled",
              "terms.c": "C source, compiled and run as you when its terms are asked for",
              "terms.h": "C header, compiled with terms.c"}
     for name in FILES:

@@ -36,24 +36,6 @@ int rhs_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, ca
 #define rhs_SZ_RES 1
 #define rhs_SZ_IW 0
 #define rhs_SZ_W 0
-int outputs(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int outputs_checkout(void);
-void outputs_release(int mem);
-void outputs_incref(void);
-void outputs_decref(void);
-casadi_int outputs_n_in(void);
-casadi_int outputs_n_out(void);
-casadi_real outputs_default_in(casadi_int i);
-const char* outputs_name_in(casadi_int i);
-const char* outputs_name_out(casadi_int i);
-const casadi_int* outputs_sparsity_in(casadi_int i);
-const casadi_int* outputs_sparsity_out(casadi_int i);
-int outputs_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int outputs_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define outputs_SZ_ARG 2
-#define outputs_SZ_RES 1
-#define outputs_SZ_IW 0
-#define outputs_SZ_W 0
 int validity(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int validity_checkout(void);
 void validity_release(int mem);
