@@ -90,3 +90,16 @@ def test_cancelled_batch_runs_nothing(model3):
     assert model3.integrate_batch(arr, 3, 2, ctypes.byref(cancel), ctypes.byref(done)) == 0
     assert done.value == 3
     assert [(r.code, r.n_chunks, r.samples.n) for r in arr] == [(abi.TF_CANCELLED, 0, 0)] * 3
+
+
+def test_the_library_a_run_compiles_is_lean(model3):
+    """The library every run compiles has the runtime's functions and no test-only code (no
+    `terms`, no timing loop); `terms` comes from its own library, built when first asked for."""
+    lib = model3._c
+    for name in ("rhs", "outputs", "validity", "kinematics", "grasp", "tf_integrate",
+                 "tf_integrate_batch", "tf_rhs", "tf_sizes"):
+        assert hasattr(lib, name), name
+    for name in ("terms", "tf_rhs_loop", "tf_integrate_dop853"):
+        assert not hasattr(lib, name), name
+    assert model3.terms_library() != model3.library
+    assert hasattr(ctypes.CDLL(str(model3.terms_library())), "terms")
