@@ -7,6 +7,7 @@ and honour Ctrl-C.
 """
 from __future__ import annotations
 
+import copy
 import ctypes
 import math
 import time
@@ -272,13 +273,14 @@ class LiveChunks:
         rows = run.n_chunk + 2
         self.buf = (np.empty(rows), np.empty((rows, run.model.nx)), np.empty((rows, run.model.ny)))
         self.samples = abi.samples(*self.buf)
+        self._p, self._x = abi.ptr(run.p), abi.ptr(run.x)   # both change in place only
 
     def next(self) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
         """Integrate one more chunk: (code, t, x, y of its samples)."""
         run = self.run
         opt = run.options
         opt.max_steps = max(1, run.max_steps - self.stats.steps)
-        rc = run.model.integrate(ctypes.byref(opt), abi.ptr(run.p), abi.ptr(run.x),
+        rc = run.model.integrate(ctypes.byref(opt), self._p, self._x,
                                  run.t_stop(self.cursor.k_next), ctypes.byref(self.cursor),
                                  ctypes.byref(self.samples), ctypes.byref(self.stats))
         n = self.samples.n
@@ -293,84 +295,164 @@ class LiveChunks:
         return time.perf_counter() - wall0
 
 
+# Chunks checked together: the certificate and the output checks run once per CHECK_EVERY
+# chunks (fewer small NumPy calls); a group with a violation or a stop is re-checked chunk by
+# chunk, so the result is the same as checking every chunk.
+CHECK_EVERY = 10
+
+
+class Checks:
+    """The certificate (45) and the output checks of one run, fed chunk by chunk or a group of
+    chunks at once (both monitors find the same first violation however the samples are
+    split), with snapshots to re-check a group chunk by chunk."""
+
+    def __init__(self, run: Run, check_certificate: bool):
+        model, opts = run.model, run.params.integrator
+        self.on = check_certificate
+        self.monitor = cert.Monitor(opts.rtol, opts.atol)
+        self.limits = limits.Monitor(model, run.params.checks)
+        self.slot_E = model.outputs["E"].offset
+        c = model.manifest["constraints"]
+        self.slot_Av = slice(model.outputs[f"Av_{c[0]}"].offset,
+                             model.outputs[f"Av_{c[-1]}"].offset + 1)
+        self.slot_speed = model.outputs["speed"].offset
+        self.i_diss = model.state["dissipated"].offset
+
+    def certificate(self, x: np.ndarray, y: np.ndarray) -> tuple[int, str] | None:
+        if not (self.on and len(y)):
+            return None
+        return self.monitor.update(y[:, self.slot_E], x[:, self.i_diss], y[:, self.slot_Av],
+                                   y[:, self.slot_speed])
+
+    def snapshot(self) -> tuple:
+        lim = copy.copy(self.limits)
+        lim.crossed = dict(self.limits.crossed)
+        return copy.copy(self.monitor), lim
+
+    def restore(self, snap: tuple) -> None:
+        self.monitor, self.limits = snap
+
+
 def finish(run: Run, chunks, check_certificate: bool,
            progress: Callable[[float, float], None] | None, wall0: float) -> Result:
     """Feed the chunks of a run (LiveChunks, or a batch's records) through the certificate
-    (45), the output checks and the contact-mode switcher, chunk by chunk, into its Result."""
+    (45), the output checks and the contact-mode switcher, in order, into its Result."""
     model, p, xbuf, params = run.model, run.p, run.x, run.params
     opts, t_end, switcher = params.integrator, params.t_end, run.switcher
     nx, ny = model.nx, model.ny
     ts, xs, ys = [], [], []
-    status, message, event = Status.SUCCESS, "", None
-    monitor = cert.Monitor(opts.rtol, opts.atol)
-    limit_monitor = limits.Monitor(model, params.checks)
-    slot_E = model.outputs["E"].slice
-    slot_Av = slice(model.outputs[f"Av_{model.manifest['constraints'][0]}"].offset,
-                    model.outputs[f"Av_{model.manifest['constraints'][-1]}"].offset + 1)
-    slot_speed = model.outputs["speed"].slice
-    i_diss = model.state["dissipated"].offset
+    out = {"status": Status.SUCCESS, "message": "", "event": None}
+    checks = Checks(run, check_certificate)
+    ok_code = next(e["code"] for e in model.manifest["integrator_status"]
+                   if e["status"] == "success")
+    pending: list[tuple] = []        # chunks integrated, not yet checked: (code, t, x, y, cursor, stats)
+    last = [abi.Cursor.from_buffer_copy(chunks.cursor), abi.Stats()]   # of the chunk in hand
+
+    def one(chunk, check: bool) -> bool:
+        """simulate's handling of one chunk (checks unless `check` is False: the group already
+        passed them); True: the run ends here."""
+        rc, t_c, x_c, y_c, cur, st = chunk
+        last[:] = [cur, st]
+        n = len(t_c)
+        t, ev = cur.t, cur.event_index
+        if n:
+            ts.append(t_c)
+            xs.append(x_c)
+            ys.append(y_c)
+        status_c = c_status(model, rc)
+        bad = checks.certificate(x_c, y_c) if check else None
+        if bad is not None:
+            i_bad, what = bad
+            _truncate(ts, xs, ys, sum(len(c) for c in ts) - n + i_bad + 1)
+            out.update(status=Status.CERTIFICATE_FAILED,
+                       message=f"certificate failed at t = {ts[-1][-1]:.6g} s: {what}")
+            return True
+        stop = checks.limits.update(t_c, y_c) if check and n else None
+        if stop is not None:
+            i_stop, event = stop
+            _truncate(ts, xs, ys, sum(len(c) for c in ts) - n + i_stop + 1)
+            status = Status(event["status"])
+            out.update(status=status, event=event,
+                       message=f"{limits.describe(event)} ({status.hint})")
+            return True
+        if status_c == "event" and model.checks[ev]["status"] == "transition":
+            chatter = switcher.on_event(float(t), xbuf, model.checks[ev])
+            if chatter is not None:
+                out.update(status=Status.CHATTERING,
+                           message=f"{chatter} ({Status.CHATTERING.hint})",
+                           event={"t": float(t), "finger": model.checks[ev]["finger"],
+                                  "quantity": "contact modes chattering"})
+                _append(ts, xs, ys, model, float(t), xbuf, p)
+                return True
+            chunks.restart()
+            return False
+        if status_c == "event":
+            status, event = _event_status(model.checks[ev])
+            event["t"] = float(t)
+            out.update(status=status, event=event,
+                       message=f"{event['finger']}: {event['quantity']} at t = {t:.6g} s "
+                               f"({status.hint})")
+            _append(ts, xs, ys, model, float(t), xbuf, p)
+            checks.limits.update(ts[-1], ys[-1])
+            return True
+        if status_c != Status.SUCCESS:
+            status = Status(status_c)
+            out.update(status=status, message=f"{status} at t = {t:.6g} s: {status.hint}",
+                       event={"t": float(t)} if status == Status.NONFINITE else None)
+            return True
+        if t >= t_end:
+            if not ts or ts[-1][-1] < t_end - 1e-12 * max(1.0, t_end):
+                _append(ts, xs, ys, model, float(t), xbuf, p)
+                checks.limits.update(ts[-1], ys[-1])
+            return True
+        return False
+
+    def flush() -> bool:
+        """Check the pending chunks as one group; if the group has a violation or a stop,
+        re-check it chunk by chunk from the monitors' state before it."""
+        group = pending[:]
+        pending.clear()
+        if not group:
+            return False
+        snap = checks.snapshot()
+        x_g = np.concatenate([c[2] for c in group])
+        y_g = np.concatenate([c[3] for c in group])
+        t_g = np.concatenate([c[1] for c in group])
+        passed = checks.certificate(x_g, y_g) is None and (
+            not len(t_g) or checks.limits.update(t_g, y_g) is None)
+        if not passed:
+            checks.restore(snap)
+        for chunk in group:
+            if one(chunk, check=not passed):
+                return True
+        return False
+
     try:
         while True:
-            rc, t_c, x_c, y_c = chunks.next()
-            n = len(t_c)
-            t, ev = chunks.cursor.t, chunks.cursor.event_index
-            if n:
-                ts.append(t_c)
-                xs.append(x_c)
-                ys.append(y_c)
-            status_c = c_status(model, rc)
-            if check_certificate and n:
-                yy = ys[-1]
-                bad = monitor.update(yy[:, slot_E][:, 0], xs[-1][:, i_diss], yy[:, slot_Av],
-                                     yy[:, slot_speed][:, 0])
-                if bad is not None:
-                    i_bad, what = bad
-                    _truncate(ts, xs, ys, sum(len(c) for c in ts) - n + i_bad + 1)
-                    status = Status.CERTIFICATE_FAILED
-                    message = f"certificate failed at t = {ts[-1][-1]:.6g} s: {what}"
-                    break
-            if n:
-                stop = limit_monitor.update(ts[-1], ys[-1])
-                if stop is not None:
-                    i_stop, event = stop
-                    _truncate(ts, xs, ys, sum(len(c) for c in ts) - n + i_stop + 1)
-                    status = Status(event["status"])
-                    message = f"{limits.describe(event)} ({status.hint})"
-                    break
+            try:
+                rc, t_c, x_c, y_c = chunks.next()
+            except KeyboardInterrupt:
+                if not flush():
+                    raise
+                break
+            cur = abi.Cursor.from_buffer_copy(chunks.cursor)
+            pending.append((rc, t_c, x_c, y_c, cur, abi.Stats.from_buffer_copy(chunks.stats)))
             if progress is not None:
-                progress(float(t), t_end)
-            if status_c == "event" and model.checks[ev]["status"] == "transition":
-                chatter = switcher.on_event(float(t), xbuf, model.checks[ev])
-                if chatter is not None:
-                    status, message = Status.CHATTERING, f"{chatter} ({Status.CHATTERING.hint})"
-                    event = {"t": float(t), "finger": model.checks[ev]["finger"],
-                             "quantity": "contact modes chattering"}
-                    _append(ts, xs, ys, model, float(t), xbuf, p)
-                    break
-                chunks.restart()
+                progress(float(cur.t), t_end)
+            if rc == ok_code and cur.t < t_end and len(pending) < CHECK_EVERY:
                 continue
-            if status_c == "event":
-                status, event = _event_status(model.checks[ev])
-                event["t"] = float(t)
-                message = (f"{event['finger']}: {event['quantity']} at t = {t:.6g} s "
-                           f"({status.hint})")
-                _append(ts, xs, ys, model, float(t), xbuf, p)
-                limit_monitor.update(ts[-1], ys[-1])
-                break
-            if status_c != Status.SUCCESS:
-                status = Status(status_c)
-                message = f"{status} at t = {t:.6g} s: {status.hint}"
-                if status == Status.NONFINITE:
-                    event = {"t": float(t)}
-                break
-            if t >= t_end:
-                if not ts or ts[-1][-1] < t_end - 1e-12 * max(1.0, t_end):
-                    _append(ts, xs, ys, model, float(t), xbuf, p)
-                    limit_monitor.update(ts[-1], ys[-1])
+            if flush():
                 break
     except KeyboardInterrupt:
-        status = Status.INTERRUPTED
-        message = f"interrupted by the user at t = {chunks.cursor.t:.6g} s"
+        pending.clear()
+        out.update(status=Status.INTERRUPTED,
+                   message=f"interrupted by the user at t = {chunks.cursor.t:.6g} s")
+        last[1] = abi.Stats.from_buffer_copy(chunks.stats)
+    status, message, event = out["status"], out["message"], out["event"]
+    limit_monitor = checks.limits
+    slot_E = model.outputs["E"].slice
+    slot_Av, i_diss = checks.slot_Av, checks.i_diss
+    slot_speed = model.outputs["speed"].slice
     wall = chunks.wall(wall0)
     T = np.concatenate(ts) if ts else np.empty(0)
     X = np.concatenate(xs) if xs else np.empty((0, nx))
@@ -385,7 +467,7 @@ def finish(run: Run, chunks, check_certificate: bool,
         message = f"success: {t_end:g} s simulated"
     return Result(model_name=model.name, params=params, t=T, x=X, y=Y, status=status,
                   message=message, certificate=certificate, wall_time=wall,
-                  stats=chunks.stats.as_dict(), initial=run.initial_report, event=event,
+                  stats=last[1].as_dict(), initial=run.initial_report, event=event,
                   manifest_hash=model.hash, warnings=limit_monitor.warnings(),
                   contact=None if switcher is None else switcher.summary(
                       float(T[-1]) if len(T) else 0.0),
