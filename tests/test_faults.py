@@ -401,13 +401,20 @@ def test_sweep_with_runs_that_raised_is_exit_1_with_the_table(tmp_path, monkeypa
                                                               threaded_client):
     from tripfinger import sweep
     (tmp_path / "tiny.toml").write_text(TINY_SWEEP)
-    real = sweep.runs.simulate  # the name the sweep's run calls
+    real = sweep.runs.simulate  # the name a sweep's run calls when its batch raised
+    real_batch = sweep.runs.simulate_batch
 
     def broken_for_f_d_1(params, *a, **kw):
         if params.f_d == 1.0:
             raise RuntimeError("a bug")
         return real(params, *a, **kw)
+
+    def batch_broken_for_f_d_1(runs, *a, **kw):
+        if any(P.f_d == 1.0 for P in runs):
+            raise RuntimeError("a bug")
+        return real_batch(runs, *a, **kw)
     monkeypatch.setattr(sweep.runs, "simulate", broken_for_f_d_1)
+    monkeypatch.setattr(sweep.runs, "simulate_batch", batch_broken_for_f_d_1)
     monkeypatch.setattr(sweep.orchestrate, "_client",
                         lambda scheduler, workers: (threaded_client, None))
     rc = cli.main(["sweep", "--config", str(tmp_path / "tiny.toml"), "--out",

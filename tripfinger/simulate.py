@@ -427,18 +427,21 @@ def finish(run: Run, chunks, check_certificate: bool,
                 return True
         return False
 
+    in_c = False   # Ctrl-C while integrating or in progress() (else: while checking a group)
     try:
         while True:
             try:
                 rc, t_c, x_c, y_c = chunks.next()
+                cur = abi.Cursor.from_buffer_copy(chunks.cursor)
+                pending.append((rc, t_c, x_c, y_c, cur,
+                                abi.Stats.from_buffer_copy(chunks.stats)))
+                if progress is not None:
+                    progress(float(cur.t), t_end)
             except KeyboardInterrupt:
-                if not flush():
+                in_c = True
+                if not flush():      # the chunks so far are handled as they would have been
                     raise
                 break
-            cur = abi.Cursor.from_buffer_copy(chunks.cursor)
-            pending.append((rc, t_c, x_c, y_c, cur, abi.Stats.from_buffer_copy(chunks.stats)))
-            if progress is not None:
-                progress(float(cur.t), t_end)
             if rc == ok_code and cur.t < t_end and len(pending) < CHECK_EVERY:
                 continue
             if flush():
@@ -447,7 +450,8 @@ def finish(run: Run, chunks, check_certificate: bool,
         pending.clear()
         out.update(status=Status.INTERRUPTED,
                    message=f"interrupted by the user at t = {chunks.cursor.t:.6g} s")
-        last[1] = abi.Stats.from_buffer_copy(chunks.stats)
+        if in_c:   # the counters of every chunk integrated
+            last[1] = abi.Stats.from_buffer_copy(chunks.stats)
     status, message, event = out["status"], out["message"], out["event"]
     limit_monitor = checks.limits
     slot_E = model.outputs["E"].slice
