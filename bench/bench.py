@@ -47,14 +47,15 @@ for _p in (str(ROOT), str(BENCH)):
 import casadi as ca  # noqa: E402
 import scipy  # noqa: E402
 
-import tripfinger.model as tmodel  # noqa: E402
-from tripfinger.params import pack, table1  # noqa: E402
-from tripfinger.simulate import simulate  # noqa: E402
-from tripfinger.state import initial_state  # noqa: E402
+import tripfinger.compiled.model as tmodel  # noqa: E402
+from tripfinger.compiled import build
+from tripfinger.config.params import pack, table1  # noqa: E402
+from tripfinger.run.simulate import simulate  # noqa: E402
+from tripfinger.config.state import initial_state  # noqa: E402
 
 T_END = 5.0
 TOLERANCES = ((1e-8, 1e-10), (1e-10, 1e-12))
-# The compiled integrator's entries (tripfinger/csrc/integrator.c), same contract.
+# The compiled integrator's entries (tripfinger/compiled/csrc/integrator.c), same contract.
 ENTRIES = {"DOPRI5": "tf_integrate", "DOP853": "tf_integrate_dop853"}
 AGREE_FACTOR = 100.0
 DP = ctypes.POINTER(ctypes.c_double)
@@ -140,7 +141,7 @@ def machine() -> dict:
     return {"cpu": cpu, "cores": os.cpu_count(), "usable": affinity,
             "load": os.getloadavg(), "python": platform.python_version(),
             "numpy": np.__version__, "scipy": scipy.__version__, "casadi": ca.__version__,
-            "cc": tmodel.compiler_identity(), "cflags": " ".join(tmodel.cflags()),
+            "cc": build.compiler_identity(), "cflags": " ".join(build.cflags()),
             "platform": platform.platform()}
 
 
@@ -192,7 +193,7 @@ def fmt_n(n: float) -> str:
 # --- rows -----------------------------------------------------------------------------------
 def cloop_library(tmp: Path) -> ctypes.CDLL:
     so = tmp / "cloop.so"
-    cmd = [tmodel.compiler(), "-O2", "-fPIC", "-shared", str(BENCH / "cloop.c"), "-o", str(so)]
+    cmd = [build.compiler(), "-O2", "-fPIC", "-shared", str(BENCH / "cloop.c"), "-o", str(so)]
     subprocess.run(cmd, check=True, capture_output=True)
     lib = ctypes.CDLL(str(so))
     lib.tf_bench_loop.restype = ctypes.c_double
@@ -200,8 +201,8 @@ def cloop_library(tmp: Path) -> ctypes.CDLL:
     return lib
 
 
-# The other build of the same sources: portable -O2 where tripfinger.model ships x86-64-v3.
-SUGGESTED_FLAGS = tmodel.BASE_CFLAGS
+# The other build of the same sources: portable -O2 where tripfinger.compiled.model ships x86-64-v3.
+SUGGESTED_FLAGS = build.BASE_CFLAGS
 X86_64_V3 = {"avx", "avx2", "bmi1", "bmi2", "f16c", "fma", "movbe", "xsave"}
 
 
@@ -217,10 +218,10 @@ def cpu_has_x86_64_v3() -> bool:
 
 
 def flagged_library(tmp: Path, model, flags: tuple[str, ...]) -> ctypes.CDLL:
-    """The model + integrator library built as tripfinger.model does, with other flags."""
+    """The model + integrator library built as tripfinger.compiled.model does, with other flags."""
     so = tmp / "flagged.so"
-    src = [model.dir / "model.c", tmodel.PACKAGE_DIR / "csrc" / "integrator.c"]
-    cmd = [tmodel.compiler(), *flags, f"-I{model.dir}", *map(str, src), "-o", str(so), "-lm"]
+    src = [model.dir / "model.c", tmodel.INTEGRATOR_C]
+    cmd = [build.compiler(), *flags, f"-I{model.dir}", *map(str, src), "-o", str(so), "-lm"]
     subprocess.run(cmd, check=True, capture_output=True)
     lib = ctypes.CDLL(str(so))
     for name in ("tf_integrate", "tf_integrate_dop853"):
@@ -247,8 +248,8 @@ def library(model, lib):
 def flags_rows(tab: Table, model, P, x, p, entries: dict[str, str], reps: int,
                quick: bool, baseline_5s: float | None) -> None:
     """The portable build (no -march) beside the shipped one, which uses x86-64-v3 where the
-    CPU has it (tripfinger.model.cflags())."""
-    if "-march=x86-64-v3" not in tmodel.cflags():
+    CPU has it (tripfinger.compiled.build.cflags())."""
+    if "-march=x86-64-v3" not in build.cflags():
         tab.add(Row("Portable vs x86-64-v3 build", details="not measured: this CPU lacks "
                     "AVX2/FMA, so tripfinger ships the portable build"))
         return
@@ -512,7 +513,7 @@ def batch_rows(tab: Table, entries: dict[str, str], default: str, n: int, t_end:
 
 # --- one-off costs --------------------------------------------------------------------------
 def first_use_row(tab: Table) -> None:
-    code = ("import time; t = time.perf_counter(); import tripfinger.model as m; "
+    code = ("import time; t = time.perf_counter(); import tripfinger.compiled.model as m; "
             "m.load('three_finger'); print(time.perf_counter() - t)")
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, TRIPFINGER_CACHE=cache)
@@ -552,8 +553,8 @@ def peak_rss_row(tab: Table) -> None:
         if ok_cli and "--overwrite" in h.stdout:
             cmd.append("--overwrite")
     if not ok_cli:
-        cmd = [sys.executable, "-c", "from tripfinger.simulate import simulate; simulate()"]
-        how = ("`python -c \"from tripfinger.simulate import simulate; simulate()\"` "
+        cmd = [sys.executable, "-c", "from tripfinger.run.simulate import simulate; simulate()"]
+        how = ("`python -c \"from tripfinger.run.simulate import simulate; simulate()\"` "
                "(the `tripfinger simulate` CLI was not available)")
     with tempfile.TemporaryDirectory() as cwd:
         t0 = time.perf_counter()
@@ -650,7 +651,7 @@ def render(tab: Table, mach: dict, load_end, default: str, bl_modules: str, bl_w
         "ratios). One BLAS thread. Whole run "
         f"{elapsed / 60:.1f} min.",
         "",
-        f"simulate() calls the {default} entry of tripfinger/csrc/integrator.c; the other "
+        f"simulate() calls the {default} entry of tripfinger/compiled/csrc/integrator.c; the other "
         "entry is measured through the same simulate() with the C entry swapped. Baseline: "
         f"bench/baseline.py, lambdify(cse=True, modules={bl_modules!r}) (the faster of "
         "'math' and 'numpy', rows 4–5) + numpy.linalg.solve of the 25 × 25 KKT system + "

@@ -6,7 +6,7 @@ Builds the three-finger terms the way derive/codegen.py does (derive.codegen.Gen
 makes one CasADi function per piece (blocks of M and A; F and its parts — bias (Coriolis)
 forces, contact damping, potential forces, control torques; Ȧv; all terms; the full rhs with
 its Schur-complement solve), generates C for them into a temp dir, compiles with
-tripfinger.model's CFLAGS and times each in a C loop (bench/cloop.c) at Table I's initial
+tripfinger.compiled.model's CFLAGS and times each in a C loop (bench/cloop.c) at Table I's initial
 state. Build-time only (needs SymPy); not part of `make bench` (it takes ~40 s).
 """
 from __future__ import annotations
@@ -27,9 +27,9 @@ sys.path.insert(0, str(ROOT))
 
 import casadi as ca  # noqa: E402
 
-import tripfinger.model as tmodel  # noqa: E402
-from tripfinger.params import pack, table1  # noqa: E402
-from tripfinger.state import initial_state  # noqa: E402
+import tripfinger.compiled.model as tmodel  # noqa: E402
+from tripfinger.config.params import pack, table1  # noqa: E402
+from tripfinger.config.state import initial_state  # noqa: E402
 
 DP = ctypes.POINTER(ctypes.c_double)
 

@@ -34,8 +34,9 @@ ROOT = Path(__file__).resolve().parents[1]
 PROBE = r"""
 import json, sys, time
 import numpy as np
-from tripfinger import model as tm, params as tp
-from tripfinger.simulate import simulate
+from tripfinger.compiled import model as tm
+from tripfinger.config import params as tp
+from tripfinger.run.simulate import simulate
 P = tp.table1()
 m = tm.load("three_finger")
 simulate(P, t_end=0.05)                      # warm: compile, page in

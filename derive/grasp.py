@@ -12,7 +12,7 @@ the model already applies: the generalized force of the contact on v is
 
 (the normal force (21) through −f_j ∂Δr_j/∂v, the multipliers through −Aᵀλ of (26)–(30),
 the twist damping through −∂T_j/∂v of (22)). The grasp matrix and the hand Jacobian of grasp
-analysis are B_j's object and finger columns (the runtime, tripfinger/grasp.py, slices them);
+analysis are B_j's object and finger columns (the runtime, tripfinger/analysis/grasp.py, slices them);
 nothing about the contact geometry is typed there. The contact frame (inward normal −n_j and
 the face tangents, world axes) and the contact centre x_0j − (r_j − Δr_j) n_j are given
 beside them for figures and reports.

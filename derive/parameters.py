@@ -99,7 +99,7 @@ class Block:
     constraint: str
 
 
-# What each constraint kind means (written into the manifest; tripfinger/params.py checks it).
+# What each constraint kind means (written into the manifest; tripfinger/config/params.py checks it).
 CONSTRAINTS = {
     "finite": "finite numbers",
     "positive": "every entry > 0",
@@ -115,7 +115,7 @@ CONSTRAINTS = {
 
 def face_blocks(max_edges: int) -> list[Block]:
     """A polyhedral face's run-time geometry (hand.PolyFace), in the object frame whose origin
-    is the centre of mass; tripfinger/polyhedron.py fills them from the object's faces."""
+    is the centre of mass; tripfinger/config/polyhedron.py fills them from the object's faces."""
     return [
         Block("face_normal", (3,), "1", "outward unit normal n of the finger's face, object frame",
               "unit"),

@@ -1,6 +1,6 @@
 """The closed loop's right-hand side as a serialized CasADi function (rhs.casadi).
 
-The runtime (tripfinger/jacobians.py) loads it with `casadi.Function.load` and forms the
+The runtime (tripfinger/analysis/jacobians.py) loads it with `casadi.Function.load` and forms the
 state Jacobian, the parameter Jacobian and second derivatives on demand, without SymPy.
 CasADi's serializer writes the expression graph in construction order and no clock or
 address, so the file is a function of the derivation alone (byte-identical across runs and

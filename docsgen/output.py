@@ -86,7 +86,7 @@ def run_cli(*args: str, cwd: Path) -> str:
     a non-zero exit unless the caller expects one (then use subprocess directly)."""
     import subprocess
     import sys
-    p = subprocess.run([sys.executable, "-c", "import sys; from tripfinger.cli import main; "
+    p = subprocess.run([sys.executable, "-c", "import sys; from tripfinger.commands.cli import main; "
                         "sys.exit(main())", *args], cwd=cwd, capture_output=True, text=True)
     if p.returncode != 0:
         raise DocsError(f"tripfinger {' '.join(args)} exited {p.returncode}: "

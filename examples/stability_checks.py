@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from tripfinger import equilibrium as eqm
-from tripfinger import params, stability
-from tripfinger.jacobians import derivatives
-from tripfinger.simulate import simulate
-from tripfinger.spin import base_params, opposition_axis, run_spin, settled_state
+from tripfinger.analysis import equilibrium as eqm
+from tripfinger.config import params
+from tripfinger.analysis import stability
+from tripfinger.analysis.jacobians import derivatives
+from tripfinger.run.simulate import simulate
+from tripfinger.studies.spin import base_params, opposition_axis, run_spin, settled_state
 
 DOP853_BOUND = 6.19   # |hλ| on the ray Re/Im ≈ −0.045 (docs/README-bench.md)
 
@@ -83,7 +84,7 @@ def table1() -> None:
 def opposition_rows() -> list[dict]:
     """Two and three fingers, settled (10 s) and at the end of a 2 rad/s spin (5 s): the zero
     count, and the rotation about the opposition axis at the nearby Newton equilibrium."""
-    from tripfinger.model import load
+    from tripfinger.compiled.model import load
     rows = []
     for fingers in (2, 3):
         P = base_params(fingers)
@@ -119,7 +120,7 @@ def timings() -> None:
     import os
     import tempfile
     import time
-    from tripfinger.model import load
+    from tripfinger.compiled.model import load
     m = load("three_finger")
     P = params.table1()
     p = params.pack(P, m.manifest)

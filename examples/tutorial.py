@@ -22,7 +22,11 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 import tripfinger
-from tripfinger import cli, results, simulate, stability, sweep, table1
+from tripfinger.commands import cli
+from tripfinger.storage import results
+from tripfinger import simulate
+from tripfinger.analysis import stability
+from tripfinger import sweep, table1
 
 OUT = Path(os.environ.get("TUTORIAL_OUT", "results/tutorial"))
 OUT.mkdir(parents=True, exist_ok=True)

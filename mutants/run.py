@@ -125,7 +125,7 @@ def _manifest_hashes(gen: Path) -> dict[str, str]:
 def _imports_from(scratch: Path) -> str | None:
     """None if Python, run as the tests run, imports tripfinger, derive and generated/ from
     the scratch copy (not the editable install), else what it imports instead."""
-    code = ("import tripfinger, derive; from tripfinger import model; "
+    code = ("import tripfinger, derive; from tripfinger.compiled import model; "
             "print(tripfinger.__file__); print(derive.__file__); print(model.generated_dir())")
     proc = _run([sys.executable, "-c", code], scratch)
     if proc.returncode != 0:

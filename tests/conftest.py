@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from tripfinger import model as tf_model
-from tripfinger import params as tf_params
-from tripfinger import state as tf_state
+from tripfinger.compiled import model as tf_model
+from tripfinger.config import params as tf_params
+from tripfinger.config import state as tf_state
 
 
 @pytest.fixture(scope="session")
@@ -29,7 +29,7 @@ def table1():
 @pytest.fixture(scope="session")
 def table1_run():
     """Table I for 10 s at the default tolerances (the reference run of several tests)."""
-    from tripfinger.simulate import simulate
+    from tripfinger.run.simulate import simulate
     return simulate(tf_params.table1(), t_end=10.0)
 
 

@@ -1,4 +1,4 @@
-"""Grasp analysis (tripfinger.grasp, closure, stiffness, analyze_command) against independent
+"""Grasp analysis (tripfinger.analysis.grasp, closure, stiffness, analyze_command) against independent
 formulas: the antipodal theorem, a closed-form ε, frictionless grasps, rigid-body moments,
 the run's own net wrench and penetration rate."""
 from __future__ import annotations
@@ -8,10 +8,11 @@ import json
 import numpy as np
 import pytest
 
-from tripfinger import closure, grasp as gr, results
-from tripfinger.analysis import analyse_sample, choose_mu, per_contact
-from tripfinger.cli import main
-from tripfinger.params import pack
+from tripfinger.analysis import closure, grasp as gr
+from tripfinger.storage import results
+from tripfinger.analysis.report import analyse_sample, choose_mu, per_contact
+from tripfinger.commands.cli import main
+from tripfinger.config.params import pack
 
 
 def planar_contact(p: np.ndarray, n: np.ndarray) -> np.ndarray:
@@ -182,8 +183,8 @@ def test_internal_split_and_the_runs_net_wrench(t1):
 def test_other_models_grasp_matrix_and_net_wrench(model):
     """The polyhedral and the two-finger model through the same generated rows: moments are
     (p_j − x) × force, and G c reproduces the run's net contact wrench while moving."""
-    from tripfinger.params import from_dict
-    from tripfinger.simulate import simulate
+    from tripfinger.config.params import from_dict
+    from tripfinger.run.simulate import simulate
     res = simulate(from_dict(None, {"model.name": model, "t_end": 0.05}))
     m, p = res.model, pack(res.params, res.model.manifest)
     k = len(res.t) - 1
@@ -274,7 +275,7 @@ def test_analyze_missing_folder(tmp_path, capsys):
 
 def second_difference(fun, model, x, i, j, h):
     """∂²fun/∂z_i∂z_j by central differences along configuration coordinates i, j."""
-    from tripfinger.stiffness import displaced
+    from tripfinger.analysis.stiffness import displaced
     def at(si, sj):
         return fun(displaced(model, displaced(model, x, i, si), j, sj))
     return (at(h, h) - at(h, -h) - at(-h, h) + at(-h, -h)) / (4 * h * h)
@@ -284,7 +285,7 @@ def test_joint_stiffness_is_the_hessian_of_the_spring_potential(t1):
     """With N̂ = 0 the controller (34) is the virtual spring (1) alone, so −∂u/∂q must be the
     Hessian of the generated φ output (an energy, not the torque; h = 1e-4: O(h²) ≈ 1e-8 of
     the entries, rounding eps·φ/h² ≈ 1e-11)."""
-    from tripfinger import stiffness as st
+    from tripfinger.analysis import stiffness as st
     res, m, p = t1
     x = st.at_rest(m, res.x[-1])
     for f in m.fingers:
@@ -299,7 +300,7 @@ def test_joint_stiffness_is_the_hessian_of_the_spring_potential(t1):
 def test_spring_and_geometric_stiffness_are_the_hessian_of_the_fingertip_potential(t1):
     """Σ k_n b bᵀ + K_g(f only) is the Hessian of P = Σ kΔr³/3 (24) in the joint angles and
     the object's position (true coordinates): the generated P output differenced twice."""
-    from tripfinger import stiffness as st
+    from tripfinger.analysis import stiffness as st
     res, m, p = t1
     x = st.at_rest(m, res.x[-1])
     y = m.outputs_of(x, p)
@@ -316,8 +317,8 @@ def test_spring_and_geometric_stiffness_are_the_hessian_of_the_fingertip_potenti
 def test_a_rotation_displacement_turns_R_by_that_angle(t1):
     """displaced(θ_k, s) turns the object by s about its own axis k: R' = R exp(s [e_k×]),
     to first order (R' − R)/s = R [e_k×] (central difference: O(s²))."""
-    from tripfinger import stiffness as st
-    from tripfinger.state import R_from_quat
+    from tripfinger.analysis import stiffness as st
+    from tripfinger.config.state import R_from_quat
     res, m, p = t1
     x = res.x[-1]
     sq = m.state["object.quat"].slice
@@ -349,8 +350,8 @@ def test_table1_stiffness_record(t1):
 
 def test_sweep_records_the_final_grasp_quality():
     from tripfinger import sweep
-    from tripfinger.simulate import simulate
-    from tripfinger.params import from_dict
+    from tripfinger.run.simulate import simulate
+    from tripfinger.config.params import from_dict
     sw = sweep.parse_sweep({"t_end": 0.2, "axes": {"fingers": [2, 3]}})
     sw.analyze, sw.analyze_mu = True, 0.7
     df = sweep.run_serial(sw)
@@ -394,7 +395,7 @@ def test_docs_table1_numbers_are_what_analyze_gives(t1):
     rounding-level residuals, which must only stay at rounding level."""
     from docsgen import compare
     from docsgen.sources.analysis import final_numbers
-    from tripfinger.analyze_command import squeeze
+    from tripfinger.commands.analyze_command import squeeze
     res, m, p = t1
     k = len(res.t) - 1
     mu = compare.stored("analysis")["mu"]

@@ -13,8 +13,12 @@ from PIL import Image
 
 from scipy.integrate import trapezoid
 
-from tripfinger import animate, cli, figures, from_dict, results, simulate, table1
-from tripfinger.errors import ConfigError
+from tripfinger.plotting import animate, figures
+from tripfinger.commands import cli
+from tripfinger import from_dict, table1
+from tripfinger.storage import results
+from tripfinger import simulate
+from tripfinger.base.errors import ConfigError
 
 T_END = 1.0
 EVERY = 50

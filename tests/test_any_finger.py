@@ -14,10 +14,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tripfinger import cli
-from tripfinger import params as tp
-from tripfinger.model import load
-from tripfinger.simulate import simulate
+from tripfinger.commands import cli
+from tripfinger.config import params as tp
+from tripfinger.compiled.model import load
+from tripfinger.run.simulate import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -91,7 +91,7 @@ def test_five_and_six_joint_fingers(tmp_path_factory, tmp_path):
     run = tmp_path / "run"
     assert cli.main(["simulate", "--model", str(model.dir), "--t-end", "3", "--out", str(run),
                      "-q"]) == 0
-    from tripfinger import results
+    from tripfinger.storage import results
     _at_rest_checks(model, results.load(run))
     assert cli.main(["stability", str(run), "-q"]) == 0
     st = json.loads((run / "stability.json").read_text())

@@ -17,7 +17,7 @@ PYTHON = re.compile(r"^```python\n(.*?)^```", re.M | re.S)
 
 def resolve(dotted: str):
     """The object at a dotted path, as a user reaches it: attributes from the package down,
-    importing a submodule where there is no such attribute (tripfinger.simulate is the
+    importing a submodule where there is no such attribute (tripfinger.run.simulate is the
     function the package exports, not its module)."""
     parts = dotted.split(".")
     obj = importlib.import_module(parts[0])

@@ -14,7 +14,7 @@ import pytest
 import sympy as sp
 
 from conftest import random_params, random_state
-from tripfinger.state import R_from_quat
+from tripfinger.config.state import R_from_quat
 
 sys.setrecursionlimit(100000)
 N = 20

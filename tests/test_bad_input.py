@@ -12,9 +12,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tripfinger import cli, params, results
-from tripfinger.errors import ConfigError, InitialStateError
-from tripfinger.params import from_dict
+from tripfinger.commands import cli
+from tripfinger.config import params
+from tripfinger.storage import results
+from tripfinger.base.errors import ConfigError, InitialStateError
+from tripfinger.config.params import from_dict
 
 FILES = {
     "syntax.toml": "[object]\nm = 0.05\nh = \n",
@@ -169,7 +171,7 @@ def _foreign_h5(wd: Path, good: Path) -> None:
 
 
 def _empty_run(wd: Path, good: Path) -> None:
-    from tripfinger.simulate import simulate
+    from tripfinger.run.simulate import simulate
     res = simulate(from_dict(), t_end=0.01)
     empty = replace(res, t=res.t[:0], x=res.x[:0], y=res.y[:0])
     results.write(empty, wd / "r", command="empty", plots=False)
@@ -404,7 +406,7 @@ def _cert_edit(key: str, value):
 
 def _two_finger_with_three_params(wd: Path) -> None:
     """A two-finger trajectory whose params say three fingers."""
-    from tripfinger.simulate import simulate
+    from tripfinger.run.simulate import simulate
     res = simulate(from_dict({"fingers": 2}), t_end=0.01)
     results.write(res, wd / "r", command="two", plots=False)
     import h5py
@@ -416,7 +418,7 @@ def _two_finger_with_three_params(wd: Path) -> None:
 
 # --------------------------------------------------------------------------------------------
 # Model folders, hand files, analysis commands and output paths: the trust boundary
-# (tripfinger.trust, tripfinger.modelfiles, tripfinger.hand_values, resultdir.check_out_path)
+# (tripfinger.compiled.trust, tripfinger.compiled.modelfiles, tripfinger.config.hand_values, resultdir.check_out_path)
 
 ROOT = Path(__file__).resolve().parents[1]
 PAIR = ROOT / "generated" / "two_finger"     # a model folder exactly as derive writes it
@@ -427,7 +429,7 @@ def _model(trusted: bool = True, edit=None):
     """A copy of the shipped pair as the model folder `m` (trusted as it is unless not
     `trusted`), then `edit(folder)`: a folder derived elsewhere, or edited afterwards."""
     def setup(wd: Path, good: Path) -> None:
-        from tripfinger import trust
+        from tripfinger.compiled import trust
         shutil.copytree(PAIR, wd / "m")
         if trusted:
             trust.record(wd / "m", "trusted")
@@ -444,7 +446,7 @@ def _manifest(change):
     """The manifest edited by `change(dict)` (or replaced by bytes), then trusted as it is:
     the hashes and checks of the folder itself must refuse it."""
     def edit(m: Path) -> None:
-        from tripfinger import trust
+        from tripfinger.compiled import trust
         if isinstance(change, bytes):
             (m / "manifest.json").write_bytes(change)
         else:
@@ -483,7 +485,7 @@ def _result_with_model(edit_model=None, edit_attrs=None):
     """A result `r` of the trusted model folder `m` (run here, 0.01 s), then edited."""
     def setup(wd: Path, good: Path) -> None:
         import h5py
-        from tripfinger.simulate import simulate
+        from tripfinger.run.simulate import simulate
         _model()(wd, good)
         res = simulate(from_dict({"model": {"name": str(wd / "m")}}), t_end=0.01)
         results.write(res, wd / "r", command="m", plots=False)
@@ -554,11 +556,11 @@ TRUST = [
      _model(edit=lambda m: (m / "model.c").unlink())),
     ("model-c-and-record-edited", MSIM, ["model.c, model.h or tf_status.h",
                                         "does not match the manifest"],
-     _model(edit=lambda m: (_append("model.c", b"\n")(m), __import__("tripfinger.trust")
+     _model(edit=lambda m: (_append("model.c", b"\n")(m), __import__("tripfinger.compiled.trust")
                             .trust.record(m, "trusted")))),
     ("model-rhs-and-record-edited", ["stability", "r"], ["rhs.casadi", "does not match"],
      _result_with_model(edit_model=lambda wd: (_append("rhs.casadi", b" ")(wd / "m"),
-                                               __import__("tripfinger.trust").trust
+                                               __import__("tripfinger.compiled.trust").trust
                                                .record(wd / "m", "trusted")))),
     ("model-manifest-not-json", MSIM, ["manifest", "not valid JSON"],
      _model(edit=_manifest(b"{model: oops"))),
@@ -679,7 +681,7 @@ TRUST = [
     ("stability-nan-state", ["stability", "r"], ["not finite", "--time"],
      _result(_nan_state)),
     ("stability-model-untrusted", ["stability", "r"], ["not derived on this machine"],
-     _result_with_model(edit_model=lambda wd: __import__("tripfinger.trust").trust
+     _result_with_model(edit_model=lambda wd: __import__("tripfinger.compiled.trust").trust
                         .record_path(wd / "m").unlink())),
     # bounded reading of every other file kind, and --set
     ("config-deep", [*SIM, "--config", "deep.toml"], ["deep.toml", "nested deeper"],
@@ -701,7 +703,7 @@ ALL = [(c[0], ["simulate", *c[1]], c[2], None) for c in CASES] + MORE
 def good(tmp_path_factory, model3, model2) -> Path:
     """A valid result folder. The shipped models are compiled first (model3, model2), so a
     first-use compile's progress lines never land inside a case's captured stderr."""
-    from tripfinger.simulate import simulate
+    from tripfinger.run.simulate import simulate
     folder = tmp_path_factory.mktemp("good") / "r"
     results.write(simulate(from_dict(), t_end=0.003), folder, command="good", plots=False)
     return folder
@@ -762,7 +764,7 @@ def test_python_api_raises_typed_errors_with_the_same_message(workdir, capsys):
 
 
 def test_typed_error_from_simulate_api(model3):
-    from tripfinger.simulate import simulate
+    from tripfinger.run.simulate import simulate
     with pytest.raises(InitialStateError, match="index: contact lost"):
         simulate(from_dict(overrides={"object.x0": [0.0045, 0.025, 0.085]}), t_end=0.1)
 

@@ -15,10 +15,10 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 LOAD = textwrap.dedent("""
     import sys
-    from tripfinger import model
+    from tripfinger.compiled import model
     m = model.load("two_finger")
     import numpy as np
-    from tripfinger import params, state
+    from tripfinger.config import params, state
     P = params.from_dict({"fingers": 2})
     x = state.initial_state(m, P).x
     print(float(m.c_rhs(x, params.pack(P, m.manifest))[0]))
@@ -70,7 +70,7 @@ def test_truncated_library_is_rebuilt(warm_cache):
     assert p.returncode == 0, err[-500:]
     assert len(_builds(warm_cache)) == n + 1
     rec = json.loads(lib.with_suffix(".json").read_text())
-    from tripfinger.model import _sha256
+    from tripfinger.compiled.model import _sha256
     assert rec["sha256"] == _sha256(lib) and len(lib.read_bytes()) > len(data) // 3
 
 
@@ -130,8 +130,8 @@ def test_cache_that_is_a_file_is_exit_3_naming_the_cache(tmp_path):
 
 @pytest.mark.parametrize("mode", [0o777, 0o770, 0o702])
 def test_cache_writable_by_others_is_refused_and_left_alone(tmp_path, monkeypatch, mode):
-    from tripfinger.errors import CacheError
-    from tripfinger.model import cache_dir
+    from tripfinger.base.errors import CacheError
+    from tripfinger.compiled.model import cache_dir
     cache = tmp_path / "shared"
     cache.mkdir()
     os.chmod(cache, mode)
@@ -142,7 +142,7 @@ def test_cache_writable_by_others_is_refused_and_left_alone(tmp_path, monkeypatc
 
 
 def test_existing_private_cache_keeps_its_mode(tmp_path, monkeypatch):
-    from tripfinger.model import cache_dir
+    from tripfinger.compiled.model import cache_dir
     cache = tmp_path / "mine"
     cache.mkdir()
     os.chmod(cache, 0o755)
@@ -151,7 +151,7 @@ def test_existing_private_cache_keeps_its_mode(tmp_path, monkeypatch):
 
 
 def test_new_cache_is_0700_whatever_the_umask(tmp_path, monkeypatch):
-    from tripfinger.model import cache_dir
+    from tripfinger.compiled.model import cache_dir
     monkeypatch.setenv("TRIPFINGER_CACHE", str(tmp_path / "a" / "b"))
     old = os.umask(0)
     try:
@@ -163,8 +163,8 @@ def test_new_cache_is_0700_whatever_the_umask(tmp_path, monkeypatch):
 
 @pytest.mark.skipif(os.geteuid() != 0, reason="chown to another user needs root")
 def test_cache_owned_by_another_user_is_refused(tmp_path, monkeypatch):
-    from tripfinger.errors import CacheError
-    from tripfinger.model import cache_dir
+    from tripfinger.base.errors import CacheError
+    from tripfinger.compiled.model import cache_dir
     cache = tmp_path / "theirs"
     cache.mkdir(mode=0o700)
     os.chown(cache, 4242, -1)
@@ -174,8 +174,8 @@ def test_cache_owned_by_another_user_is_refused(tmp_path, monkeypatch):
 
 
 def test_lock_that_is_a_folder_names_the_cache(warm_cache, tmp_path, monkeypatch):
-    from tripfinger.errors import CacheError
-    from tripfinger.model import compile_cached
+    from tripfinger.base.errors import CacheError
+    from tripfinger.compiled.build import compile_cached
     cache = tmp_path / "c"
     cache.mkdir(mode=0o700)
     (cache / "x.lock").mkdir()
@@ -190,7 +190,7 @@ def test_planted_library_with_a_matching_record_is_not_trusted_blindly(warm_cach
     """What is checkable: the record's SHA-256 is the library's own (re-hashed on load), and
     both are regular files of this user that nobody else may write. A library planted
     writable by others, or as a link to elsewhere, is rebuilt even with a matching record."""
-    from tripfinger.model import _sha256, _valid_record
+    from tripfinger.compiled.build import _sha256, _valid_record
     lib = _library(warm_cache)
     key = json.loads(lib.with_suffix(".json").read_text())["key"]
     plant = tmp_path / "p"
@@ -230,8 +230,8 @@ def test_compiler_failure_is_exit_3(tmp_path):
 
 @pytest.mark.skipif(os.geteuid() == 0, reason="root may write a read-only folder")
 def test_read_only_cache_names_the_cache(tmp_path, monkeypatch):
-    from tripfinger.errors import CacheError
-    from tripfinger.model import cache_dir
+    from tripfinger.base.errors import CacheError
+    from tripfinger.compiled.model import cache_dir
     cache = tmp_path / "ro"
     cache.mkdir(mode=0o500)
     monkeypatch.setenv("TRIPFINGER_CACHE", str(cache))

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tripfinger import certificate as cert
+from tripfinger.run import certificate as cert
 
 RTOL, ATOL = 1e-8, 1e-10
 BAL = 100 * RTOL                       # the README's balance / increase tolerance
@@ -203,7 +203,7 @@ def test_run_stops_at_the_first_sample_over_the_balance_tolerance(table1, monkey
     samples: the run-time monitor stops exactly at the first sample over it, the kept series
     ends there, and the run's certificate fails. The residual is recomputed here from E and
     ∫dissipation by the README's formula; runs are bit-identical, so the index is exact."""
-    from tripfinger.simulate import simulate
+    from tripfinger.run.simulate import simulate
     free = simulate(table1, t_end=0.6, check_certificate=False)
     E, D = free["E"], free["dissipated"][:, 0]
     bal = np.abs(E - E[0] + D - D[0]) / abs(E[0])
@@ -223,7 +223,7 @@ def test_run_stops_at_the_first_sample_over_the_balance_tolerance(table1, monkey
 
 def test_run_certificate_is_certify_of_its_samples(table1):
     """A passing run's certificate is the after-the-fact check of its stored series."""
-    from tripfinger.simulate import simulate
+    from tripfinger.run.simulate import simulate
     r = simulate(table1, t_end=0.3)
     o = r.params.integrator
     Av = np.stack([r[f"Av_{c}"] for c in r.model.manifest["constraints"]], axis=1)

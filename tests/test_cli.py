@@ -14,11 +14,12 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from tripfinger import cli, results
-from tripfinger.model import load as load_model
-from tripfinger.params import from_dict, table1
-from tripfinger.simulate import simulate
-from tripfinger.state import R_from_quat
+from tripfinger.commands import cli
+from tripfinger.storage import results
+from tripfinger.compiled.model import load as load_model
+from tripfinger.config.params import from_dict, table1
+from tripfinger.run.simulate import simulate
+from tripfinger.config.state import R_from_quat
 
 SCRIPT = Path(sys.executable).with_name("tripfinger")
 PLOTS = {"fig6_delta_D.png", "fig7_velocity.png", "energy.png", "contact_forces.png"}
@@ -287,8 +288,8 @@ def test_exit_codes_by_status_value():
     """One mapping, by the status's string value (an Enum with string values works too)."""
     import enum
 
-    from tripfinger.errors import status_exit_code
-    from tripfinger.simulate import STATUSES
+    from tripfinger.base.errors import status_exit_code
+    from tripfinger.run.simulate import STATUSES
 
     class S(str, enum.Enum):
         success = "success"

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tripfinger import params as tf_params
-from tripfinger import state as tf_state
-from tripfinger.errors import ConfigError
-from tripfinger.model import load
-from tripfinger.simulate import simulate
+from tripfinger.config import params as tf_params
+from tripfinger.config import state as tf_state
+from tripfinger.base.errors import ConfigError
+from tripfinger.compiled.model import load
+from tripfinger.run.simulate import simulate
 
 from conftest import random_params, valid_state
 
@@ -327,7 +327,7 @@ def test_inelastic_stop_removes_relative_velocity_and_counts_its_energy(coulomb3
     """A contact that sticks with a residual slip below HOLD_SPEED: its velocity is projected
     onto the sticking rows (A v = 0 there), the kinetic energy K never rises, and what K
     loses is added to ∫dissipation (so E − E(0) + ∫dissipation is unchanged)."""
-    from tripfinger import modes
+    from tripfinger.run import modes
     rng = np.random.default_rng(4)
     prm, x, _ = valid_state(load("three_finger"), random_params(rng), rng)
     prm = tf_params.replace(prm, contact=coulomb_params(0.5).contact)
@@ -355,7 +355,7 @@ def test_an_energy_injecting_switch_fails_the_certificate(monkeypatch):
     along Z, projected onto the rows that hold) at each stick→slip, 40 times the balance tolerance
     100·rtol·E(0) = 2.5e-8 J, fails the run as certificate_failed; without it the same run
     passes."""
-    from tripfinger import modes
+    from tripfinger.run import modes
     base = simulate(coulomb_params(0.5), 0.02)
     assert base.certificate.passed and any(
         tr["cause"] == "stick_slip" for tr in base.contact["transitions"])
@@ -413,7 +413,8 @@ def test_cli_coulomb_run_reports_transitions(tmp_path, monkeypatch, capsys):
     folder loads back with the same contact record."""
     import json
 
-    from tripfinger import cli, results
+    from tripfinger.commands import cli
+    from tripfinger.storage import results
     monkeypatch.chdir(tmp_path)
     rc = cli.main(["simulate", "--set", "contact.model=coulomb", "--set",
                    "contact.mu_static=0.5", "--t-end", "0.05", "--out", "run"])
@@ -462,7 +463,7 @@ def test_animation_marks_slipping_and_separated_tips():
     colour (sticking black as under rolling contact) and the slipping fingers are named."""
     from matplotlib.colors import to_rgba
 
-    from tripfinger import animate
+    from tripfinger.plotting import animate
     res = simulate(coulomb_params(0.5), 0.003)
     pose = animate.poses(res, [1])[0]
     assert pose.modes == {f: "slip" for f in FINGERS}       # all slip in the first ms
@@ -479,7 +480,8 @@ def test_animation_marks_slipping_and_separated_tips():
 def test_rolling_only_analyses_refuse_coulomb_runs():
     """spin and tune analyse the rolling model only: a Coulomb configuration is refused with
     one line, never silently analysed as rolling."""
-    from tripfinger import spin, tune
+    from tripfinger.studies import spin
+    from tripfinger.analysis import tune
     prm = coulomb_params(0.5)
     with pytest.raises(ConfigError, match="rolling contact model only"):
         spin.run_spin(prm, np.zeros(10), 1.0)
@@ -506,7 +508,7 @@ def test_a_slip_from_rest_starts_along_its_own_friction_direction(coulomb3):
     d_j the switching gives each is the consistent one: the slip accelerates along d_j
     (u̇_j = c d_j with c > 0, from the generated terms), so friction opposes the slip that
     actually develops. 1e-9 of |u̇|: the bisection's and the Gauss–Seidel rounds' accuracy."""
-    from tripfinger import modes
+    from tripfinger.run import modes
     prm = coulomb_params(0.5)
     x = tf_state.initial_state(coulomb3, prm).x
     p = tf_params.pack(prm, coulomb3.manifest)

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from conftest import random_params, random_state
-from tripfinger.state import R_from_quat
+from tripfinger.config.state import R_from_quat
 
 N_CONFIGS = 20
 TOL = 1e-12
@@ -89,7 +89,7 @@ def test_pfaffian_rows_match_design(model_samples):
 def test_rows_mean_no_slip(model_samples):
     """A·v = tangential velocity of the fingertip's material point at the contact centre minus
     the object's material point there, from rigid-body kinematics alone."""
-    from tripfinger.state import velocity_indices
+    from tripfinger.config.state import velocity_indices
     model3, samples = model_samples
     for prm, x, p, kin, terms, y in samples:
         R = R_from_quat(x[model3.state["object.quat"].slice])
@@ -182,8 +182,8 @@ def test_table1_initial_contacts(model3, table1):
     """docs/model.md §2: 0 < Δr_j < r with (0.205, 0.219, 0.188) mm and contact coordinates
     (−6.20, 2.32, −5.00, 5.95, −5.00, −0.26) mm (printed to 3 digits: compared to ±0.5 in
     the last printed digit)."""
-    from tripfinger import params as tp
-    from tripfinger.state import config_state
+    from tripfinger.config import params as tp
+    from tripfinger.config.state import config_state
     x = config_state(model3, table1)
     p = tp.pack(table1, model3.manifest)
     y = model3.outputs_of(x, p)

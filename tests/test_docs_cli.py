@@ -49,8 +49,8 @@ def compare(measured: dict, skip=()) -> None:
 def test_cli_numbers_match_the_first_5_s_of_table1(table1_run):
     from docsgen.output import Output
     from docsgen.sources import cli as source
-    from tripfinger import results
-    from tripfinger.certificate import certify
+    from tripfinger.storage import results
+    from tripfinger.run.certificate import certify
     r = table1_run
     n = int(np.searchsorted(r.t, 5.0 + 1e-9))
     cut = dataclasses.replace(r, t=r.t[:n], x=r.x[:n], y=r.y[:n],

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from conftest import random_params, random_state, valid_state
-from tripfinger.state import velocity_indices
+from tripfinger.config.state import velocity_indices
 
 N = 20
 

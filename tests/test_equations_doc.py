@@ -9,7 +9,7 @@ import sympy as sp
 from conftest import random_params, random_state
 from derive import hand as hd
 from derive import printing as pr
-from tripfinger.state import R_from_quat
+from tripfinger.config.state import R_from_quat
 
 N_STATES = 5
 TOL = 1e-12          # the printed forms are evaluated in floating point: rounding only

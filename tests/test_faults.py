@@ -1,5 +1,5 @@
 """Faults while writing: a full disk or an I/O error at every write, SIGINT and
-SIGKILL at named phase boundaries (the program pauses there on request: `tripfinger.phases`,
+SIGKILL at named phase boundaries (the program pauses there on request: `tripfinger.base.phases`,
 no sleeps), concurrent writers. Each asserts the folder is the old one intact or the new one
 complete, no temporary litter, and the exit code of the contract."""
 from __future__ import annotations
@@ -18,7 +18,8 @@ from pathlib import Path
 
 import pytest
 
-from tripfinger import cli, resultdir, results
+from tripfinger.commands import cli
+from tripfinger.storage import resultdir, results
 
 SCRIPT = Path(sys.executable).with_name("tripfinger")
 FAST = ["--t-end", "0.05", "-q"]          # a 50-sample run: the writes are what is tested
@@ -377,7 +378,7 @@ def threaded_client():
 def test_sweep_task_failing_after_retries_is_exit_3_and_keeps_parts(tmp_path, monkeypatch,
                                                                      threaded_client):
     from tripfinger import sweep
-    from tripfinger.errors import EnvironmentFailure, exit_code
+    from tripfinger.base.errors import EnvironmentFailure, exit_code
     (tmp_path / "tiny.toml").write_text(TINY_SWEEP)
     sw = sweep.load_sweep(tmp_path / "tiny.toml")
     real = sweep.run_batch

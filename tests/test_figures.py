@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from tripfinger import animate, cli, figures, plots, results
+from tripfinger.plotting import animate, figures, plots
+from tripfinger.commands import cli
+from tripfinger.storage import results
 
 T_END = 0.3
 

@@ -13,11 +13,11 @@ import pytest
 from conftest import random_state, same_sample, static_finger_closure
 from docsgen.compare import stored
 from docsgen.output import load_script
-from tripfinger import cli
-from tripfinger import params as tp
-from tripfinger.model import load
-from tripfinger.simulate import simulate
-from tripfinger.state import R_from_quat
+from tripfinger.commands import cli
+from tripfinger.config import params as tp
+from tripfinger.compiled.model import load
+from tripfinger.run.simulate import simulate
+from tripfinger.config.state import R_from_quat
 
 ROOT = Path(__file__).resolve().parents[1]
 HAND = ROOT / "examples" / "hands" / "four_finger.toml"

@@ -10,10 +10,10 @@ import pytest
 
 from docsgen.compare import assert_matches, stored, within
 from docsgen.sources import gravity as gravity_doc
-from tripfinger import gravity
-from tripfinger.certificate import DRIFT_FACTOR
-from tripfinger.errors import ConfigError
-from tripfinger.params import pack
+from tripfinger.studies import gravity
+from tripfinger.run.certificate import DRIFT_FACTOR
+from tripfinger.base.errors import ConfigError
+from tripfinger.config.params import pack
 
 @pytest.fixture(scope="module")
 def grav():

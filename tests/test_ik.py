@@ -7,10 +7,10 @@ from scipy.optimize import minimize
 from scipy.spatial.transform import Rotation
 
 from docsgen.compare import stored
-from tripfinger import ik, params
-from tripfinger.errors import ConfigError, InitialStateError, UnreachableGraspError
-from tripfinger.model import load
-from tripfinger.state import config_state
+from tripfinger.config import ik, params
+from tripfinger.base.errors import ConfigError, InitialStateError, UnreachableGraspError
+from tripfinger.compiled.model import load
+from tripfinger.config.state import config_state
 
 # Targets moved from Table I's contacts (≈ Y_i −6.2, Z_i 2.3, X_m −5.0, Z_m 5.9, X_t −5.0,
 # Z_t −0.3 mm; Δr ≈ 0.2 mm): a few mm along the faces, Δr from 0.1 to 1 mm, the object
@@ -183,13 +183,13 @@ def test_no_grasp_leaves_params_alone():
 
 
 def test_grasp_state_is_consistent_and_simulates():
-    from tripfinger.simulate import simulate
+    from tripfinger.run.simulate import simulate
     P = params.table1().with_values(**{"grasp.x": [0.0055, 0.025, 0.085],
                                        "object.w0": [0.0, 0.0, 0.5]})
     x0 = ik.grasp_state(P)
     model = load(P.model_name)
     kin = model.kinematics(x0, params.pack(P, model.manifest))
-    from tripfinger.state import velocity_indices
+    from tripfinger.config.state import velocity_indices
     v = x0[velocity_indices(model)]
     assert np.linalg.norm(v) > 0.1 and np.linalg.norm(kin["A"] @ v) < 1e-12
     r = simulate(P, t_end=0.05)

@@ -19,7 +19,7 @@ sys.path.insert(0, str(ROOT))
 from derive import hand as hd  # noqa: E402
 from derive.handfile import finger_chain  # noqa: E402
 from derive.urdf import hand_urdf  # noqa: E402
-from tripfinger import cli  # noqa: E402
+from tripfinger.commands import cli  # noqa: E402
 
 EXAMPLES = ROOT / "examples" / "hands"
 
@@ -154,10 +154,10 @@ def test_urdf_paper_hand_reproduces_table1(tmp_path):
     right-hand sides differ by rounding take the same steps to within that rounding's growth,
     far below the 1e-8 a different step sequence could give)."""
     from conftest import random_state
-    from tripfinger import params as tp
-    from tripfinger.model import load
-    from tripfinger.paramtypes import pack
-    from tripfinger.simulate import simulate
+    from tripfinger.config import params as tp
+    from tripfinger.compiled.model import load
+    from tripfinger.config.paramtypes import pack
+    from tripfinger.run.simulate import simulate
     out = tmp_path / "urdf_model"
     assert cli.main(["derive", "--hand", str(EXAMPLES / "three_finger_urdf.toml"),
                      "--out", str(out), "-q"]) == 0

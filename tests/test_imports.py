@@ -1,10 +1,14 @@
-"""The runtime's import structure: dependencies point one way.
+"""The runtime's import structure: dependencies point one way, down the layers.
 
 Parses every module of the tripfinger package (no import is executed) and fails on
 (a) an import of a tripfinger module inside a function or method body, which hides a
-dependency from the reader and usually an import cycle, and (b) any cycle in the module
-import graph, with package-relative imports resolved. Third-party imports inside functions
-(matplotlib, dask: kept out of start-up) are not this test's concern.
+dependency from the reader and usually an import cycle, (b) any cycle in the module
+import graph, with package-relative imports resolved, and (c) an import from a layer to a
+layer above it: the subpackages of tripfinger/ form the stack LAYERS (docs/architecture.md
+draws it), and a module may import its own subpackage and those below it only. The package
+root (tripfinger/__init__.py, the public API) sits above every layer and nothing imports it;
+a `__main__` module is an entry point, at the commands' level. Third-party imports inside
+functions (matplotlib, dask: kept out of start-up) are not this test's concern.
 """
 from __future__ import annotations
 
@@ -12,6 +16,9 @@ import ast
 from pathlib import Path
 
 PACKAGE = "tripfinger"
+# Bottom to top; each layer may import only itself and the layers before it.
+LAYERS = ("base", "compiled", "config", "run", "plotting", "storage", "analysis", "studies",
+          "sweep", "commands")
 ROOT = Path(__file__).resolve().parent.parent / PACKAGE
 
 
@@ -119,13 +126,49 @@ def test_no_import_cycles() -> None:
     assert not cycles(graph), cycles(graph)
 
 
+def layer(module: str) -> int:
+    """The index in LAYERS of a module's subpackage; the root package is above them all."""
+    parts = module.split(".")
+    if len(parts) == 1:
+        return len(LAYERS)
+    if parts[-1] == "__main__":
+        return LAYERS.index("commands")
+    return LAYERS.index(parts[1])
+
+
+def upward_imports(graph: dict[str, set[str]]) -> list[str]:
+    return [f"{a} (layer {LAYERS[layer(a)] if layer(a) < len(LAYERS) else 'root'}) imports "
+            f"{b} (layer {LAYERS[layer(b)] if layer(b) < len(LAYERS) else 'root'})"
+            for a in sorted(graph) for b in sorted(graph[a]) if layer(b) > layer(a)]
+
+
+def test_every_module_is_in_a_layer() -> None:
+    """No module lives at the package root beside the layers (only __init__.py does)."""
+    loose = [p.name for p in ROOT.glob("*.py") if p.name != "__init__.py"]
+    assert not loose, f"modules outside the layers: {loose}"
+    unknown = sorted({m.split(".")[1] for m in modules() if "." in m} - set(LAYERS))
+    assert not unknown, f"subpackages not in LAYERS: {unknown}"
+
+
+def test_imports_point_down_the_layers() -> None:
+    graph, _ = graph_and_local_imports()
+    up = upward_imports(graph)
+    assert not up, "\n".join(up)
+
+
 def test_the_checks_can_fail() -> None:
     """The cycle finder sees a planted two-module cycle and the resolver a relative import."""
     assert cycles({"a": {"b"}, "b": {"a"}, "c": {"a"}}) == [["a", "b"]]
     node = ast.parse("from .params import pack").body[0]
     assert isinstance(node, ast.ImportFrom)
-    assert imported(node, "tripfinger.ik", False, {"tripfinger.params"}) == ["tripfinger.params"]
+    assert imported(node, "tripfinger.config.ik", False, {"tripfinger.config.params"}) == ["tripfinger.config.params"]
     node = ast.parse("from . import results").body[0]
     assert isinstance(node, ast.ImportFrom)
     assert imported(node, "tripfinger.sweep", True, {"tripfinger.sweep.results", "tripfinger"}) \
         == ["tripfinger.sweep.results"]
+    # a planted upward import (the result folder importing the commands) is reported
+    planted = {"tripfinger.storage.results": {"tripfinger.commands.cli"},
+               "tripfinger.commands.cli": {"tripfinger.storage.results"}, "tripfinger": set()}
+    assert upward_imports(planted) == ["tripfinger.storage.results (layer storage) imports "
+                                       "tripfinger.commands.cli (layer commands)"]
+    assert upward_imports({"tripfinger.run.simulate": {"tripfinger"}})  # nothing imports root

@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from conftest import random_params, random_state
-from tripfinger import jacobians, model, trust
-from tripfinger.errors import ConfigError
+from tripfinger.analysis import jacobians
+from tripfinger.compiled import model, trust
+from tripfinger.base.errors import ConfigError
 
 # Central differences with step h_k = 1e-7·max(|z_k|, 1e-2): the truncation error is
 # ~h²·|f'''| ≈ 1e-14 relative, the rounding error ~eps·max|f|/h_k. An entry passes when

@@ -10,11 +10,13 @@ import pytest
 
 from docsgen.compare import stored
 from conftest import random_state
-from tripfinger import cli, limits, params as tp
-from tripfinger.errors import ConfigError
-from tripfinger.limits import crossing, describe_over_runs, over_runs
-from tripfinger.simulate import Status, simulate
-from tripfinger.state import R_from_quat
+from tripfinger.commands import cli
+from tripfinger.run import limits
+from tripfinger.config import params as tp
+from tripfinger.base.errors import ConfigError
+from tripfinger.run.limits import crossing, describe_over_runs, over_runs
+from tripfinger.run.simulate import Status, simulate
+from tripfinger.config.state import R_from_quat
 
 # Table I's middle fingertip passes its rim at t ≈ 0.1009 s (measured by the runs below):
 # 0.2 s covers the crossing at a fraction of a second of wall time.
@@ -153,7 +155,7 @@ def test_the_rim_warning_explains_its_settings_once(tmp_path, monkeypatch, capsy
 
 def test_every_run_status_has_a_sweep_class():
     """A sweep classifies a run by its status: each one needs a class and a map colour."""
-    from tripfinger.simulate import STATUSES
+    from tripfinger.run.simulate import STATUSES
     from tripfinger.sweep.design import CLASSES, COLOURS
     missing = [s for s in STATUSES if s != "success" and s not in CLASSES]
     assert not missing and set(CLASSES) == set(COLOURS), missing

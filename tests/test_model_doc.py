@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from docsgen.compare import stored
-from tripfinger import params as tp
-from tripfinger.state import R_from_quat
+from tripfinger.config import params as tp
+from tripfinger.config.state import R_from_quat
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL_MD = ROOT / "docs" / "model.md"

@@ -14,9 +14,11 @@ from pathlib import Path
 
 import pytest
 
-from tripfinger import cli, modelfiles, params, trust
-from tripfinger import tune_command as tc
-from tripfinger.model import MODELS, generated_dir
+from tripfinger.commands import cli
+from tripfinger.compiled import modelfiles, trust
+from tripfinger.config import params
+from tripfinger.commands import tune_command as tc
+from tripfinger.compiled.model import MODELS, generated_dir
 
 ROOT = Path(__file__).resolve().parents[1]
 PAIR = ROOT / "generated" / "two_finger"
@@ -113,7 +115,7 @@ def test_every_shipped_and_example_hand_passes_the_value_checks():
     """The value checks refuse only what the runtime refuses: every hand file of the project
     passes them."""
     from derive import hand, parameters
-    from tripfinger.hand_values import check_hand
+    from tripfinger.config.hand_values import check_hand
     files = sorted((ROOT / "hands").glob("*.toml")) + sorted((ROOT / "examples" / "hands")
                                                             .glob("*.toml"))
     assert len(files) >= 4
@@ -159,7 +161,7 @@ def test_ctrl_c_while_the_console_script_starts(tmp_path):
                       "            import time; time.sleep(30)\n"
                       "        return None\n"
                       "sys.meta_path.insert(0, Interrupt())\n"
-                      "from tripfinger.cli import entry\n"
+                      "from tripfinger.commands.cli import entry\n"
                       "sys.exit(entry())\n")
     t0 = time.monotonic()
     proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
@@ -215,7 +217,7 @@ def test_signal_handler_is_restored_by_main(monkeypatch):
 def test_a_folder_edited_with_its_record_is_refused_by_the_manifest_hashes(tmp_path):
     """Even with a matching trust record (the record rewritten after the edit), a C source or
     rhs.casadi that differs from the manifest's hash is refused, naming the file group."""
-    from tripfinger.errors import ConfigError
+    from tripfinger.base.errors import ConfigError
     folder = tmp_path / "pair"
     shutil.copytree(PAIR, folder)
     m = json.loads((folder / "manifest.json").read_text())
@@ -230,8 +232,8 @@ def test_a_folder_edited_with_its_record_is_refused_by_the_manifest_hashes(tmp_p
 
 
 def test_output_paths_that_cannot_work(tmp_path, monkeypatch):
-    from tripfinger.errors import ConfigError
-    from tripfinger.resultdir import check_out_path
+    from tripfinger.base.errors import ConfigError
+    from tripfinger.storage.resultdir import check_out_path
     monkeypatch.chdir(tmp_path)
     os.symlink("nowhere", "dangling")
     (tmp_path / "real").mkdir()
@@ -248,8 +250,8 @@ def test_output_paths_that_cannot_work(tmp_path, monkeypatch):
 def test_leftovers_are_removed_only_with_tripfingers_marker(tmp_path):
     """A killed writer's stage (it carries the stage mark) is removed when the lock is next
     taken; a user's folder that only shares the name is refused and kept."""
-    from tripfinger.errors import ConfigError
-    from tripfinger.resultdir import STAGE_MARK, locked, stage_path
+    from tripfinger.base.errors import ConfigError
+    from tripfinger.storage.resultdir import STAGE_MARK, locked, stage_path
     out = tmp_path / "r"
     stage = stage_path(out)
     stage.mkdir()
@@ -271,8 +273,8 @@ def test_hand_values_are_checked_before_deriving():
     """A non-finite initial angle, a zero link and a zero radius in a hand file are refused
     by the value checks (the runtime's rules), each naming the key."""
     from derive import hand, parameters
-    from tripfinger.errors import ConfigError
-    from tripfinger.hand_values import check_hand
+    from tripfinger.base.errors import ConfigError
+    from tripfinger.config.hand_values import check_hand
     text = (ROOT / "hands" / "two_finger.toml").read_text()
     for old, new, key in (("q0 = [0.0, 1.09, 0.95, -0.35]", "q0 = [0.0, nan, 0.95, -0.35]",
                            "q0[1]"),
@@ -287,8 +289,8 @@ def test_deep_nesting_is_refused_before_any_parser_runs(tmp_path):
     """200 000 nested brackets: refused by the bracket count before json or tomllib recurse
     (json's C scanner recurses per level: with a raised recursion limit, as during a
     derivation, it would overflow the C stack and crash the process)."""
-    from tripfinger import textfile
-    from tripfinger.errors import ConfigError
+    from tripfinger.base import textfile
+    from tripfinger.base.errors import ConfigError
     deep = "[" * 200_000 + "]" * 200_000
     limit = sys.getrecursionlimit()
     sys.setrecursionlimit(1_000_000)

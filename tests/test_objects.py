@@ -14,12 +14,13 @@ import pytest
 from conftest import random_params, random_state, same_decade, same_sample
 from docsgen.compare import stored
 from docsgen.output import load_script
-from tripfinger import cli, ik, polyhedron
-from tripfinger import params as tp
-from tripfinger.errors import ConfigError
-from tripfinger.model import load
-from tripfinger.simulate import simulate
-from tripfinger.state import R_from_quat, config_state, velocity_indices
+from tripfinger.commands import cli
+from tripfinger.config import ik, polyhedron
+from tripfinger.config import params as tp
+from tripfinger.base.errors import ConfigError
+from tripfinger.compiled.model import load
+from tripfinger.run.simulate import simulate
+from tripfinger.config.state import R_from_quat, config_state, velocity_indices
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples" / "objects"

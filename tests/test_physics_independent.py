@@ -16,7 +16,7 @@ import pytest
 from scipy.linalg import block_diag
 
 from conftest import FACE_DISTANCE, random_params, valid_state
-from tripfinger.state import R_from_quat, quat_from_R, velocity_indices
+from tripfinger.config.state import R_from_quat, quat_from_R, velocity_indices
 
 N_STATES = 8
 H = 1e-6

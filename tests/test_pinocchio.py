@@ -221,10 +221,10 @@ def test_shipped_models_match_pinocchio(name):
     """The compiled library of each shipped model at random finger states: kinematics H_j,
     x_0j, J_0j, J_Ωj; terms' bias and (the difference of potential_force with gravity G and
     without) the gravity torques."""
-    from tripfinger import params as tp
-    from tripfinger.model import load
-    from tripfinger.paramtypes import pack
-    from tripfinger.state import config_state
+    from tripfinger.config import params as tp
+    from tripfinger.compiled.model import load
+    from tripfinger.config.paramtypes import pack
+    from tripfinger.config.state import config_state
     hand = hd.shipped(name)
     model = load(name)
     # k → 1e-12: the contact potential's gradient (large at random joint angles, where Δr is

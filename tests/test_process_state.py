@@ -8,30 +8,33 @@ from pathlib import Path
 
 import pytest
 
-from tripfinger import jacobians, model, schema
+from tripfinger.compiled import build
+from tripfinger.analysis import jacobians
+from tripfinger.compiled import model
+from tripfinger.config import schema
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_cflags_follow_tripfinger_portable_at_call_time(monkeypatch):
     monkeypatch.setenv("TRIPFINGER_PORTABLE", "1")
-    assert model.cflags() == model.BASE_CFLAGS
+    assert build.cflags() == build.BASE_CFLAGS
     monkeypatch.delenv("TRIPFINGER_PORTABLE")
-    if not model.X86_64_V3 <= model._cpu_flags() or os.uname().machine != "x86_64":
+    if not build.X86_64_V3 <= build._cpu_flags() or os.uname().machine != "x86_64":
         pytest.skip("this CPU has no x86-64-v3 flags: both settings give the base flags")
-    assert "-march=x86-64-v3" in model.cflags()
+    assert "-march=x86-64-v3" in build.cflags()
 
 
 def test_compiler_identity_follows_cc_at_call_time(monkeypatch, tmp_path):
     fake = tmp_path / "fakecc"
     fake.write_text("#!/bin/sh\necho 'fakecc 9.9 (a test compiler)'\n")
     fake.chmod(0o755)
-    real = model.compiler_identity()
+    real = build.compiler_identity()
     monkeypatch.setenv("CC", str(fake))
-    assert model.compiler() == str(fake)
-    assert model.compiler_identity() == "fakecc 9.9 (a test compiler)"
+    assert build.compiler() == str(fake)
+    assert build.compiler_identity() == "fakecc 9.9 (a test compiler)"
     monkeypatch.delenv("CC")
-    assert model.compiler_identity() == real
+    assert build.compiler_identity() == real
 
 
 def test_cache_dir_follows_tripfinger_cache_at_call_time(monkeypatch, tmp_path):

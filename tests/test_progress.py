@@ -4,15 +4,16 @@ from __future__ import annotations
 
 import re
 
-from tripfinger import cli
-from tripfinger import model as tf_model
+from tripfinger.compiled import build
+from tripfinger.commands import cli
+from tripfinger.compiled import model as tf_model
 
 
 def _compile_tiny(tmp_path, monkeypatch, tag: str) -> None:
     monkeypatch.setenv("TRIPFINGER_CACHE", str(tmp_path / f"cache-{tag}"))
     src = tmp_path / f"tiny_{tag}.c"
     src.write_text(f"int tiny_{tag}(void) {{ return 1; }}\n")
-    tf_model.compile_cached(f"tiny_{tag}", [src], ("-shared", "-fPIC"), tmp_path)
+    build.compile_cached(f"tiny_{tag}", [src], ("-shared", "-fPIC"), tmp_path)
 
 
 def test_a_compile_is_announced_before_and_after(tmp_path, monkeypatch, capsys):
@@ -30,7 +31,7 @@ def test_quiet_silences_the_compile_notes(tmp_path, monkeypatch, capsys):
     with cli._quiet_compiles(True):
         _compile_tiny(tmp_path, monkeypatch, "b")
     assert capsys.readouterr().err == ""
-    assert tf_model.compile_notes is tf_model._stderr_note   # restored afterwards
+    assert build.compile_notes is build._stderr_note   # restored afterwards
 
 
 def test_a_slow_compile_shows_its_elapsed_time(tmp_path, monkeypatch, capsys):
@@ -41,7 +42,7 @@ def test_a_slow_compile_shows_its_elapsed_time(tmp_path, monkeypatch, capsys):
                     'sleep 2.5\nexec gcc "$@"\n')
     slow.chmod(0o755)
     monkeypatch.setenv("CC", str(slow))
-    monkeypatch.setattr(tf_model, "PROGRESS_EVERY", 1.0)
+    monkeypatch.setattr(build, "PROGRESS_EVERY", 1.0)
     tf_model.reset_caches()
     try:
         _compile_tiny(tmp_path, monkeypatch, "c")
@@ -60,7 +61,7 @@ def test_a_failed_compile_reports_the_compiler_message(tmp_path, monkeypatch):
     src = tmp_path / "broken.c"
     src.write_text("int broken(void) { return }\n")
     try:
-        tf_model.compile_cached("broken", [src], ("-shared", "-fPIC"), tmp_path)
+        build.compile_cached("broken", [src], ("-shared", "-fPIC"), tmp_path)
     except tf_model.CompileError as exc:
         assert "error" in str(exc) and "broken.c" in str(exc)
     else:

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from tripfinger import cli
+from tripfinger.commands import cli
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"

@@ -1,4 +1,4 @@
-"""Units in every file of a result folder (tripfinger/units.py): each trajectory.h5 dataset
+"""Units in every file of a result folder (tripfinger/base/units.py): each trajectory.h5 dataset
 carries a unit and a description from the manifest, summary.json a unit for every number."""
 from __future__ import annotations
 
@@ -7,10 +7,10 @@ import json
 import h5py
 import pytest
 
-from tripfinger import params as tp
-from tripfinger import results
-from tripfinger.simulate import simulate
-from tripfinger.units import unit_of
+from tripfinger.config import params as tp
+from tripfinger.storage import results
+from tripfinger.run.simulate import simulate
+from tripfinger.base.units import unit_of
 
 
 @pytest.fixture(scope="module")

@@ -10,11 +10,11 @@ import pytest
 
 import importlib
 
-from tripfinger import params
-from tripfinger.errors import CallerError
-from tripfinger.state import initial_state
+from tripfinger.config import params
+from tripfinger.base.errors import CallerError
+from tripfinger.config.state import initial_state
 
-sim = importlib.import_module("tripfinger.simulate")  # the module, not the function
+sim = importlib.import_module("tripfinger.run.simulate")  # the module, not the function
 ROOT = Path(__file__).resolve().parents[1]
 FINGER_LITERAL = re.compile(r"[\"'](index|middle|thumb)[\"']")
 
@@ -55,7 +55,7 @@ def test_status_header_is_the_manifest_table(name, model3, model2):
     header = (model.dir / "tf_status.h").read_text()
     defined = {n: int(c) for n, c in re.findall(r"#define (TF_\w+)\s+(\d+)", header)}
     assert defined == {e["name"]: e["code"] for e in model.manifest["integrator_status"]}
-    csrc = (ROOT / "tripfinger" / "csrc" / "integrator.c").read_text()
+    csrc = (ROOT / "tripfinger" / "compiled" / "csrc" / "integrator.c").read_text()
     assert not re.search(r"#define TF_(OK|EVENT|NONFINITE|STEP_FAILED|EVAL_FAILED|OUT_FULL)\b",
                          csrc)
     for e in model.manifest["integrator_status"]:

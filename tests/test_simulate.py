@@ -9,9 +9,9 @@ import pytest
 
 from conftest import static_finger_closure
 from docsgen.compare import assert_matches, stored
-from tripfinger import params as tp
-from tripfinger.simulate import simulate
-from tripfinger.state import R_from_quat, mass_matrix, project_velocity, velocity_indices
+from tripfinger.config import params as tp
+from tripfinger.run.simulate import simulate
+from tripfinger.config.state import R_from_quat, mass_matrix, project_velocity, velocity_indices
 
 FINGERS = ("index", "middle", "thumb")
 
@@ -275,7 +275,7 @@ def test_contact_loss_is_located_and_named(table1):
 def test_inconsistent_initial_state_fails_the_certificate(model3, table1):
     """A state whose velocities break A v = 0 (passed in directly, not projected) is caught
     by the certificate's constraint-residual check at the first sample."""
-    from tripfinger.state import initial_state
+    from tripfinger.config.state import initial_state
     x = initial_state(model3, table1).x
     x[model3.state["object.w"].slice] = (0.0, 0.0, 1.0)
     r = simulate(table1, t_end=0.1, x0=x)

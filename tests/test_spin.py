@@ -16,12 +16,14 @@ import pytest
 
 from docsgen.compare import assert_matches, stored, within
 from docsgen.sources import spin as spin_doc
-from tripfinger import cli, spin
-from tripfinger.certificate import DRIFT_FACTOR
-from tripfinger.errors import ConfigError
-from tripfinger.model import load
-from tripfinger.params import pack
-from tripfinger.state import velocity_indices
+from tripfinger.commands import spin_command
+from tripfinger.commands import cli
+from tripfinger.studies import spin
+from tripfinger.run.certificate import DRIFT_FACTOR
+from tripfinger.base.errors import ConfigError
+from tripfinger.compiled.model import load
+from tripfinger.config.params import pack
+from tripfinger.config.state import velocity_indices
 
 OMEGAS = spin.OMEGAS
 RATIO = OMEGAS[1] / OMEGAS[0]
@@ -189,7 +191,7 @@ def test_spin_files(runs, tmp_path):
 
 def _parser():
     ap = argparse.ArgumentParser(prog="tripfinger")
-    spin.register(ap.add_subparsers(dest="command"))
+    spin_command.register(ap.add_subparsers(dest="command"))
     return ap
 
 
@@ -216,7 +218,7 @@ def test_bad_omega():
 
 
 def test_spin_figures_in_the_format_asked(runs, tmp_path):
-    from tripfinger.figures import FigureOutput
+    from tripfinger.plotting.figures import FigureOutput
     paths = spin.write_spin(list(runs.values()), tmp_path, FigureOutput("svg", 72))
     assert "<svg" in paths["spin.svg"].read_text(encoding="utf-8")[:400]
     assert not (tmp_path / "spin.png").exists()

@@ -8,11 +8,13 @@ import numpy as np
 import pytest
 
 from docsgen.compare import assert_matches
-from tripfinger import cli, params, results
-from tripfinger import equilibrium as eqm
-from tripfinger import stability as st
-from tripfinger.jacobians import derivatives
-from tripfinger.linearize import Tangent, modes
+from tripfinger.commands import cli
+from tripfinger.config import params
+from tripfinger.storage import results
+from tripfinger.analysis import equilibrium as eqm
+from tripfinger.analysis import stability as st
+from tripfinger.analysis.jacobians import derivatives
+from tripfinger.analysis.linearize import Tangent, modes
 
 KEYS = ("eigenvalues", "n_zero", "zero_tolerance", "n_zero_predicted", "slowest_decay_rate",
         "fastest_mode", "modes", "equilibrium", "creep")
@@ -216,8 +218,8 @@ def test_docs_creep_and_manifold_numbers_from_their_runs(table1_run, tmp_path):
 
 
 def test_two_fingers_rotation_about_the_opposition_axis_is_an_equilibrium_direction():
-    from tripfinger.spin import base_params, opposition_axis
-    from tripfinger.simulate import simulate
+    from tripfinger.studies.spin import base_params, opposition_axis
+    from tripfinger.run.simulate import simulate
     out = {}
     for fingers in (2, 3):
         P = base_params(fingers)

@@ -16,8 +16,10 @@ import pytest
 
 from conftest import same_sample
 from docsgen.compare import stored
-from tripfinger import cli, ik, params, sweep
-from tripfinger.errors import ConfigError
+from tripfinger.commands import cli
+from tripfinger.config import ik, params
+from tripfinger import sweep
+from tripfinger.base.errors import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -206,7 +208,7 @@ def test_dask_equals_serial(small, small_file, reference, client, tmp_path):
 
 
 def test_maps_in_the_format_asked(small, reference, tmp_path):
-    from tripfinger.figures import FigureOutput
+    from tripfinger.plotting.figures import FigureOutput
     files = sweep.write_maps(reference, small, tmp_path, figures=FigureOutput("pdf"))
     assert [p.name for p in files] == ["map.pdf"]
     assert files[0].read_bytes()[:5] == b"%PDF-"

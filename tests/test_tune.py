@@ -7,11 +7,12 @@ import numpy as np
 import pytest
 
 from docsgen.compare import assert_matches
-from tripfinger import cli, params
-from tripfinger import tune as tu
-from tripfinger import tune_command as tc
-from tripfinger.errors import ConfigError
-from tripfinger.figures import FigureOutput
+from tripfinger.commands import cli
+from tripfinger.config import params
+from tripfinger.analysis import tune as tu
+from tripfinger.commands import tune_command as tc
+from tripfinger.base.errors import ConfigError
+from tripfinger.plotting.figures import FigureOutput
 
 
 @pytest.fixture(scope="module")

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from conftest import random_state
-from tripfinger import params as tp
+from tripfinger.config import params as tp
 
 BASE = {"m": (1, 0, 0), "kg": (0, 1, 0), "s": (0, 0, 1), "N": (1, 1, -2), "J": (2, 1, -2),
         "W": (2, 1, -3), "rad": (0, 0, 0), "1": (0, 0, 0)}

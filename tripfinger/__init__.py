@@ -3,7 +3,6 @@
 Public API: `simulate(params, t_end=...) -> Result`, `Params` (Table I by `table1()`, or
 `from_dict(data, overrides)`, `load_toml(path)`), `STATUSES`, and the typed errors.
 """
-__version__ = "0.1.0"
 
 import os as _os  # noqa: E402
 import signal as _signal  # noqa: E402
@@ -22,10 +21,11 @@ if (_os.path.basename(_sys.argv[0]) if _sys.argv else "") == "tripfinger" and \
         _signal.getsignal(_signal.SIGINT) is _signal.default_int_handler:
     _signal.signal(_signal.SIGINT, _interrupted_while_starting)
 
-from .errors import (CompileError, ConfigError, InitialStateError, TripfingerError,  # noqa: E402
+from .base.version import __version__  # noqa: E402,F401
+from .base.errors import (CompileError, ConfigError, InitialStateError, TripfingerError,  # noqa: E402
                      UnreachableGraspError)
-from .params import Params, from_dict, load_toml, table1  # noqa: E402
-from .simulate import STATUSES, Result, Status, simulate  # noqa: E402
+from .config.params import Params, from_dict, load_toml, table1  # noqa: E402
+from .run.simulate import STATUSES, Result, Status, simulate  # noqa: E402
 
 __all__ = ["simulate", "Result", "Status", "STATUSES", "Params", "from_dict", "load_toml", "table1",
            "TripfingerError", "ConfigError", "InitialStateError", "UnreachableGraspError",

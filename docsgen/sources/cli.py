@@ -37,7 +37,8 @@ def column(r, name: str, k: int | None = 0) -> np.ndarray:
 
 
 def produce(out) -> None:
-    from tripfinger import model, results
+    from tripfinger.compiled import model
+    from tripfinger.storage import results
     model.load("three_finger")            # compile (if the cache is cold) before the timing
     load = os.getloadavg()[0]
     t0 = time.perf_counter()
@@ -63,7 +64,7 @@ def produce(out) -> None:
 def from_result(out, r, summary: dict) -> None:
     """The numbers of one 5 s Table I result: `r` (results.load of the folder) and its
     summary.json (tests/test_docs_cli.py feeds it the session's run, cut at 5 s)."""
-    from tripfinger.state import R_from_quat
+    from tripfinger.config.state import R_from_quat
     out.set("t_end", summary["t_end"])
     cert, final = summary["certificate"], summary["final"]
     out.set("balance_residual", cert["balance_residual"])

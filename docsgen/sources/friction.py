@@ -14,10 +14,10 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from tripfinger.mode_plots import contact_modes
-from tripfinger.params import table1
-from tripfinger.settling import settling_time
-from tripfinger.simulate import simulate
+from tripfinger.plotting.mode_plots import contact_modes
+from tripfinger.config.params import table1
+from tripfinger.run.settling import settling_time
+from tripfinger.run.simulate import simulate
 
 COMMAND = ("tripfinger simulate --set contact.model=coulomb --set contact.mu_static=MU "
            "--t-end 10 for MU = 0.2, 0.3, 0.5, 1, 2, and the rolling run")

@@ -1,8 +1,8 @@
 """Table I under gravity (README "Gravity." paragraph, docs/README-spin.md "Gravity").
 
-Runs `tripfinger.gravity.run_gravity` (what `tripfinger spin` runs into its folder: it writes
+Runs `tripfinger.studies.gravity.run_gravity` (what `tripfinger spin` runs into its folder: it writes
 gravity.json and the figure spin_gravity.png), takes the numbers from that gravity.json, and
-runs the variants the prose quotes with `tripfinger.gravity.gravity_run`: a ten times lighter
+runs the variants the prose quotes with `tripfinger.studies.gravity.gravity_run`: a ten times lighter
 object, f_d = 5 N, and gravity 0.01, 0.3 and 1 m/s². The number functions take the runs'
 outputs as arguments so that tests/test_gravity.py recomputes them from its own runs.
 """
@@ -11,13 +11,13 @@ from __future__ import annotations
 import json
 import shutil
 
-from tripfinger import gravity
-from tripfinger.params import table1
+from tripfinger.studies import gravity
+from tripfinger.config.params import table1
 
 from docsgen.markers import DocsError
 
-COMMAND = ("tripfinger.gravity.run_gravity(WORK/spin) (the gravity run of tripfinger spin); "
-           "tripfinger.gravity.gravity_run with object.m = 0.005, control.f_d = 5, and "
+COMMAND = ("tripfinger.studies.gravity.run_gravity(WORK/spin) (the gravity run of tripfinger spin); "
+           "tripfinger.studies.gravity.gravity_run with object.m = 0.005, control.f_d = 5, and "
            "gravity (0, 0, -g) for g = 0.01, 0.3, 1 m/s²")
 
 LIGHT_OBJECT_M = 0.005          # kg, ten times lighter than Table I's object

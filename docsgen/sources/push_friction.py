@@ -9,9 +9,9 @@ from __future__ import annotations
 
 from collections import Counter
 
-from tripfinger.params import from_dict
-from tripfinger.settling import settling_time
-from tripfinger.simulate import simulate
+from tripfinger.config.params import from_dict
+from tripfinger.run.settling import settling_time
+from tripfinger.run.simulate import simulate
 
 COMMAND = ("tripfinger simulate --set fingers=F --set object.xd0=[VX, 0, VZ] --t-end 10, "
            "VX, VZ in -1, -0.5, 0, 0.5, 1 m/s, F = 2, 3, rolling and --set "

@@ -1,7 +1,7 @@
 """Two fingers against three (README "Two fingers against three", docs/README-spin.md).
 
 Runs what `tripfinger spin` runs, through the Python API behind it: the settled grasps, the
-eight spin runs (`tripfinger.spin.run_spin_set`, which writes spin.csv, spin.md and the
+eight spin runs (`tripfinger.studies.spin.run_spin_set`, which writes spin.csv, spin.md and the
 figure spin.png the command writes), the same set with `--model three_finger_polyhedron`,
 and the two-finger spin with every damping off (docs/README-spin.md's 98 % remark). Every
 number is computed here from the runs' SpinRun / Result objects. The number functions take
@@ -16,14 +16,14 @@ import shutil
 import numpy as np
 
 from docsgen.markers import DocsError
-from tripfinger import spin
-from tripfinger.model import load
-from tripfinger.params import pack
-from tripfinger.state import R_from_quat, velocity_indices
+from tripfinger.studies import spin
+from tripfinger.compiled.model import load
+from tripfinger.config.params import pack
+from tripfinger.config.state import R_from_quat, velocity_indices
 
 COMMAND = ("tripfinger spin --out WORK/spin; tripfinger spin --model three_finger_polyhedron "
-           "--out WORK/spin-poly (Python API: tripfinger.spin.run_spin_set); and "
-           "tripfinger.spin.run_spin of the pair with eta = xi = C = 0")
+           "--out WORK/spin-poly (Python API: tripfinger.studies.spin.run_spin_set); and "
+           "tripfinger.studies.spin.run_spin of the pair with eta = xi = C = 0")
 
 POLYHEDRON = "three_finger_polyhedron"
 

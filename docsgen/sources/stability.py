@@ -4,7 +4,7 @@ equilibrium manifold and the two-finger / three-finger rotation about the opposi
 (the Python API, as examples/stability_checks.py runs it).
 
 Every number is read from the runs' machine-readable output: stability.json, summary.json,
-trajectory.h5 (through `tripfinger.results.load`), or the API's return values."""
+trajectory.h5 (through `tripfinger.storage.results.load`), or the API's return values."""
 from __future__ import annotations
 
 import json
@@ -50,7 +50,7 @@ def at(res, T: float) -> int:
 
 
 def produce(out: Output) -> None:
-    from tripfinger import results
+    from tripfinger.storage import results
     w = out.work
     R = w / "R"
     run_cli("-q", "simulate", "--t-end", "10", "--out", str(R), cwd=w)
@@ -151,7 +151,7 @@ def from_sample_4s(out: Output, d4: dict) -> None:
 
 def creep(out: Output, w: Path) -> None:
     """The creep: a 25 s run (stability at 20 and 25 s), and a tighter one to 14 s."""
-    from tripfinger import results
+    from tripfinger.storage import results
     R25 = w / "R25"
     run_cli("-q", "simulate", "--t-end", "25", "--out", str(R25), cwd=w)
     r25 = results.load(R25)
@@ -204,9 +204,9 @@ def creep(out: Output, w: Path) -> None:
 def manifold_tables(out: Output, res) -> None:
     """ΔD∞ along the manifold at the equilibrium near the 10 s run's end, and the rotation
     about the opposition axis (examples/stability_checks.py's functions)."""
-    from tripfinger import equilibrium as eqm
-    from tripfinger import params
-    from tripfinger.jacobians import derivatives
+    from tripfinger.analysis import equilibrium as eqm
+    from tripfinger.config import params
+    from tripfinger.analysis.jacobians import derivatives
     ex = load_script(ROOT / "examples" / "stability_checks.py")
     model = res.model
     p = params.pack(res.params, model.manifest)

@@ -116,7 +116,7 @@ def push(out: Output) -> None:
     conv = df[df["class"] == "converged"]
     out.set("push_steps_per_s", float((conv["steps"].astype(float) / conv["t_final"]).median()))
     # where the converged runs came to rest
-    from tripfinger import params as tp
+    from tripfinger.config import params as tp
     x0 = np.array(tp.table1().object.x0)   # the sweep's base: Table I's grasp
     for f, b in summary["by_fingers"].items():
         for c, v in zip("XYZ", b["final_pose_range"]["x_mm"]):
@@ -147,10 +147,10 @@ def fmt(v: float) -> str:
 
 
 def poses(out: Output) -> None:
-    from tripfinger import params as tp
-    from tripfinger.model import load
-    from tripfinger.simulate import simulate
-    from tripfinger.state import config_state
+    from tripfinger.config import params as tp
+    from tripfinger.compiled.model import load
+    from tripfinger.run.simulate import simulate
+    from tripfinger.config.state import config_state
     summary, df = run_sweep(out, "poses")
     counts(out, "poses", summary)
     rx, rz = "grasp.rotvec[0]", "grasp.rotvec[2]"
@@ -185,7 +185,7 @@ def poses(out: Output) -> None:
     out.set("follow_joint_speed", float(np.median(np.abs(qd))))
     xd = r.x[w][:, m.state["object.xd"].slice]
     out.set("follow_sink_mm_s", -1e3 * float(np.median(xd[:, 2])))
-    from tripfinger.state import R_from_quat
+    from tripfinger.config.state import R_from_quat
     wz = [(R_from_quat(x[m.state["object.quat"].slice]) @ x[m.state["object.w"].slice])[2]
           for x in r.x[w]]
     out.set("follow_turn_back", -float(np.median(wz)) * np.sign(turn))
@@ -249,8 +249,8 @@ def stiff(out: Output) -> None:
 def unreachable(out: Output) -> None:
     """The example of an unreachable grasp's one-line message (the grasp of
     tests/test_ik.py's test_unreachable_names_finger_and_residual)."""
-    from tripfinger import params as tp
-    from tripfinger.errors import UnreachableGraspError
+    from tripfinger.config import params as tp
+    from tripfinger.base.errors import UnreachableGraspError
     try:
         tp.table1().with_values(**{"grasp.index": [0.0, 0.0], "grasp.x": [0.045, 0.02, 0.085],
                                    "grasp.R": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]})

@@ -31,8 +31,8 @@ def scalar(r, name: str, i: int) -> float:
 def finger_equation_closure(r, model, params) -> float:
     """docs/model.md §8's static finger equations at the last sample: the largest residual of
     −J_0ᵀ n Δf + (rows_q)ᵀ Δλ + r Q ΔN over the fingers, relative to that finger's largest term."""
-    from tripfinger import params as tp
-    from tripfinger.state import R_from_quat
+    from tripfinger.config import params as tp
+    from tripfinger.config.state import R_from_quat
     x, y = r.x[-1], r.y[-1]
     kin = model.kinematics(x, tp.pack(params, model.manifest))
     R = R_from_quat(x[model.state["object.quat"].slice])
@@ -103,7 +103,7 @@ def rim_and_mu(out, r) -> None:
 def initial_geometry(out, r, model, params) -> None:
     """docs/model.md §2: fingertip centres relative to their roots, penetrations and contact
     coordinates at t = 0 (mm)."""
-    from tripfinger import params as tp
+    from tripfinger.config import params as tp
     kin = model.kinematics(r.x[0], tp.pack(params, model.manifest))
     for f in FINGERS:
         c = (np.ravel(kin[f"x0_{f}"]) - np.asarray(params.finger(f).root)) * 1e3

@@ -17,7 +17,7 @@ COMMAND = ("tripfinger tune --param scale.C=0.25:4 --param scale.Gamma_N=0.25:4 
            "--out T; tripfinger simulate --config T/tuned.toml --t-end 15 --out TR && "
            "tripfinger stability TR; tripfinger tune --config detuned.toml (Table I, C tripled) "
            "--param scale.C=0.1:1 --t-settle 16; tripfinger tune --set fingers=2 "
-           "--param scale.C=0.25:4 --t-settle 10; tripfinger.tune.evaluate at θ ± 1e-4 "
+           "--param scale.C=0.25:4 --t-settle 10; tripfinger.analysis.tune.evaluate at θ ± 1e-4 "
            "(scale.C, control.f_d)")
 
 DETUNE_C = 3.0      # the detuned grasp: Table I with every C tripled (an input)
@@ -46,10 +46,11 @@ def put(out: Output, tag: str, d: dict) -> None:
 
 
 def produce(out: Output) -> None:
-    from tripfinger import params, results
-    from tripfinger import tune as tu
-    from tripfinger.simulate import simulate
-    from tripfinger.tune_command import toml_text
+    from tripfinger.config import params
+    from tripfinger.storage import results
+    from tripfinger.analysis import tune as tu
+    from tripfinger.run.simulate import simulate
+    from tripfinger.commands.tune_command import toml_text
 
     w = out.work
     T = w / "T"

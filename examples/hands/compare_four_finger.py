@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
-from tripfinger import cli
-from tripfinger import params as tp
-from tripfinger.simulate import simulate
-from tripfinger.settling import settling_time
+from tripfinger.commands import cli
+from tripfinger.config import params as tp
+from tripfinger.run.simulate import simulate
+from tripfinger.run.settling import settling_time
 
 HAND = Path(__file__).resolve().parent / "four_finger.toml"
 T_END = 10.0
@@ -33,7 +33,7 @@ def measure(model: str) -> dict:
 
 
 def measured(r) -> dict:
-    """measure()'s numbers from a finished run r (a tripfinger.simulate.Result)."""
+    """measure()'s numbers from a finished run r (a tripfinger.run.simulate.Result)."""
     return {"status": str(r.status), "settle": settling_time(r.t, r.speed, THRESHOLD),
             "speed_5s": float(r.speed[np.searchsorted(r.t, 5.0 - 1e-9)]),
             "forces": {f: float(np.ravel(r[f"f_{f}"])[-1]) for f in r.model.fingers},

@@ -21,9 +21,9 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from tripfinger import params as tp
-from tripfinger.errors import InitialStateError
-from tripfinger.simulate import simulate
+from tripfinger.config import params as tp
+from tripfinger.base.errors import InitialStateError
+from tripfinger.run.simulate import simulate
 from tripfinger.sweep import T_END, THRESHOLD, settling_time
 
 HERE = Path(__file__).resolve().parent
@@ -154,7 +154,7 @@ def slow_phase(P, r, t_from: float = T_END, at: float = SLOW_AT) -> dict:
     THRESHOLD for good, how far the contact coordinates move and how much E falls after
     t_from, and at t = `at` the object's and each fingertip centre's velocity, |Ω_j|, the
     dissipation and each finger's joint damping."""
-    from tripfinger.state import R_from_quat
+    from tripfinger.config.state import R_from_quat
     coords = [f"{a}_{f}" for f in FINGERS for a in "uv"]
     i0 = int(np.searchsorted(r.t, t_from - 1e-9))
     out: dict = {"status": str(r.status), "certificate": bool(r.certificate.passed),
@@ -213,7 +213,7 @@ def box_check(n_states: int = 20, seed: int = 15, t_end: float = 5.0) -> dict:
     the final state after `t_end` s, with both runs' step counts."""
     sys.path.insert(0, str(HERE.parents[1] / "tests"))
     from conftest import random_params, random_state
-    from tripfinger.model import load
+    from tripfinger.compiled.model import load
     model3, poly = load("three_finger"), load("three_finger_polyhedron")
     rng = np.random.default_rng(seed)
     rhs = 0.0

@@ -24,12 +24,11 @@ The package, one job per module, each importing only modules before it in this l
 design (axes, grid/zip/Latin-hypercube points), spec (a parsed `Sweep`, its folder's file
 names), overrides (per-run overrides, derived and grasp axes), sweepfile (reading and checking
 the sweep file), runs (one run and its class, the table's columns), stats (counts, paired
-comparisons), maps (class maps over two axes), orchestrate (Dask, Parquet parts, resume),
-command (`tripfinger sweep`, `register` for tripfinger/cli.py's plug-ins).
+comparisons), maps (class maps over two axes), orchestrate (Dask, Parquet parts, resume).
+The command `tripfinger sweep` is tripfinger/commands/sweep_command.py.
 """
 from __future__ import annotations
 
-from .command import cmd_sweep, register
 from .design import (CLASSES, HARD_MAX_RUNS, MAX_RUNS, STEPS_PER_SECOND, THRESHOLD, T_END, Axis,
                      Target, expand)
 from .maps import write_maps
@@ -41,6 +40,6 @@ from .sweepfile import load_sweep, parse_sweep
 
 __all__ = ["CLASSES", "HARD_MAX_RUNS", "MANIFEST", "MAX_RUNS", "PARTS", "RESULT_COLUMNS",
            "STEPS_PER_SECOND", "SUMMARY", "TABLE", "THRESHOLD", "T_END", "Axis", "Sweep", "Target",
-           "_client", "_done_ids", "assemble", "check_out", "check_scheduler", "cmd_sweep",
-           "expand", "frame", "load_sweep", "parse_sweep", "register", "run", "run_batch",
+           "_client", "_done_ids", "assemble", "check_out", "check_scheduler",
+           "expand", "frame", "load_sweep", "parse_sweep", "run", "run_batch",
            "run_one", "run_serial", "settling_time", "summarise", "summary_text", "write_maps"]

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import sys
 
-from ..cli import main as cli_main
+from ..commands.cli import main as cli_main
 
 
 def main(argv: list[str] | None = None) -> int:

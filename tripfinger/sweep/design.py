@@ -11,17 +11,17 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ConfigError
-from ..params import all_keys
-from ..settling import THRESHOLD
-from ..schema import DEFAULT_MODEL, schema
+from ..base.errors import ConfigError
+from ..config.params import all_keys
+from ..run.settling import THRESHOLD
+from ..config.schema import DEFAULT_MODEL, schema
 
 
 # ---------------------------------------------------------------------------------------------
 # Defaults and names
 
 T_END = 10.0           # s: Table I itself settles below 1e-3 only after ~5.6 s
-# THRESHOLD: |v| of "settled" (tripfinger/settling.py), the default of a sweep file's threshold
+# THRESHOLD: |v| of "settled" (tripfinger/run/settling.py), the default of a sweep file's threshold
 MAX_RUNS = 1000
 HARD_MAX_RUNS = 200_000  # max_runs may be raised up to this (the points are held in memory)
 # integrator.max_steps per simulated second of a sweep's run (the sweep file's

@@ -6,9 +6,9 @@ from typing import Any
 
 import numpy as np
 
-from ..figures import FigureOutput
-from ..model import model_dir, read_manifest
-from ..units import key_unit
+from ..plotting.figures import FigureOutput
+from ..compiled.model import model_dir, read_manifest
+from ..base.units import key_unit
 from .design import CLASSES, COLOURS
 from .spec import Sweep
 

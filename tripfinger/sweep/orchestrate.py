@@ -12,11 +12,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..errors import ConfigError, EnvironmentFailure, Interrupted
-from ..model import load
-from ..phases import pause_point
-from ..resultdir import SWEEP_FORMAT, building, check_out_path, check_replaceable, locked
-from ..results import atomic_write, atomic_write_text, check_writable, read_json, versions
+from ..base.errors import ConfigError, EnvironmentFailure, Interrupted
+from ..compiled.model import load
+from ..base.phases import pause_point
+from ..storage.resultdir import SWEEP_FORMAT, building, check_out_path, check_replaceable, locked
+from ..storage.results import atomic_write, atomic_write_text, check_writable, read_json, versions
 from .design import RETRIES
 from .maps import write_maps
 from .runs import frame, run_batch

@@ -8,9 +8,9 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ConfigError, InitialStateError
-from ..ik import current_grasp
-from ..params import flatten, from_dict
+from ..base.errors import ConfigError, InitialStateError
+from ..config.ik import current_grasp
+from ..config.params import flatten, from_dict
 from .design import Axis, DERIVED, FINGERS, GEOMETRY, _fmt
 from .spec import Sweep
 

@@ -7,13 +7,13 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ConfigError, InitialStateError, UnreachableGraspError
-from ..analysis import analyse_sample, choose_mu
-from ..params import from_dict, pack
-from ..paramtypes import CHECK_KINDS
-from ..simulate import simulate
-from ..settling import settling_time
-from ..state import R_from_quat
+from ..base.errors import ConfigError, InitialStateError, UnreachableGraspError
+from ..analysis.report import analyse_sample, choose_mu
+from ..config.params import from_dict, pack
+from ..config.paramtypes import CHECK_KINDS
+from ..run.simulate import simulate
+from ..run.settling import settling_time
+from ..config.state import R_from_quat
 from .design import FINGERS
 from .overrides import _run_data
 from .spec import Sweep
@@ -52,7 +52,7 @@ def result_columns(fingers: tuple[str, ...] = FINGERS) -> list[tuple[str, str]]:
         ("cert_balance_residual", "float64"), ("cert_max_energy_increase", "float64"),
         ("cert_max_constraint_residual", "float64"), ("E0", "float64"), ("steps", "Int64"),
         ("notes", "string"),
-        # grasp analysis of the final state (tripfinger.analysis), only with `sweep --analyze`
+        # grasp analysis of the final state (tripfinger.analysis.report), only with `sweep --analyze`
         *[(c, "float64") for c in ANALYSIS_COLUMNS], ("grasp_force_closure", "boolean"),
         # Coulomb contact (docs/model.md §15): the number of mode transitions and each
         # finger's final mode; None under rolling contact

@@ -8,8 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from .. import __version__
-from ..model import load
+from ..base.version import __version__
+from ..compiled.model import load
 from .design import FINGERS, Axis
 
 

@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from ..paramtypes import CHECK_KINDS
+from ..config.paramtypes import CHECK_KINDS
 from .runs import crossing_column
 from .spec import SUMMARY, Sweep, TABLE
 

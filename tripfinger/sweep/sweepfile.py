@@ -5,9 +5,9 @@ import difflib
 from typing import Any
 from pathlib import Path
 
-from ..errors import ConfigError
-from ..params import MAX_C_LONG, from_dict, load_toml
-from ..simulate import check_sample_count
+from ..base.errors import ConfigError
+from ..config.params import MAX_C_LONG, from_dict, load_toml
+from ..run.simulate import check_sample_count
 from .design import (FINGERS, HARD_MAX_RUNS, MAP_KEYS, MAX_RUNS, SPEC_KEYS, STEPS_PER_SECOND, SWEEP_KEYS,
                      THRESHOLD, T_END, Target, _axis, _bounded, _count, _flatten_axes, _float, _fmt, _int,
                      expand)

@@ -1,0 +1,1 @@
+"""The command line: the `tripfinger` parser and one module per subcommand."""

@@ -1,0 +1,230 @@
+"""Load a generated model: its manifest and state layout, its compiled library (built by
+tripfinger/compiled/build.py into the per-user cache) and its CasADi functions."""
+from __future__ import annotations
+
+import ctypes
+import functools
+import os
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from ..base import textfile
+from . import trust
+from .cachedir import cache_dir  # noqa: F401 (re-exported)
+from ..base.errors import CompileError, ConfigError
+from .modelfiles import check_name, stamp, verify_files
+from .build import _compiler_identity, _cpu_flags, cflags, compile_cached
+
+PACKAGE_DIR = Path(__file__).resolve().parent.parent      # tripfinger/
+INTEGRATOR_C = Path(__file__).resolve().parent / "csrc" / "integrator.c"
+MODELS = ("three_finger", "two_finger", "three_finger_polyhedron")
+# The model-folder format this runtime reads (derive/codegen.py MANIFEST_FORMAT).
+MANIFEST_FORMAT = 2
+
+
+def generated_dir() -> Path:
+    """generated/ of a source checkout, or its copy inside an installed wheel."""
+    for cand in (PACKAGE_DIR.parent / "generated", PACKAGE_DIR / "_generated"):
+        if (cand / "three_finger" / "manifest.json").is_file():
+            return cand
+    raise CompileError("generated/ not found beside the package: reinstall tripfinger or run "
+                       "`make derive`")
+
+
+@dataclass(frozen=True)
+class Slot:
+    name: str
+    offset: int
+    size: int
+
+    @property
+    def slice(self) -> slice:
+        return slice(self.offset, self.offset + self.size)
+
+
+def is_shipped(folder: Path) -> bool:
+    """A model folder shipped inside the package (generated/ or its copy in the wheel)."""
+    folder = Path(folder).resolve()
+    try:
+        shipped = generated_dir().resolve()
+    except CompileError:
+        return False
+    # a shipped model's folder, or a part of one (its Coulomb-contact functions, coulomb/)
+    return any(folder == shipped / m or shipped / m in folder.parents for m in MODELS)
+
+
+def model_dir(ref: str | os.PathLike) -> Path:
+    """The folder of model `ref`: a shipped model's name, or a folder `tripfinger derive` wrote."""
+    ref = str(ref)
+    if ref in MODELS:
+        return generated_dir() / ref
+    path = Path(ref).expanduser()
+    if (path / "manifest.json").exists():   # read_manifest says what is wrong with it
+        return path.resolve()
+    if path.is_dir() or os.sep in ref:
+        raise ConfigError(f"model folder {ref!r} has no manifest.json; derive one with "
+                           "`tripfinger derive --hand FILE --out DIR`")
+    raise ConfigError(f"unknown model {ref!r}; known: {', '.join(MODELS)}, or a folder "
+                       "written by `tripfinger derive`")
+
+
+# What a manifest must hold for the runtime to read it (derive/codegen.py writes them all).
+MANIFEST_KEYS = {"model": str, "controller": str, "fingers": list, "state": dict,
+                 "parameters": dict, "outputs": dict, "validity": list,
+                 "c_sources_sha256": str, "serialized": dict}
+
+
+def read_manifest(folder: Path, trusted: bool = False) -> dict:
+    """A model folder's manifest, refused with one line if unreadable, of another format,
+    missing a key, naming the model by anything but an identifier, or (unless `trusted`: the
+    caller vouches) in a folder this user has not derived or trusted (tripfinger.compiled.trust)."""
+    m = textfile.read(Path(folder) / "manifest.json", textfile.MANIFEST)
+    if not isinstance(m, dict):
+        raise ConfigError(f"model folder {str(folder)!r}: manifest.json is not a JSON object")
+    fmt = m.get("format", 1)
+    if fmt != MANIFEST_FORMAT:
+        raise ConfigError(f"model folder {str(folder)!r} has manifest format {fmt}; this "
+                           f"tripfinger reads format {MANIFEST_FORMAT}: re-derive it with "
+                           "`tripfinger derive`")
+    for key, kind in MANIFEST_KEYS.items():
+        if not isinstance(m.get(key), kind):
+            raise ConfigError(f"model folder {str(folder)!r}: manifest.json has no {key!r} "
+                              f"({kind.__name__}); re-derive it with `tripfinger derive`")
+    check_name(m["model"], Path(folder))
+    if not trusted:
+        trust.check(Path(folder), shipped=is_shipped(Path(folder)))
+    return m
+
+
+class Model:
+    """One compiled model: its manifest, CasADi functions and the C integrator entry."""
+
+    def __init__(self, name: str = "three_finger"):
+        self.ref = str(name)
+        self.dir = model_dir(name)
+        self.manifest = read_manifest(self.dir)
+        m = self.manifest
+        try:
+            self._layout(m)
+        except (KeyError, TypeError, ValueError, IndexError) as exc:
+            raise ConfigError(f"model folder {str(self.dir)!r}: manifest.json is malformed "
+                              f"({type(exc).__name__}: {exc}); re-derive it with "
+                              "`tripfinger derive`") from None
+        verify_files(self.dir, m, ("model.c",), shipped=is_shipped(self.dir))
+        self.library = compile_cached(
+            self.name, [self.dir / "model.c", INTEGRATOR_C], cflags(),
+            self.dir, headers=(self.dir / "tf_status.h",))
+        try:
+            self._c = ctypes.CDLL(str(self.library))
+        except OSError as exc:
+            raise CompileError(f"the compiled {self.name} library {str(self.library)!r} cannot be "
+                               f"loaded ({exc}); remove it to rebuild") from None
+        self._declare()
+        self._fns: dict[str, ca.Function] = {}
+
+    def _layout(self, m: dict) -> None:
+        """The state, parameter and output layout, fingers and checks from the manifest."""
+        self.name = m["model"]
+        self.state = {e["name"]: Slot(e["name"], e["offset"], e["size"])
+                      for e in m["state"]["layout"]}
+        self.nx = m["state"]["size"]
+        self.np = m["parameters"]["size"]
+        self.outputs = {e["name"]: Slot(e["name"], e["offset"], e["size"])
+                        for e in m["outputs"]["layout"]}
+        self.ny = m["outputs"]["size"]
+        self.checks = list(m["validity"])
+        self.validity_names = [c["name"] for c in self.checks]
+        # Checks on the output samples (rim angle, friction needed; docs/model.md §12).
+        self.output_checks = list(m.get("output_checks", []))
+        self.fingers = [f["name"] for f in m["fingers"]]
+        self.dof = {f["name"]: f["dof"] for f in m["fingers"]}
+        self.faces = {f["name"]: f["face"] for f in m["fingers"]}
+        self.parameters = {b["name"]: b for b in m["parameters"]["layout"]}
+        # The adaptive law (33) and its N̂_j states: the paper's controller ("tahara").
+        self.triple = m["controller"] == "tahara"
+
+    @property
+    def hash(self) -> str:
+        return self.manifest["c_sources_sha256"]
+
+    def _declare(self) -> None:
+        c = self._c
+        dp = ctypes.POINTER(ctypes.c_double)
+        lp = ctypes.POINTER(ctypes.c_long)
+        ip = ctypes.POINTER(ctypes.c_int)
+        for fn in (c.tf_integrate, c.tf_integrate_dop853):
+            fn.restype = ctypes.c_int
+            fn.argtypes = [dp, dp, dp, ctypes.c_double, ctypes.c_double, lp, ctypes.c_double,
+                           ctypes.c_double, dp, ctypes.c_double, ctypes.c_long, dp, dp, dp,
+                           ctypes.c_int, ip, ip, lp]
+        self.integrators = {"dopri5": c.tf_integrate, "dop853": c.tf_integrate_dop853}
+        c.tf_rhs.restype = ctypes.c_int
+        c.tf_rhs.argtypes = [dp, dp, dp]
+        c.tf_rhs_loop.restype = ctypes.c_double
+        c.tf_rhs_loop.argtypes = [dp, dp, dp, ctypes.c_long]
+
+    def function(self, fname: str) -> ca.Function:
+        """A generated CasADi function (rhs, outputs, validity, kinematics, terms); the
+        derivatives are in tripfinger.analysis.jacobians."""
+        if fname not in self._fns:
+            self._fns[fname] = ca.external(fname, str(self.library))
+        return self._fns[fname]
+
+    def c_rhs(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+        x = np.ascontiguousarray(x, dtype=float)
+        p = np.ascontiguousarray(p, dtype=float)
+        out = np.empty(self.nx)
+        self._c.tf_rhs(_ptr(x), _ptr(p), _ptr(out))
+        return out
+
+    def outputs_of(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+        return np.asarray(self.function("outputs")(x, p)).ravel()
+
+    def kinematics(self, x: np.ndarray, p: np.ndarray) -> dict[str, np.ndarray]:
+        f = self.function("kinematics")
+        res = f.call({"x": x, "p": p})
+        return {k: np.asarray(v) for k, v in res.items()}
+
+
+def _ptr(a: np.ndarray):
+    return a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+
+
+# The Coulomb contact model's functions live in this sub-folder of a model folder.
+COULOMB_DIR = "coulomb"
+
+
+def load(name: str | os.PathLike = "three_finger", contact: str = "rolling") -> Model:
+    """The compiled model `name` (a shipped model's name or a model folder), loaded once per
+    process; contact = "coulomb": its Coulomb-contact functions (docs/model.md §15)."""
+    folder = model_dir(name)
+    if contact == "coulomb":
+        folder = folder / COULOMB_DIR
+        if not (folder / "manifest.json").is_file():
+            raise ConfigError(f"model {str(name)!r} has no Coulomb contact functions "
+                              f"({COULOMB_DIR}/ is missing); re-derive it with `tripfinger derive`")
+    return _load(str(folder), () if is_shipped(folder) else stamp(folder))
+
+
+@functools.lru_cache(maxsize=None)
+def _load(folder: str, files: tuple = ()) -> Model:
+    """One Model per folder (and, for a user's folder, per state of its files)."""
+    name = Path(folder).name
+    return Model(name if name in MODELS and Path(folder) == generated_dir() / name else folder)
+
+
+def reset_caches() -> None:
+    """Forget what this process cached: loaded models, CPU flags, compiler identities (the
+    libraries on disk stay; the next `load` reopens them, under the environment then)."""
+    _load.cache_clear()
+    _cpu_flags.cache_clear()
+    _compiler_identity.cache_clear()
+
+
+def clear_cache() -> None:
+    """Remove every cached library (for tests and `tripfinger` maintenance)."""
+    shutil.rmtree(cache_dir(), ignore_errors=True)

@@ -1,0 +1,390 @@
+"""The scene of Fig. 5: the hand and the object at one sample, projected by one camera.
+
+The scene is projected orthographically by one `Camera` for the whole run (`--view ELEV,AZIM`,
+or by default the view that hides no fingertip behind the object: auto_camera) and drawn in 2-D with
+matplotlib (Agg, no pyplot), depth-sorted by the painter's algorithm: the object's visible
+faces (the box's 8 corners from x, R and the face distances D_i, d, W_m, W_t, h; a polyhedron's
+faces as its configuration gave them, or only the faces the fingers touch when the run used
+the polyhedral model's default faces), each finger's links as segments between the joint
+origins of `model.kinematics` (`points_<finger>`), each fingertip as the silhouette of a
+hemisphere of radius r centred at x_0j, its dome along the dome axis (docs/model.md §12), and
+each contact patch — the disc of radius √(2rΔr − Δr²) on the face around the contact centre —
+as an outline (dashed where the face is turned away).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.patches import Polygon
+from scipy.spatial import ConvexHull
+
+from ..base.errors import ConfigError
+from .figures import finger_colors
+from ..run.modes import MODE_NAMES
+from ..config.params import ObjectParams
+from ..config.polyhedron import parse_faces
+from ..run.simulate import Result
+from ..config.paramtypes import pack
+
+
+# The contact patch's outline by contact mode: black while sticking (rolling), orange while
+# slipping, red once separated (Coulomb contact, docs/model.md §15).
+PATCH_COLORS = {"stick": "black", "slip": "#e08000", "separated": "#c0392b"}
+
+
+# Finger colours by the face the finger touches (the paper's index +X, middle +Y, thumb −Y).
+BOX_COLOR = "#e0b060"
+
+
+BOX_EDGE = "#6b4a10"
+
+
+SIZE_PX = (480, 560)
+
+
+DPI = 80
+
+
+# Box faces as corner indices (corner i has local X = D_i if i & 1 else −d, Y = W_m if
+# i & 2 else −W_t, Z = h/2 if i & 4 else −h/2), each with its outward normal, object frame.
+FACES = (((1, 3, 7, 5), (1, 0, 0)), ((0, 4, 6, 2), (-1, 0, 0)), ((2, 6, 7, 3), (0, 1, 0)),
+         ((0, 1, 5, 4), (0, -1, 0)), ((4, 5, 7, 6), (0, 0, 1)), ((0, 2, 3, 1), (0, 0, -1)))
+
+
+@dataclass(frozen=True)
+class Camera:
+    """Orthographic view from azimuth/elevation (degrees; azimuth from +X towards +Y)."""
+
+    azimuth: float = -35.0
+    elevation: float = 22.0
+
+    def basis(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(right, up, towards-camera) unit vectors in world coordinates."""
+        az, el = math.radians(self.azimuth), math.radians(self.elevation)
+        d = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
+        u = np.array([-math.sin(az), math.cos(az), 0.0])
+        return u, np.cross(d, u), d
+
+    def project(self, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Screen coordinates (N × 2, metres) and depth (N, larger = nearer the camera)."""
+        u, v, d = self.basis()
+        pts = np.atleast_2d(np.asarray(pts, dtype=float))
+        return np.stack([pts @ u, pts @ v], axis=1), pts @ d
+
+
+def parse_view(text: str) -> Camera:
+    """`--view ELEV,AZIM` (degrees) as a Camera; one line for anything else."""
+    parts = text.split(",")
+    try:
+        elev, azim = (float(v) for v in parts)
+    except ValueError:
+        raise ConfigError(f"--view = {text!r}: expected ELEV,AZIM in degrees, e.g. 22,-35") \
+            from None
+    if not (math.isfinite(elev) and math.isfinite(azim)) or not -90 <= elev <= 90:
+        raise ConfigError(f"--view = {text!r}: the elevation must be within [-90, 90] degrees "
+                          "and both numbers finite")
+    return Camera(azimuth=azim, elevation=elev)
+
+
+# Candidate views for the automatic camera: every 15° of azimuth at three elevations.
+VIEW_AZIMUTHS = tuple(range(-180, 180, 15))
+
+
+VIEW_ELEVATIONS = (22.0, 40.0, 10.0)
+
+
+def hidden(points: np.ndarray, vertices: np.ndarray, towards: np.ndarray) -> np.ndarray:
+    """Which points the object hides from a camera looking along −`towards`: those whose ray
+    to the camera, p + s·towards (s > 0), enters the convex hull of `vertices`."""
+    hull = ConvexHull(vertices)
+    n, c = hull.equations[:, :3], hull.equations[:, 3]     # inside: n·x + c ≤ 0
+    a = points @ n.T + c                                     # (points × faces)
+    b = n @ towards                                          # the ray's rate per face
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = -a / b
+    # faces the ray leaves through bound s from above, faces it enters through from below
+    upper = np.where(b > 0, s, np.where((b == 0) & (a > 0), -np.inf, np.inf)).min(axis=1)
+    lower = np.maximum(np.where(b < 0, s, -np.inf).max(axis=1), 0.0)
+    return lower < upper
+
+
+def auto_camera(ps: list["Pose"]) -> Camera:
+    """A view that shows every finger: the candidate view hiding the fewest fingertip centres,
+    then the fewest joints, over the given poses (the first and last of a run), the nearest to
+    the classic view (Camera()) among equals. The object's convex hull is the occluder, so a
+    finger is seen beside or in front of the object, never through it."""
+    base = Camera()
+    best: tuple | None = None
+    for el in VIEW_ELEVATIONS:
+        for az in VIEW_AZIMUTHS:
+            cam = Camera(azimuth=float(az), elevation=el)
+            towards = cam.basis()[2]
+            tips = joints = 0
+            for pose in ps:
+                for pts in pose.links.values():
+                    h = hidden(pts, pose.corners, towards)
+                    tips += int(h[-1])
+                    joints += int(h[:-1].sum())
+            turn = abs((az - base.azimuth + 180) % 360 - 180) + abs(el - base.elevation)
+            score = (tips, joints, turn)
+            if best is None or score < best[0]:
+                best = (score, cam)
+    return best[1]
+
+
+def box_corners(x: np.ndarray, R: np.ndarray, obj: ObjectParams) -> np.ndarray:
+    """The box's 8 corners in world coordinates (see FACES for their order)."""
+    return np.asarray(x, float) + box_solid(obj).vertices @ np.asarray(R, float).T
+
+
+@dataclass(frozen=True)
+class Solid:
+    """The object's surface in its own frame: vertices (N × 3) and faces, each its vertex
+    indices in order round the polygon and its outward unit normal."""
+
+    vertices: np.ndarray
+    faces: tuple[tuple[tuple[int, ...], np.ndarray], ...]
+
+
+def box_solid(obj: ObjectParams) -> Solid:
+    """The box from its face distances D_i, d, W_m, W_t and height h."""
+    local = np.array([[obj.D_i if i & 1 else -obj.d, obj.W_m if i & 2 else -obj.W_t,
+                       obj.h / 2 if i & 4 else -obj.h / 2] for i in range(8)])
+    return Solid(local, tuple((idx, np.array(n, float)) for idx, n in FACES))
+
+
+def face_polygon(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """The convex polygon {a u + b v <= c} (rows with a = b = 0 are padding), its vertices
+    counter-clockwise in (u, v): the pairwise intersections of the edge lines that satisfy
+    every row."""
+    rows = [(ai, bi, ci) for ai, bi, ci in zip(a, b, c) if abs(ai) + abs(bi) > 0]
+    scale = max(abs(ci) for _, _, ci in rows) or 1.0
+    pts = []
+    for i in range(len(rows)):
+        for j in range(i + 1, len(rows)):
+            M = np.array([rows[i][:2], rows[j][:2]])
+            if abs(np.linalg.det(M)) < 1e-12:
+                continue
+            p = np.linalg.solve(M, [rows[i][2], rows[j][2]])
+            if all(ai * p[0] + bi * p[1] <= ci + 1e-9 * scale for ai, bi, ci in rows):
+                pts.append(p)
+    pts = np.unique(np.round(np.array(pts), 12), axis=0)
+    centre = pts.mean(axis=0)
+    return pts[np.argsort(np.arctan2(pts[:, 1] - centre[1], pts[:, 0] - centre[0]))]
+
+
+def polyhedron_solid(params: Any) -> Solid:
+    """A polyhedral object: all its faces when the configuration gave the shape
+    (`object.faces`), else only the faces the fingers touch (their face_* parameters)."""
+    if params.object.faces is not None:
+        faces = [(f.points(), f.normal) for f in parse_faces(list(params.object.faces))]
+    else:
+        faces = []
+        for f in params.hand:
+            n, t_u, t_v = (np.asarray(v, float) for v in (f.face_normal, f.face_u, f.face_v))
+            uv = face_polygon(np.asarray(f.face_a), np.asarray(f.face_b), np.asarray(f.face_c))
+            faces.append((f.face_offset * n + uv[:, :1] * t_u + uv[:, 1:] * t_v, n))
+    vertices, out, k = [], [], 0
+    for pts, n in faces:
+        vertices.append(pts)
+        out.append((tuple(range(k, k + len(pts))), np.asarray(n, float)))
+        k += len(pts)
+    return Solid(np.concatenate(vertices), tuple(out))
+
+
+def partial(params: Any) -> bool:
+    """Is the drawn object only the faces the fingers touch (a polyhedral model run on its
+    default faces, with no shape in the configuration)?"""
+    return params.object.D_i is None and params.object.faces is None
+
+
+def solid(params: Any) -> Solid:
+    """The drawn object of a run's parameters: the box, or a polyhedron."""
+    return box_solid(params.object) if params.object.D_i is not None else polyhedron_solid(params)
+
+
+def hemisphere_outline(centre: np.ndarray, axis: np.ndarray, r: float, camera: Camera,
+                       n: int = 24) -> np.ndarray:
+    """Screen polygon of a hemisphere (centre, dome towards `axis`): the convex hull of
+    points sampled on its dome and rim (a hemisphere is convex, so is its projection)."""
+    a = np.asarray(axis, float)
+    a = a / np.linalg.norm(a)
+    e1 = np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(a, e1)
+    th = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    pts = []
+    for ph in np.linspace(0, np.pi / 2, 7):
+        ring = np.cos(ph) * (np.outer(np.cos(th), e1) + np.outer(np.sin(th), e2)) + np.sin(ph) * a
+        pts.append(ring)
+    pts = np.asarray(centre, float) + r * np.concatenate(pts)
+    xy, _ = camera.project(pts)
+    return xy[ConvexHull(xy).vertices]
+
+
+def disc_outline(centre: np.ndarray, normal: np.ndarray, radius: float, camera: Camera,
+                 n: int = 32) -> np.ndarray:
+    """Screen polygon of a disc (a contact patch) of `radius` around `centre` in the plane
+    with `normal`."""
+    a = np.asarray(normal, float) / np.linalg.norm(normal)
+    e1 = np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(a, e1)
+    th = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    pts = np.asarray(centre, float) + radius * (np.outer(np.cos(th), e1)
+                                                + np.outer(np.sin(th), e2))
+    return camera.project(pts)[0]
+
+
+@dataclass
+class Pose:
+    """What one frame draws, in world coordinates."""
+
+    t: float
+    corners: np.ndarray                       # the object's vertices, N × 3 (box: FACES order)
+    faces: tuple[tuple[tuple[int, ...], np.ndarray], ...]  # vertex indices, outward normal
+    links: dict[str, np.ndarray]              # finger → 4 × 3 (root, joint 2, joint 3, x_0j)
+    radius: dict[str, float]
+    normals: dict[str, np.ndarray]            # finger → outward normal of its face (world)
+    delta_r: dict[str, float]                 # finger → penetration Δr_j
+    # Coulomb contact (docs/model.md §15): finger → "stick", "slip" or "separated"; None:
+    # rolling contacts (every one sticks)
+    modes: dict[str, str] | None = None
+
+    def contact(self, f: str) -> np.ndarray:
+        """The contact centre x_0j − (r − Δr_j) n_j on the face (world)."""
+        return self.links[f][3] - (self.radius[f] - self.delta_r[f]) * self.normals[f]
+
+    def patch_radius(self, f: str) -> float:
+        """Radius √(2rΔr − Δr²) of the contact patch (docs/model.md §3)."""
+        r, dr = self.radius[f], self.delta_r[f]
+        return math.sqrt(max(2 * r * dr - dr * dr, 0.0))
+
+    def rim_angle(self, f: str) -> float:
+        """Degrees between the dome axis (link 3's direction) and the direction from the tip
+        centre to the contact; past 90° the contact is beyond the hemisphere's rim."""
+        axis = self.links[f][3] - self.links[f][2]
+        c = float(axis @ -self.normals[f]) / float(np.linalg.norm(axis))
+        return math.degrees(math.acos(max(-1.0, min(1.0, c))))
+
+
+def poses(res: Result, indices: list[int]) -> list[Pose]:
+    """The poses at the given sample indices, from the trajectory and the generated
+    kinematics (`points_<finger>`)."""
+    model, params = res.model, res.params
+    p = pack(params, model.manifest)
+    X = res.x
+    Rs = res.rotation()
+    xs = res.state("object.x")
+    body = solid(params)
+    out = []
+    for k in indices:
+        kin = model.kinematics(X[k], p)
+        links = {f: np.asarray(kin[f"points_{f}"]).T.copy() for f in model.fingers}
+        R = Rs[k]
+        out.append(Pose(float(res.t[k]), xs[k] + body.vertices @ R.T,
+                        tuple((idx, R @ n) for idx, n in body.faces), links,
+                        {f.name: f.r for f in params.hand},
+                        {f: R @ contact_normal(params, model, f) for f in model.fingers},
+                        {f: float(np.ravel(res.output(f"delta_r_{f}")[k])[0])
+                         for f in model.fingers},
+                        None if res.contact is None else
+                        {f: MODE_NAMES[int(round(float(res.output(f"mode_{f}")[k])))]
+                         for f in model.fingers}))
+    return out
+
+
+def contact_normal(params: Any, model: Any, finger: str) -> np.ndarray:
+    """The outward unit normal, object frame, of the face `finger` touches: the box face the
+    hand file names, or the finger's face_normal parameter on a polyhedral model."""
+    f = params.finger(finger)
+    if f.get("face_normal") is not None:
+        return np.asarray(f.face_normal, float)
+    face = next(m["face"] for m in model.manifest["fingers"] if m["name"] == finger)
+    return face["sign"] * np.eye(3)["XYZ".index(face["normal"])]
+
+
+class Scene:
+    """One axes drawing poses from a fixed camera; `draw(pose)` updates its artists."""
+
+    def __init__(self, ax: Axes, camera: Camera, model: Any, limits: tuple,
+                 label: str = "", n_faces: int = len(FACES)) -> None:
+        """The model's fingers, coloured by the face each touches (figures.finger_colors)."""
+        fingers = finger_colors(model)
+        tips = finger_colors(model, tips=True)
+        self.ax, self.camera, self.fingers = ax, camera, list(fingers)
+        ax.set_aspect("equal")
+        ax.set_xlim(limits[0], limits[1])
+        ax.set_ylim(limits[2], limits[3])
+        ax.set_axis_off()
+        self.faces = [ax.add_patch(Polygon(np.zeros((4, 2)), closed=True, fc=BOX_COLOR,
+                                           ec=BOX_EDGE, lw=1.2)) for _ in range(n_faces)]
+        self.links = {f: ax.plot([], [], "-o", color=c, lw=4, ms=4,
+                                 solid_capstyle="round", label=f)[0] for f, c in fingers.items()}
+        self.tips = {f: ax.add_patch(Polygon(np.zeros((3, 2)), closed=True, fc=tips[f],
+                                             ec=c, lw=1.0)) for f, c in fingers.items()}
+        self.patches = {f: ax.add_patch(Polygon(np.zeros((3, 2)), closed=True, fill=False,
+                                                ec="black", lw=1.3, zorder=40))
+                        for f in fingers}
+        self.text = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", fontsize=11,
+                            family="monospace")
+        self.label = label
+        ax.legend(handles=list(self.links.values()), loc="lower right", fontsize=8)
+
+    def draw(self, pose: Pose) -> None:
+        """Painter's order: fingers touching a hidden face, then the box's visible faces,
+        then fingers touching a visible face; fingers among themselves by depth."""
+        cam = self.camera
+        _, _, towards = cam.basis()
+        xy, _ = cam.project(pose.corners)
+        centre = pose.corners.mean(axis=0)
+        for patch, (idx, normal) in zip(self.faces, pose.faces):
+            patch.set_xy(xy[list(idx)])
+            patch.set_visible(float(normal @ towards) > 0)  # convex: a face seen from outside
+            patch.set_zorder(10)
+        for f in self.fingers:
+            pts = pose.links[f]
+            sxy, sd = cam.project(pts)
+            front = float(pose.normals[f] @ towards) > 0
+            z = (20 if front else 0) + 4 / (1 + math.exp(-100 * float(sd[3] - centre @ towards)))
+            self.links[f].set_data(sxy[:, 0], sxy[:, 1])
+            self.links[f].set_zorder(z)
+            self.tips[f].set_xy(hemisphere_outline(pts[3], pts[3] - pts[2], pose.radius[f], cam))
+            self.tips[f].set_zorder(z + 0.5)
+            self.patches[f].set_xy(disc_outline(pose.contact(f), pose.normals[f],
+                                                pose.patch_radius(f), cam))
+            self.patches[f].set_linestyle("-" if front else "--")
+            mode = "stick" if pose.modes is None else pose.modes[f]
+            self.patches[f].set_edgecolor(PATCH_COLORS[mode])   # slipping, separated marked
+            self.patches[f].set_linewidth(1.3 if mode == "stick" else 2.5)
+        moving = "" if pose.modes is None else "  ".join(
+            f"{f} {m}" for f, m in pose.modes.items() if m != "stick")
+        self.text.set_text(f"{self.label}t = {pose.t:6.3f} s" + (f"\n{moving}" if moving else ""))
+
+    def pixel(self, point: np.ndarray, height: int) -> tuple[int, int]:
+        """(row, column) of a world point in the rendered image of `height` pixels."""
+        xy, _ = self.camera.project(point)
+        disp = self.ax.transData.transform(xy)[0]
+        return int(round(height - disp[1] - 0.5)), int(round(disp[0] - 0.5))
+
+
+def limits(ps: list[Pose], camera: Camera, margin: float = 0.012) -> tuple:
+    """Screen bounds covering every drawn point of every pose, with a margin [m]."""
+    pts = np.concatenate([np.concatenate([p.corners, *p.links.values()]) for p in ps])
+    xy, _ = camera.project(pts)
+    lo, hi = xy.min(axis=0) - margin, xy.max(axis=0) + margin
+    return lo[0], hi[0], lo[1], hi[1]
+
+
+def _figure(ncols: int = 1) -> Figure:
+    w, h = SIZE_PX
+    fig = Figure(figsize=(w * ncols / DPI, h / DPI), dpi=DPI)
+    FigureCanvasAgg(fig)
+    fig.subplots_adjust(left=0.01, right=0.99, bottom=0.01, top=0.99, wspace=0.02)
+    return fig
