@@ -204,7 +204,7 @@ class Generated:
         self.model = model
         self.extra_inputs = list(extra_inputs or [])
         hand, s = model.hand, model.s
-        self.triple = hand.adaptive
+        self.adaptive = hand.adaptive
         n_q = len(s.q_all)
         L = Layout()
         for f in hand.fingers:
@@ -215,7 +215,7 @@ class Generated:
             L.add(f"{f.name}.qd", f.dof, "joint velocities", "rad/s")
         L.add("object.xd", 3, "object velocity, world frame", "m/s")
         L.add("object.w", 3, "object angular velocity, OBJECT frame", "rad/s")
-        if self.triple:
+        if self.adaptive:
             for f in hand.fingers:
                 L.add(f"{f.name}.N_hat", 3, "adaptive estimate N̂_j (33)", "m")
         L.add("dissipated", 1, "∫ dissipation dt (docs/model.md §7)", "J")
@@ -238,7 +238,7 @@ class Generated:
                 sym[qk] = xs[sl[f"{f.name}.q"]][k]
             for k, qk in enumerate(fs.qd):
                 sym[qk] = xs[sl[f"{f.name}.qd"]][k]
-            if self.triple:
+            if self.adaptive:
                 for k, nk in enumerate(fs.N_hat):
                     sym[nk] = xs[sl[f"{f.name}.N_hat"]][k]
         for k in range(3):
@@ -296,7 +296,7 @@ class Generated:
         self.vdot = Minv_F - ca.mtimes(Minv_At, self.lam)
 
         N_dot = []
-        if self.triple:
+        if self.adaptive:
             for f in hand.fingers:
                 N_dot.append(cv(model.ctrl.N_hat_dot[f.name]))
         self.dissipation = cv(model.energy.dissipation)
@@ -352,7 +352,7 @@ class Generated:
         wrench = self.with_lambda()(net_wrench(m, self.lambda_by_label()))
         add("object_force", wrench[0:3], "net contact force on the object, world", "N")
         add("object_torque", wrench[3:6], "net contact torque on the object, object frame", "N m")
-        if self.triple:
+        if self.adaptive:
             for name, expr in self.delta_D():
                 add(name, expr, *delta_D_doc(name))
         for k, c in zip(m.kins, m.contacts):

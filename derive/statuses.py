@@ -1,7 +1,7 @@
 """The compiled integrator's return codes, declared once: the manifest lists them and codegen
 writes them as tf_status.h, which tripfinger/compiled/csrc/integrator.c includes.
 
-`status` is the run status (tripfinger.run.simulate.Status) a code stands for; "caller_error"
+`status` is the run status (tripfinger.run.statuses.Status) a code stands for; "caller_error"
 marks a code that only a bug in the caller can produce (never a property of the dynamics).
 """
 from __future__ import annotations

@@ -751,7 +751,7 @@ def test_bom_and_crlf_config_is_read(tmp_path):
 def test_zero_is_allowed_where_it_switches_something_off():
     p = from_dict(overrides={"control.f_d": 0, "index.xi": 0, "thumb.eta": 0, "model.alpha": 0,
                              "middle.C": [0, 0, 0, 0]})
-    assert p.f_d == 0.0 and p.finger("index").xi == 0.0 and p.finger("thumb").eta == 0.0
+    assert p.block("control.f_d") == 0.0 and p.finger("index").xi == 0.0 and p.finger("thumb").eta == 0.0
 
 
 def test_python_api_raises_typed_errors_with_the_same_message(workdir, capsys):

@@ -150,7 +150,7 @@ def test_config_file_and_set_give_the_python_run(tmp_path, monkeypatch, capsys):
                   {"control.f_d": 0.8, "thumb.xi": 400.0, "t_end": 0.3})
     ref = simulate(p)
     back = results.load(tmp_path / "run")
-    assert back.params == p and p.f_d == 0.8 and p.t_end == 0.3  # --set and --t-end win
+    assert back.params == p and p.block("control.f_d") == 0.8 and p.t_end == 0.3  # --set and --t-end win
     assert back.t[-1] == pytest.approx(0.3, abs=1e-12)
     np.testing.assert_array_equal(back.t, ref.t)
     np.testing.assert_array_equal(back.x, ref.x)
@@ -288,8 +288,8 @@ def test_exit_codes_by_status_value():
     """One mapping, by the status's string value (an Enum with string values works too)."""
     import enum
 
-    from tripfinger.base.errors import status_exit_code
-    from tripfinger.run.simulate import STATUSES
+    from tripfinger.run.statuses import STATUSES
+    from tripfinger.run.statuses import exit_code as status_exit_code
 
     class S(str, enum.Enum):
         success = "success"

@@ -126,7 +126,7 @@ def test_object_force_directions_and_moment_arms(model3):
         nq = sum(model3.dof.values())
         gen = (t["potential_force"] + t["damping"]).ravel()[nq:]
         # remove gravity's share: −m g on x, nothing on w
-        gen[:3] += prm.object.m * np.asarray(prm.gravity)
+        gen[:3] += prm.object.m * np.asarray(prm.block("model.gravity"))
         f = {n: float(_out(model3, y, f"f_{n}")[0]) for n in model3.fingers}
         g = lambda n: float(_out(model3, y, n)[0])  # noqa: E731
         force = f["index"] * R[:, 0] + f["middle"] * R[:, 1] - f["thumb"] * R[:, 1]
@@ -143,7 +143,7 @@ def test_spring_potential_gradient(model_samples):
     model3, samples = model_samples
     for prm, x, p, kin, terms, y in samples:
         x_M = sum(kin[f"x0_{f}"].ravel() for f in model3.fingers) / 3
-        gain = prm.f_d / sum(prm.finger(f).r for f in model3.fingers)
+        gain = prm.block("control.f_d") / sum(prm.finger(f).r for f in model3.fingers)
         for f in model3.fingers:
             if not model3.triple:
                 x_M = next(kin[f"x0_{g}"].ravel() for g in model3.fingers if g != f)

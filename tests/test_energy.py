@@ -69,7 +69,7 @@ def test_accelerations_satisfy_differentiated_constraints(fingers, model3, model
         A, v = t["A"], x[iv]
         vdot = t["vdot"].ravel()
         lhs = A @ vdot + t["Adot_v"].ravel()
-        np.testing.assert_allclose(lhs, -prm.alpha * (A @ v), rtol=0,
+        np.testing.assert_allclose(lhs, -prm.block("model.alpha") * (A @ v), rtol=0,
                                    atol=1e-9 * np.abs(A @ vdot).max())
         # Ȧ v independently: d/dt [A(config(t)) v] with v frozen, config moved along xdot.
         xdot = model3.c_rhs(x, p)

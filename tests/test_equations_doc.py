@@ -54,7 +54,7 @@ def _substitutions(model, prm, x, p):
     subs.update({pr.XD: M(x[model.state["object.xd"].slice]), pr.R_MAT: M(R),
                  pr.OMEGA_VEC: M(x[model.state["object.w"].slice]),
                  pr.I_OBJ: M(np.asarray(prm.object.I)), pr.M_OBJ: prm.object.m,
-                 pr.F_D: prm.f_d, pr.SIGMA_R: sum(prm.finger(f).r for f in model.fingers),
+                 pr.F_D: prm.block("control.f_d"), pr.SIGMA_R: sum(prm.finger(f).r for f in model.fingers),
                  pr.X_M: M(sum(kin[f"x0_{f}"] for f in model.fingers) / 3)})
     subs.update(dict(zip(pr.OMEGA, x[model.state["object.w"].slice])))
     fingers = {}

@@ -405,7 +405,7 @@ def test_sweep_with_runs_that_raised_is_exit_1_with_the_table(tmp_path, monkeypa
     real = sweep.runs.simulate  # the name the sweep's run calls
 
     def broken_for_f_d_1(params, *a, **kw):
-        if params.f_d == 1.0:
+        if params.block("control.f_d") == 1.0:
             raise RuntimeError("a bug")
         return real(params, *a, **kw)
     monkeypatch.setattr(sweep.runs, "simulate", broken_for_f_d_1)

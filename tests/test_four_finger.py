@@ -77,7 +77,7 @@ def test_four_finger_manifest(model4):
     assert model4.fingers == ["index", "middle", "thumb", "ring"]
     assert model4.dof["ring"] == 4 and model4.faces["ring"]["distance"] == "d"
     assert len(model4.manifest["constraints"]) == 8
-    assert model4.triple  # the paper's controller, n = 4
+    assert model4.adaptive  # the paper's controller, n = 4
 
 
 @pytest.mark.slow
@@ -137,7 +137,7 @@ def test_four_finger_static_equations_close(run4, model4):
     for f, rel in static_finger_closure(r).items():
         assert rel <= 1e-4, (f, rel)
     g = lambda n: r.y[-1][model4.outputs[n].slice]  # noqa: E731
-    assert abs(g("Q")[0] - P.f_d / (4 * sum(h.r for h in P.hand))) <= 1e-15
+    assert abs(g("Q")[0] - P.block("control.f_d") / (4 * sum(h.r for h in P.hand))) <= 1e-15
 
 
 @pytest.mark.slow

@@ -45,7 +45,7 @@ def test_gravity_potential_independent(grav):
     r = grav.with_g
     model, params = r.model, r.params
     p = pack(params, model.manifest)
-    g = np.array(params.gravity)
+    g = np.array(params.block("model.gravity"))
     for i in (0, len(r.t) - 1):
         x = r.x[i]
         kin = model.kinematics(x, p)

@@ -155,7 +155,7 @@ def test_the_rim_warning_explains_its_settings_once(tmp_path, monkeypatch, capsy
 
 def test_every_run_status_has_a_sweep_class():
     """A sweep classifies a run by its status: each one needs a class and a map colour."""
-    from tripfinger.run.simulate import STATUSES
+    from tripfinger.run.statuses import STATUSES
     from tripfinger.sweep.design import CLASSES, COLOURS
     missing = [s for s in STATUSES if s != "success" and s not in CLASSES]
     assert not missing and set(CLASSES) == set(COLOURS), missing

@@ -54,7 +54,7 @@ class Point:
             model.fingers)), rng)
         self.iv = velocity_indices(model)
         self.x[self.iv] = rng.normal(0, 0.5, len(self.iv))      # A v ≠ 0: every term active
-        if model.triple:
+        if model.adaptive:
             for f in model.fingers:
                 self.x[model.state[f"{f}.N_hat"].slice] = rng.normal(0, 1e-2, 3)
         self.kin = model.kinematics(self.x, self.p)
@@ -148,7 +148,7 @@ class Point:
         return Hm
 
     def gain(self):
-        return self.prm.f_d / sum(self.prm.finger(f).r for f in self.model.fingers)
+        return self.prm.block("control.f_d") / sum(self.prm.finger(f).r for f in self.model.fingers)
 
     def x0(self, f):
         return self.kin[f"x0_{f}"].ravel()
@@ -158,13 +158,13 @@ class Point:
         m, kin = self.model, self.kin
         qd = self.s(f"{f}.qd")
         fp = self.prm.finger(f)
-        if m.triple:
+        if m.adaptive:
             target = sum(self.x0(g) for g in m.fingers) / 3
         else:
             target = self.x0(next(g for g in m.fingers if g != f))
         u = -self.gain() * kin[f"J0_{f}"].T @ (self.x0(f) - target) - np.array(fp.C) @ qd
-        if m.triple:
-            cj = fp.r * self.prm.f_d / (3 * sum(self.prm.finger(g).r for g in m.fingers))
+        if m.adaptive:
+            cj = fp.r * self.prm.block("control.f_d") / (3 * sum(self.prm.finger(g).r for g in m.fingers))
             u -= cj * kin[f"JOmega_{f}"].T @ self.s(f"{f}.N_hat")
         return u
 
@@ -186,7 +186,7 @@ class Point:
     def potential(self, x):
         """P + V_g: Σ k Δr³/3 (24) and −Σ_links m g·c − m_obj g·x, from the joint origins."""
         kin = self.model.kinematics(x, self.p)
-        g = np.array(self.prm.gravity)
+        g = np.array(self.prm.block("model.gravity"))
         V = -self.prm.object.m * g @ self.s("object.x", x)
         for f in self.model.fingers:
             fp = self.prm.finger(f)
@@ -200,7 +200,7 @@ class Point:
 @pytest.fixture(scope="module", params=["three_finger", "two_finger"])
 def points(request, model3, model2):
     model = model3 if request.param == "three_finger" else model2
-    rng = np.random.default_rng(1234 if model.triple else 4321)
+    rng = np.random.default_rng(1234 if model.adaptive else 4321)
     return [Point(model, rng) for _ in range(N_STATES)]
 
 
@@ -233,9 +233,9 @@ def test_controller_and_adaptive_law(points):
         xdot = pt.model.c_rhs(pt.x, pt.p)
         for f in pt.model.fingers:
             close(pt.terms[f"u_{f}"].ravel(), pt.u_hand(f), TOL, f"u {f}")
-            if pt.model.triple:
+            if pt.model.adaptive:
                 fp = pt.prm.finger(f)
-                cj = fp.r * pt.prm.f_d / (3 * sum(pt.prm.finger(g).r for g in pt.model.fingers))
+                cj = fp.r * pt.prm.block("control.f_d") / (3 * sum(pt.prm.finger(g).r for g in pt.model.fingers))
                 hand = cj * np.linalg.solve(np.array(fp.Gamma_N),
                                             pt.kin[f"JOmega_{f}"] @ pt.s(f"{f}.qd"))
                 close(pt.s(f"{f}.N_hat", xdot), hand, TOL, f"N_hat_dot {f}")
@@ -273,10 +273,10 @@ def test_energies(points):
             qd = pt.s(f"{f}.qd")
             K += 0.5 * qd @ pt.H_hand(f) @ qd
             P += fp.k * pt.delta_r(f, pt.x) ** 3 / 3
-            if m.triple:
+            if m.adaptive:
                 V_N += 0.5 * pt.s(f"{f}.N_hat") @ np.array(fp.Gamma_N) @ pt.s(f"{f}.N_hat")
         x0 = [pt.x0(f) for f in m.fingers]
-        if m.triple:
+        if m.adaptive:
             xM = sum(x0) / 3
             phi = pt.gain() / 2 * sum((a - xM) @ (a - xM) for a in x0)
         else:

@@ -8,13 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import importlib
-
 from tripfinger.config import params
 from tripfinger.base.errors import CallerError
 from tripfinger.config.state import initial_state
 
-sim = importlib.import_module("tripfinger.run.simulate")  # the module, not the function
+from tripfinger.run import statuses as sim  # noqa: E402  (the statuses and the C codes)
 ROOT = Path(__file__).resolve().parents[1]
 FINGER_LITERAL = re.compile(r"[\"'](index|middle|thumb)[\"']")
 

@@ -25,7 +25,8 @@ from .base.version import __version__  # noqa: E402,F401
 from .base.errors import (CompileError, ConfigError, InitialStateError, TripfingerError,  # noqa: E402
                      UnreachableGraspError)
 from .config.params import Params, from_dict, load_toml, table1  # noqa: E402
-from .run.simulate import STATUSES, Result, Status, simulate  # noqa: E402
+from .run.simulate import Result, simulate  # noqa: E402
+from .run.statuses import STATUSES, Status  # noqa: E402
 
 __all__ = ["simulate", "Result", "Status", "STATUSES", "Params", "from_dict", "load_toml", "table1",
            "TripfingerError", "ConfigError", "InitialStateError", "UnreachableGraspError",

@@ -101,7 +101,7 @@ def tangent(model: Model, x: np.ndarray, A: np.ndarray) -> Tangent:
         col[iv] = NA[:, k]
         add("velocity", col, col.copy(), f"v_null[{k}]")
     blocks.setdefault("N_hat", slice(len(cols), len(cols)))
-    if model.triple:
+    if model.adaptive:
         for f in model.fingers:
             s = model.state[f"{f}.N_hat"]
             for k in range(3):

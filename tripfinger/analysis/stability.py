@@ -25,7 +25,6 @@ from ..base.errors import ConfigError
 from .jacobians import Derivatives, derivatives
 from .linearize import EPS, Modes, Tangent, block_shares, modes, tangent, zero_tolerance
 from ..compiled.model import Model
-from ..config.params import pack
 from ..plotting.figures import FigureOutput, legend_outside
 from ..plotting.plots import _figure
 from ..storage.resultdir import add_files, write_bytes_fully
@@ -330,7 +329,7 @@ def stability(folder: str | Path, time: float | None = None, write: bool = True,
     if not np.all(np.isfinite(res.x[k])):
         raise ConfigError(f"{str(folder)!r}: the state at t = {res.t[k]:.6g} s is not finite "
                           f"(the run's status: {res.status}); choose a finite sample with --time")
-    p = pack(res.params, model.manifest)
+    p = res.p
     data = {"model": model.name, "folder": str(folder), "time": float(res.t[k]),
             "speed_at_time": float(res.speed[k]),
             "at_rest": bool(res.speed[k] < SETTLED), "settled_threshold": SETTLED,

@@ -11,7 +11,6 @@ The command line maps them to exit codes in one place (`exit_code`):
 """
 from __future__ import annotations
 
-from enum import Enum
 
 EXIT_SUCCESS = 0
 EXIT_FAILED_RUN = 1
@@ -83,17 +82,6 @@ class Interrupted(TripfingerError):
     """Stopped by the user (Ctrl-C); the message says what was written (exit 130)."""
 
     exit_code = EXIT_INTERRUPTED
-
-
-def status_exit_code(status: str | Enum) -> int:
-    """The exit code of a run's status, by its string value: success 0, interrupted 130,
-    anything else 1. (A status Enum with string values works the same.)"""
-    value = str(getattr(status, "value", status))
-    if value == "success":
-        return EXIT_SUCCESS
-    if value == "interrupted":
-        return EXIT_INTERRUPTED
-    return EXIT_FAILED_RUN
 
 
 def exit_code(exc: BaseException) -> int:

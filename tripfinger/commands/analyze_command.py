@@ -20,7 +20,6 @@ from ..storage import results
 from ..analysis.report import DEFAULT_MU, analyse_sample, choose_mu
 from ..base.errors import ConfigError
 from ..plotting.figures import FigureOutput, from_args
-from ..config.params import pack
 from ..plotting.plots import _figure
 from ..storage.resultdir import add_files, write_bytes_fully
 from ..analysis.stability import sample_index
@@ -75,7 +74,7 @@ def analyze(folder: str | Path, time: float | None = None, every: float | None =
     if mu is not None and (not np.isfinite(mu) or mu < 0):
         raise ConfigError(f"--mu {mu!r}: must be a finite number ≥ 0")
     mu_val, mu_source = choose_mu(res.params, mu)
-    p = pack(res.params, model.manifest)
+    p = res.p
     ks = sample_indices(res.t, time, every)
     samples = []
     for n, k in enumerate(ks):

@@ -8,13 +8,14 @@ from pathlib import Path
 from typing import Any
 
 from ..base.errors import (EXIT_FAILED_RUN, EXIT_INTERRUPTED, ConfigError, Interrupted,
-                           RunFailed, status_exit_code)
+                           RunFailed)
 from ..base.phases import pause_point
 from ..compiled.model import load as load_model
 from ..config.params import Params, flatten, from_dict, load_toml
 from ..config.state import initial_state
 from ..run.limits import explain_once, warning_line
 from ..run.simulate import Result, check_sample_count, simulate
+from ..run.statuses import Status
 from ..storage import results
 from ..storage.resultdir import check_replaceable, locked
 from ..storage.results import check_writable
@@ -140,8 +141,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         check_output(Path(args.out), args.overwrite)
     params = build_params(args.config, args.set or [], args.t_end, args.fingers, args.model)
     check_sample_count(params.t_end, params.integrator.dt_out)
-    model = load_model(params.model_name)
-    initial_state(model, params)  # InitialStateError before any file
+    model = load_model(params.model_name, params.contact.model)
+    initial = initial_state(model, params)  # InitialStateError before any file
     out = Path(args.out) if args.out else DEFAULT_OUT.get(model.name,
                                                           Path("results") / model.name)
     check_output(out, args.overwrite)
@@ -149,7 +150,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         check_output(out, args.overwrite)
         bar = _Progress(params.t_end, sys.stderr.isatty() and not args.quiet)
         try:
-            res = simulate(params, progress=bar)
+            res = simulate(params, progress=bar, initial=initial)
         finally:
             bar.close()
         # the folder is replaced as a whole: no older animation survives beside the new run
@@ -158,7 +159,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     warn_crossings(res)
     if not args.quiet:
         print(human_summary(res, out, files))
-    code = status_exit_code(res.status)
+    code = Status(res.status).exit_code
     if code == EXIT_INTERRUPTED:
         raise Interrupted(f"interrupted: {res.message}; the samples so far are in {out}/ "
                           "(status interrupted)")

@@ -185,7 +185,7 @@ def register(subparsers: Any) -> None:
         "tune", parents=[common_options(), figure_options()], help="choose gains that maximise the slowest decay rate; verify by simulation",
         description="Maximise the slowest decay rate of the closed loop over the named "
                     "run-time parameters within bounds, by eigenvalue sensitivities; simulate "
-                    "base and tuned and compare the settling time (|v| < 1e-3) with the "
+                    f"base and tuned and compare the settling time (|v| < {THRESHOLD:g}) with the "
                     "prediction. Writes tune.json, tuned.toml and tune.png (or as --fig-format "
                     "says) as one result folder.")
     p.add_argument("--param", action="append", required=True, metavar="NAME=LO:HI",

@@ -24,6 +24,14 @@ INTEGRATOR_C = Path(__file__).resolve().parent / "csrc" / "integrator.c"
 MODELS = ("three_finger", "two_finger", "three_finger_polyhedron")
 # The model-folder format this runtime reads (derive/codegen.py MANIFEST_FORMAT).
 MANIFEST_FORMAT = 2
+# The controllers a manifest may name (derive/hand.py CONTROLLERS), by whether they carry the
+# adaptive law (33) and its N̂_j states: the paper's ("tahara") does, the pair's does not.
+ADAPTIVE = {"tahara": True, "pair": False}
+
+
+def has_adaptive_law(manifest: dict) -> bool:
+    """Whether a model's controller has the adaptive law (33) (its N̂_j states, Γ_N gains)."""
+    return ADAPTIVE[manifest["controller"]]
 
 
 def generated_dir() -> Path:
@@ -144,8 +152,7 @@ class Model:
         self.dof = {f["name"]: f["dof"] for f in m["fingers"]}
         self.faces = {f["name"]: f["face"] for f in m["fingers"]}
         self.parameters = {b["name"]: b for b in m["parameters"]["layout"]}
-        # The adaptive law (33) and its N̂_j states: the paper's controller ("tahara").
-        self.triple = m["controller"] == "tahara"
+        self.adaptive = has_adaptive_law(m)
 
     @property
     def hash(self) -> str:

@@ -213,6 +213,7 @@ def from_dict(data: dict | None = None, overrides: dict[str, Any] | None = None)
                             q0=_vector(f"{name}.q0", values[f"{name}.q0"], n),
                             qd0=_vector(f"{name}.qd0", values[f"{name}.qd0"], n), N_hat0=n_hat)
 
+    own_sections = {*sch.fingers, "object"}   # the rest are the model's own blocks
     o = {k.split(".", 1)[1]: v for k, v in blocks.items() if k.startswith("object.")}
     obj = ObjectParams(**o, x0=_vector("object.x0", values["object.x0"], 3),
                        R0=_matrix("object.R0", values["object.R0"], 3),
@@ -245,7 +246,7 @@ def from_dict(data: dict | None = None, overrides: dict[str, Any] | None = None)
                      "(the rolling contacts never slip)")
     params = Params(
         model=sch.ref, hand=tuple(finger(n) for n in sch.fingers), object=obj, contact=contact,
-        f_d=blocks["control.f_d"], alpha=blocks["model.alpha"], gravity=blocks["model.gravity"],
+        blocks={k: v for k, v in blocks.items() if k.split(".", 1)[0] not in own_sections},
         t_end=_number("t_end", values.get("t_end", 5.0)),
         integrator=IntegratorOptions(**integ), notes=tuple(notes), checks=CheckOptions(**checks))
     # --- initial grasp: joint angles by inverse kinematics when grasp.* is given ---

@@ -16,7 +16,7 @@ import numpy as np
 
 from .contact_options import ContactOptions, pack_modes
 from ..base.errors import ConfigError
-from ..base.values import Mat, Vec, _fmt, _nonnegative, _positive
+from ..base.values import Mat, Vec, _fmt, _positive
 
 @dataclass(frozen=True)
 class FingerParams:
@@ -197,18 +197,18 @@ class GraspParams:
 class ParamValues:
     """A whole run: the model, its hand, object, controller and integrator.
 
-    `model` is a shipped model's name or a model folder; f_d [N] (>= 0; zero turns the
-    controller's grasp off), alpha [1/s] (constraint drift damping), gravity [m/s²]. `notes`
-    records what the configuration implied (e.g. an inertia from the uniform-box formula,
-    ignored keys).
+    `model` is a shipped model's name or a model folder. `blocks` holds the model's own
+    parameter blocks, those of neither a finger nor the object, by their dotted keys exactly
+    as the manifest declares them (e.g. "control.f_d", "model.alpha", "model.gravity"; their
+    units and constraints are the manifest's, checked when the configuration is read):
+    `block(name)` reads any block. `notes` records what the configuration implied (e.g. an
+    inertia from the uniform-box formula, ignored keys).
     """
 
     model: str
     hand: tuple[FingerParams, ...]
     object: ObjectParams
-    f_d: float = 1.0
-    alpha: float = 100.0
-    gravity: Vec = (0.0, 0.0, 0.0)
+    blocks: dict[str, Any] = field(default_factory=dict)
     t_end: float = 5.0
     integrator: IntegratorOptions = field(default_factory=IntegratorOptions)
     notes: tuple[str, ...] = ()
@@ -217,9 +217,11 @@ class ParamValues:
     contact: ContactOptions = field(default_factory=ContactOptions)  # docs/model.md §15
 
     def __post_init__(self) -> None:
-        _nonnegative("control.f_d", self.f_d)
-        _nonnegative("model.alpha", self.alpha)
         _positive("t_end", self.t_end)
+
+    def block(self, name: str) -> Any:
+        """The value of the manifest's parameter block `name` ("index.C", "object.m", ...)."""
+        return block_value(self, name)
 
     @property
     def model_name(self) -> str:
@@ -249,8 +251,13 @@ class ParamValues:
                          if getattr(self.object, k.name) is not None}
         if self.object.faces is not None:  # the faces are in the object frame already
             out["object"]["com"] = [0.0, 0.0, 0.0]
-        out["control"] = {"f_d": self.f_d}
-        out["model"] = {"name": self.model, "alpha": self.alpha, "gravity": list(self.gravity)}
+        top: dict[str, dict] = {}
+        for key, v in self.blocks.items():
+            sec, name = key.split(".", 1)
+            top.setdefault(sec, {})[name] = _plain(v)
+        out["control"] = top.pop("control", {})
+        out["model"] = {"name": self.model, **top.pop("model", {})}
+        out.update(top)
         out["integrator"] = {k.name: getattr(self.integrator, k.name)
                              for k in fields(self.integrator)
                              if getattr(self.integrator, k.name) is not None}
@@ -279,9 +286,8 @@ def block_value(params: ParamValues, name: str) -> Any:
     sec, key = name.split(".", 1)
     if sec == "object":
         return getattr(params.object, key)
-    top = {"control.f_d": params.f_d, "model.alpha": params.alpha, "model.gravity": params.gravity}
-    if name in top:
-        return top[name]
+    if name in params.blocks:
+        return params.blocks[name]
     return getattr(params.finger(sec), key)
 
 

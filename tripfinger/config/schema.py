@@ -14,7 +14,7 @@ from pathlib import Path
 from ..base import textfile
 from .contact_options import CONTACT_KEYS, FINGER_MU_KEYS
 from ..base.errors import ConfigError
-from ..compiled.model import MODELS, model_dir, read_manifest
+from ..compiled.model import MODELS, has_adaptive_law, model_dir, read_manifest
 from ..compiled.modelfiles import stamp
 from .paramtypes import _CHECK_KEYS, IntegratorOptions
 from .polyhedron import KEYS as POLYHEDRON_KEYS
@@ -74,7 +74,7 @@ def _schema(ref: str, given: str | None = None, files: tuple = ()) -> Schema:
         raise ConfigError(f"model.name = {given or ref!r}: {exc}") from None
     fingers = tuple(f["name"] for f in m["fingers"])
     state = {e["name"] for e in m["state"]["layout"]}
-    adaptive = m["controller"] == "tahara"
+    adaptive = has_adaptive_law(m)
     sections: dict[str, list[str]] = {f: [] for f in fingers}
     sections.update(object=[], control=[], model=["name"])
     for b in m["parameters"]["layout"]:

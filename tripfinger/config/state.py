@@ -88,7 +88,7 @@ def config_state(model: Model, params: ParamValues) -> np.ndarray:
     x = np.zeros(model.nx)
     for f in params.hand:
         x[model.state[f"{f.name}.q"].slice] = f.q0
-        if model.triple:
+        if model.adaptive:
             x[model.state[f"{f.name}.N_hat"].slice] = f.N_hat0
     x[model.state["object.x"].slice] = params.object.x0
     x[model.state["object.quat"].slice] = quat_from_R(np.array(params.object.R0))
@@ -113,9 +113,11 @@ def _explain(check: dict, val: float) -> str:
     return f"{check['finger']}: {what}, by {abs(val) * 1e3:.4g} mm"
 
 
-def initial_state(model: Model, params: ParamValues) -> InitialState:
-    """Table I-style initial state with the requested velocity made constraint-consistent."""
-    p = pack(params, model.manifest)
+def initial_state(model: Model, params: ParamValues, p: np.ndarray | None = None
+                  ) -> InitialState:
+    """Table I-style initial state with the requested velocity made constraint-consistent
+    (`p`: the parameter vector of params for model, when the caller has packed it)."""
+    p = pack(params, model.manifest) if p is None else p
     x = config_state(model, params)
     check_validity(model, x, p)
     v_req = np.concatenate([np.asarray(f.qd0, float) for f in params.hand]

@@ -12,78 +12,17 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from enum import Enum
 from pathlib import Path
 
 import numpy as np
 
 from . import certificate as cert
 from . import limits, modes
-from ..base.errors import CallerError, ConfigError
+from ..base.errors import ConfigError
+from .statuses import STATUSES, Status, c_status  # noqa: F401 (STATUSES re-exported)
 from ..compiled.model import Model, load
 from ..config.params import MAX_C_LONG, STEPS_PER_SECOND, Params, pack, table1
 from ..config.state import InitialState, R_from_quat, check_validity, initial_state, velocity_indices
-
-
-class Status(str, Enum):
-    """How a run ended; each member carries its hint for the user (compares equal to its
-    string value, e.g. Status.SUCCESS == "success")."""
-
-    hint: str
-
-    def __new__(cls, value: str, hint: str) -> "Status":
-        member = str.__new__(cls, value)
-        member._value_ = value
-        member.hint = hint
-        return member
-
-    def __str__(self) -> str:
-        return self.value
-
-    __format__ = str.__format__
-
-    SUCCESS = "success", "the run reached t_end"
-    CONTACT_LOST = ("contact_lost",
-                    "a fingertip separated from the object (Δr ≤ 0): the grasp was released; "
-                    "try a larger f_d, a deeper initial penetration or a smaller disturbance")
-    LEFT_FACE = ("left_face",
-                 "a contact centre reached its face's edge; move the initial contacts inward")
-    PENETRATION_LIMIT = ("penetration_limit",
-                         "a penetration reached the fingertip radius (Δr ≥ r): the soft-contact "
-                         "model no longer holds; reduce f_d or k")
-    NONFINITE = "nonfinite", "the state became NaN/inf; check the parameters (very small inertias?)"
-    INTEGRATOR_FAILED = ("integrator_failed",
-                         "the step size underflowed or integrator.max_steps was reached (the "
-                         "dynamics became very stiff)")
-    CERTIFICATE_FAILED = "certificate_failed", "the energy balance (45) broke: tighten rtol/atol"
-    PAST_RIM = ("past_rim",
-                "a contact passed its fingertip hemisphere's rim (checks.rim = \"stop\"; "
-                "docs/model.md §12): the whole-sphere contact model no longer fits the hand")
-    FRICTION_LIMIT = ("friction_limit",
-                      "the rolling needed more friction than checks.mu_max (checks.friction = "
-                      "\"stop\"; docs/model.md §12): the fingertip would slip")
-    CHATTERING = ("chattering",
-                  "the contact modes switched without end (Zeno-like accumulation of stick, "
-                  "slip and separation switches; docs/model.md §15)")
-    INTERRUPTED = "interrupted", "stopped by the user"
-
-
-STATUSES = tuple(s.value for s in Status)
-HINTS = {s.value: s.hint for s in Status}
-
-
-def c_status(model: Model, rc: int) -> str:
-    """The integrator's return code as "event" or a Status value, by the manifest's table.
-
-    A code only a caller's bug produces (output buffer too small, work memory) raises
-    CallerError: it says nothing about the dynamics and is never reported as stiffness."""
-    for entry in model.manifest["integrator_status"]:
-        if entry["code"] == rc:
-            if entry["status"] == "caller_error":
-                raise CallerError(f"tf_integrate returned {entry['name']} ({entry['doc']}): a "
-                                  "bug in tripfinger, not a property of the run; please report it")
-            return entry["status"]
-    raise CallerError(f"tf_integrate returned the unknown code {rc}")
 
 
 # Output samples per run, bounded before anything is allocated: a sample is 1 + nx + ny
@@ -125,6 +64,9 @@ class Result:
     # Coulomb contact (docs/model.md §15): transitions, mode_time, final_modes; None: rolling.
     contact: dict | None = None
     _model: Model | None = field(default=None, repr=False, compare=False)
+    # The run's parameter vector (config.paramtypes.pack of params for its model): packed
+    # once by simulate; packed on first use for a run read back from a folder.
+    _p: np.ndarray | None = field(default=None, repr=False, compare=False)
     folder: Path | None = None
     summary: dict | None = field(default=None, repr=False)
     attrs: dict = field(default_factory=dict, repr=False)
@@ -134,6 +76,13 @@ class Result:
         if self._model is None:
             self._model = load(self.params.model, self.params.contact.model)
         return self._model
+
+    @property
+    def p(self) -> np.ndarray:
+        """The parameter vector the compiled functions take (the manifest's layout)."""
+        if self._p is None:
+            self._p = pack(self.params, self.model.manifest)
+        return self._p
 
     @property
     def times(self) -> np.ndarray:
@@ -180,11 +129,15 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
              rtol: float | None = None, atol: float | None = None,
              dt_out: float | None = None, x0: np.ndarray | None = None,
              progress: Callable[[float, float], None] | None = None,
-             check_certificate: bool = True, chunk: float = 0.05) -> Result:
+             check_certificate: bool = True, chunk: float = 0.05,
+             initial: InitialState | None = None) -> Result:
     """Run the closed loop from `params` (Table I by default) for t_end seconds.
 
     rtol, atol, dt_out override params.integrator; x0 (a full state vector, velocities
-    already consistent) overrides the initial state built from params. progress(t, t_end)
+    already consistent) overrides the initial state built from params; `initial` is that
+    state when the caller built it already (state.initial_state of the same params and model:
+    a command checks it before any file is written and the run does not build it twice).
+    progress(t, t_end)
     is called after each chunk. The run stops at the first validity event or certificate
     violation; its status says which (see STATUSES) and the samples so far are kept.
     """
@@ -198,7 +151,7 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
     model = load(params.model_name, params.contact.model)
     p = pack(params, model.manifest)
     if x0 is None:
-        ini: InitialState | None = initial_state(model, params)
+        ini = initial if initial is not None else initial_state(model, params, p)
         x = ini.x.copy()
         initial_report = ini.report()
     else:
@@ -325,7 +278,7 @@ def simulate(params: Params | None = None, t_end: float | None = None, *,
                   warnings=limit_monitor.warnings(),
                   contact=None if switcher is None else switcher.summary(
                       float(T[-1]) if len(T) else 0.0),
-                  _model=model)
+                  _model=model, _p=p)
 
 
 def _event_status(check: dict) -> tuple[Status, dict]:

@@ -15,7 +15,8 @@ from ..base.errors import ConfigError
 from ..compiled.model import MODELS
 from ..compiled.model import load as load_model
 from ..config.params import from_dict
-from ..run.simulate import MAX_SAMPLES, STATUSES, Result, Status
+from ..run.simulate import MAX_SAMPLES, Result
+from ..run.statuses import STATUSES, Status
 from ..base import textfile
 
 

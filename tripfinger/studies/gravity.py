@@ -69,7 +69,7 @@ class GravityRun:
         d = self.displacement
         c = r.certificate.to_dict()
         return {
-            "gravity": list(r.params.gravity),
+            "gravity": list(r.params.block("model.gravity")),
             "status": r.status,
             "message": r.message,
             "holds": self.holds,
@@ -80,7 +80,7 @@ class GravityRun:
             "max_sag_mm": float(1e3 * np.linalg.norm(d, axis=1).max()),
             "sag_z_mm_at": {f"{tt:g}": float(1e3 * self.sag_at(tt)[2])
                             for tt in (0.05, 0.1) if tt <= r.t[-1]},
-            "free_fall_mm": float(1e3 * 0.5 * np.linalg.norm(r.params.gravity) * r.t[-1] ** 2),
+            "free_fall_mm": float(1e3 * 0.5 * np.linalg.norm(r.params.block("model.gravity")) * r.t[-1] ** 2),
             "V_g_start": float(r.output("V_g")[0]),
             "V_g_end": float(r.output("V_g")[-1]),
             "E_start": float(r.output("E")[0]),

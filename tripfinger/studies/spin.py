@@ -149,7 +149,7 @@ def spin_start(model: Model, params: Params, x: np.ndarray, omega0: float) -> Sp
 def spin_angle(result: Result, p: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """θ̇ = (R w)·n(t) and θ(t) = ∫₀ᵗ θ̇ dt (cumulative trapezoid), unwrapped by construction."""
     model = result.model
-    p = pack(result.params, model.manifest) if p is None else p
+    p = result.p if p is None else p
     n = opposition_axes(model, result.x, p)
     Rs = np.array([R_from_quat(q) for q in result.state("object.quat")])
     rate = np.einsum("tij,tj,ti->t", Rs, result.state("object.w"), n)

@@ -15,6 +15,7 @@ from ..base.errors import ConfigError
 from ..config.params import all_keys
 from ..run.settling import THRESHOLD
 from ..config.schema import DEFAULT_MODEL, schema
+from ..run.statuses import STATUSES
 
 
 # ---------------------------------------------------------------------------------------------
@@ -44,10 +45,11 @@ DERIVED = {
 # Axes that change where the faces or fingertips are: the base's grasp (contact coordinates
 # and penetrations) is kept by inverse kinematics.
 GEOMETRY = ("box.width", "box.depth", "fingertip.r")
-CLASSES = ("converged", "not_settled", "contact_lost", "left_face", "penetration_limit",
-           "nonfinite", "integrator_failed", "certificate_failed", "past_rim", "friction_limit",
-           "interrupted", "invalid_initial", "unreachable", "invalid_config", "error",
-           "chattering")
+# A run's class: converged or not settled when it succeeded, else its status
+# (tripfinger/run/statuses.py), or one of the endings only a sweep has (its initial state or
+# configuration refused, an error).
+SWEEP_ONLY = ("invalid_initial", "unreachable", "invalid_config", "error")
+CLASSES = ("converged", "not_settled") + tuple(s for s in STATUSES if s != "success") + SWEEP_ONLY
 COLOURS = {"converged": "#2ca02c", "not_settled": "#e6c229", "contact_lost": "#d62728",
            "left_face": "#ff7f0e", "penetration_limit": "#9467bd", "nonfinite": "#111111",
            "integrator_failed": "#8c564b", "certificate_failed": "#e377c2",

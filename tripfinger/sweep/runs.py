@@ -5,11 +5,10 @@ from __future__ import annotations
 import json
 from typing import Any
 
-import numpy as np
 
 from ..base.errors import ConfigError, InitialStateError, UnreachableGraspError
 from ..analysis.report import analyse_sample, choose_mu
-from ..config.params import from_dict, pack
+from ..config.params import from_dict
 from ..config.paramtypes import CHECK_KINDS
 from ..run.simulate import simulate
 from ..run.settling import settling_time
@@ -144,7 +143,7 @@ def final_grasp(res: Any, mu: float | None) -> dict[str, Any]:
     """ε_L1, ε_L∞, force closure, μ_min and |internal force| at the run's last sample."""
     mu_val, _ = choose_mu(res.params, mu)
     k = len(res.t) - 1
-    d = analyse_sample(res.model, res.x[k], pack(res.params, res.model.manifest), res.y[k],
+    d = analyse_sample(res.model, res.x[k], res.p, res.y[k],
                        res.params, mu_val, with_stiffness=False)
     return {"grasp_epsilon_L1": d["epsilon_L1"], "grasp_epsilon_Linf": d["epsilon_Linf"],
             "grasp_force_closure": d["force_closure"], "grasp_mu_min": d["mu_min_closure"],
