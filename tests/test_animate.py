@@ -108,7 +108,7 @@ def test_box_and_tips_are_drawn_where_the_trajectory_puts_them(run_dir, k):
     cam = scene.camera
     pose = ps[0]
     # the box: every corner, d = 25 mm from the stored parameters (Table I has 17.5 mm)
-    assert res.params.object.d == 0.025
+    assert res.params.object.shape.d == 0.025
     for i, c in enumerate(pose.corners):
         key = (1 if i & 1 else -1, 1 if i & 2 else -1, 1 if i & 4 else -1)
         np.testing.assert_allclose(c, exp["corners"][key], rtol=0, atol=1e-12)

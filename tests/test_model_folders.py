@@ -127,12 +127,12 @@ def test_tuned_toml_holds_a_polyhedral_object():
     """tuned.toml of a polyhedral configuration writes its [[object.faces]] and reads back as
     the same configuration (what tune checks before it optimises)."""
     P = params.from_dict(params.load_toml(ROOT / "examples" / "objects" / "wedge.toml"))
-    assert P.object.faces
+    assert P.object.shape.faces
     text = tc.toml_text(P, {})
     assert "[[object.faces]]" in text
     again = params.from_dict(tomllib.loads(text))
     assert again.to_dict() == P.to_dict()
-    assert len(again.object.faces) == len(P.object.faces)
+    assert len(again.object.shape.faces) == len(P.object.shape.faces)
     tc.check_saveable(P)
 
 

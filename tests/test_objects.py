@@ -101,7 +101,7 @@ def test_box_config_is_table1():
     assert P.model == POLY and P.object.I == T.object.I and P.object.m == T.object.m
     assert all(P.finger(f.name).q0 == f.q0 for f in T.hand)
     np.testing.assert_array_equal(P.finger("index").face_normal, [1, 0, 0])
-    assert P.finger("thumb").face_offset == T.object.W_t
+    assert P.finger("thumb").face_offset == T.object.shape.W_t
 
 
 def test_box_5s_final_state_equals_table1():

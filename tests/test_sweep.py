@@ -116,7 +116,7 @@ def test_derived_axes_keep_the_grasp():
     base = ik.current_grasp(params.table1())
     for p, ov in zip(sw.points, sw.overrides):
         P = params.from_dict(None, ov)
-        assert P.object.W_m == P.object.W_t == 0.012 and P.object.D_i == P.object.d == 0.015
+        assert P.object.shape.W_m == P.object.shape.W_t == 0.012 and P.object.shape.D_i == P.object.shape.d == 0.015
         assert any("uniform-box" in n for n in P.notes)
         for f in P.hand:
             np.testing.assert_allclose(np.diag(f.C), 2 * np.diag(params.table1().finger(

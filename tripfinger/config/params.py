@@ -32,6 +32,7 @@ from .schema import (_INTEGRATOR_KEYS, DEFAULT_MODEL, FINGERS_ALIAS, Schema,  # 
                      table1_data)
 from ..base.values import (Mat, Vec, _fingers_word, _fmt, _inertia, _matrix,  # noqa: F401
                      _nonnegative, _number, _positive, _spd, _unit_vector, _vector)
+from .shapes import BOX_KEYS, Box, Polyhedron, TouchedFaces
 
 
 @dataclass(frozen=True)
@@ -215,13 +216,14 @@ def from_dict(data: dict | None = None, overrides: dict[str, Any] | None = None)
 
     own_sections = {*sch.fingers, "object"}   # the rest are the model's own blocks
     o = {k.split(".", 1)[1]: v for k, v in blocks.items() if k.startswith("object.")}
+    box = {k: o.pop(k) for k in BOX_KEYS if k in o}
     obj = ObjectParams(**o, x0=_vector("object.x0", values["object.x0"], 3),
                        R0=_matrix("object.R0", values["object.R0"], 3),
                        xd0=_vector("object.xd0", values["object.xd0"], 3),
                        w0=_vector("object.w0", values["object.w0"], 3),
-                       **({} if shape is None else {
-                           "faces": tuple(f.to_dict() for f in shape.faces),
-                           "contacts": dict(shape.contacts)}))
+                       shape=Box(**box) if box else TouchedFaces() if shape is None else
+                       Polyhedron(faces=tuple(f.to_dict() for f in shape.faces),
+                                  contacts=dict(shape.contacts)))
     integ = {}
     for k in _INTEGRATOR_KEYS:
         key = f"integrator.{k}"

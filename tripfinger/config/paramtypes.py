@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from .contact_options import ContactOptions, pack_modes
+from .shapes import Polyhedron, Shape, TouchedFaces
 from ..base.errors import ConfigError
 from ..base.values import Mat, Vec, _fmt, _positive
 
@@ -54,9 +55,8 @@ class FingerParams:
 @dataclass(frozen=True)
 class ObjectParams:
     """The object: m [kg], I [kg m²], its initial pose and velocity: x0 [m], R0 (object→world),
-    xd0 [m/s], w0 [rad/s, object frame]; and the box's D_i, d, W_m, W_t (centre-to-face
-    distances) [m], h [m] (None on a polyhedral model, whose faces are its fingers' face_*
-    parameters, tripfinger/config/polyhedron.py)."""
+    xd0 [m/s], w0 [rad/s, object frame]; and its geometry, `shape` (tripfinger/config/shapes.py:
+    the box, a configured polyhedron, or only the faces the fingers touch)."""
 
     m: float
     I: Mat
@@ -64,17 +64,17 @@ class ObjectParams:
     R0: Mat
     xd0: Vec
     w0: Vec
-    D_i: float | None = None
-    d: float | None = None
-    W_m: float | None = None
-    W_t: float | None = None
-    h: float | None = None
-    # A polyhedral object as the configuration gave it, moved to the object frame (centre of
-    # mass at the origin): [[object.faces]] tables (Face.to_dict), and the face each finger
-    # touches. None on the box models, and on a polyhedral model whose configuration gives no
-    # shape (its fingers' face_* parameters then stand alone). Drawn by tripfinger animate.
-    faces: tuple[dict, ...] | None = None
-    contacts: dict[str, str] | None = None
+    shape: Shape = field(default_factory=TouchedFaces)
+
+    def block(self, key: str) -> Any:
+        """An object.* parameter block (without "object."): a field, else the shape's."""
+        if key in _OBJECT_FIELDS:
+            return getattr(self, key)
+        try:
+            return self.shape.blocks()[key]
+        except KeyError:
+            raise AttributeError(f"the object ({self.shape.kind}) has no parameter block "
+                                 f"object.{key}") from None
 
     def __post_init__(self) -> None:
         R = np.array(self.R0)
@@ -83,6 +83,7 @@ class ObjectParams:
                               "(orthonormal, det +1)")
 
 
+_OBJECT_FIELDS = ("m", "I", "x0", "R0", "xd0", "w0")
 METHODS = ("dop853", "dopri5")
 # Default step budget: Table I needs ~1,600 DOP853 steps per simulated second; a run that
 # needs 100× that is stopped as integrator_failed rather than left running for hours.
@@ -247,9 +248,9 @@ class ParamValues:
                            "qd0": list(f.qd0)}
             if f.N_hat0 is not None:
                 out[f.name]["N_hat0"] = list(f.N_hat0)
-        out["object"] = {k.name: _plain(getattr(self.object, k.name)) for k in fields(self.object)
-                         if getattr(self.object, k.name) is not None}
-        if self.object.faces is not None:  # the faces are in the object frame already
+        out["object"] = {k: _plain(getattr(self.object, k)) for k in _OBJECT_FIELDS}
+        out["object"].update({k: _plain(v) for k, v in self.object.shape.blocks().items()})
+        if isinstance(self.object.shape, Polyhedron):  # the faces are in the object frame already
             out["object"]["com"] = [0.0, 0.0, 0.0]
         top: dict[str, dict] = {}
         for key, v in self.blocks.items():
@@ -285,7 +286,7 @@ def block_value(params: ParamValues, name: str) -> Any:
     """The value of the manifest's parameter block `name` ("index.C", "object.m", ...)."""
     sec, key = name.split(".", 1)
     if sec == "object":
-        return getattr(params.object, key)
+        return params.object.block(key)
     if name in params.blocks:
         return params.blocks[name]
     return getattr(params.finger(sec), key)

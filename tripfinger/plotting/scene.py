@@ -31,6 +31,7 @@ from ..config.params import ObjectParams
 from ..config.polyhedron import parse_faces
 from ..run.simulate import Result
 from ..config.paramtypes import pack
+from ..config.shapes import Box, Polyhedron, TouchedFaces
 
 
 # The contact patch's outline by contact mode: black while sticking (rolling), orange while
@@ -154,8 +155,7 @@ class Solid:
 
 def box_solid(obj: ObjectParams) -> Solid:
     """The box from its face distances D_i, d, W_m, W_t and height h."""
-    local = np.array([[obj.D_i if i & 1 else -obj.d, obj.W_m if i & 2 else -obj.W_t,
-                       obj.h / 2 if i & 4 else -obj.h / 2] for i in range(8)])
+    local = np.array(obj.shape.corners())
     return Solid(local, tuple((idx, np.array(n, float)) for idx, n in FACES))
 
 
@@ -182,8 +182,8 @@ def face_polygon(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
 def polyhedron_solid(params: Any) -> Solid:
     """A polyhedral object: all its faces when the configuration gave the shape
     (`object.faces`), else only the faces the fingers touch (their face_* parameters)."""
-    if params.object.faces is not None:
-        faces = [(f.points(), f.normal) for f in parse_faces(list(params.object.faces))]
+    if isinstance(params.object.shape, Polyhedron):
+        faces = [(f.points(), f.normal) for f in parse_faces(list(params.object.shape.faces))]
     else:
         faces = []
         for f in params.hand:
@@ -201,12 +201,13 @@ def polyhedron_solid(params: Any) -> Solid:
 def partial(params: Any) -> bool:
     """Is the drawn object only the faces the fingers touch (a polyhedral model run on its
     default faces, with no shape in the configuration)?"""
-    return params.object.D_i is None and params.object.faces is None
+    return isinstance(params.object.shape, TouchedFaces)
 
 
 def solid(params: Any) -> Solid:
     """The drawn object of a run's parameters: the box, or a polyhedron."""
-    return box_solid(params.object) if params.object.D_i is not None else polyhedron_solid(params)
+    return box_solid(params.object) if isinstance(params.object.shape, Box) \
+        else polyhedron_solid(params)
 
 
 def hemisphere_outline(centre: np.ndarray, axis: np.ndarray, r: float, camera: Camera,

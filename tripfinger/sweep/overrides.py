@@ -76,8 +76,8 @@ class _Bases:
 
 def _derived_base(key: str, bases: _Bases, fingers: int) -> float:
     o = bases.params(fingers).object
-    return {"scale.C": 1.0, "scale.Gamma_N": 1.0, "box.width": o.W_m + o.W_t,
-            "box.depth": o.D_i + o.d,
+    return {"scale.C": 1.0, "scale.Gamma_N": 1.0, "box.width": o.block("W_m") + o.block("W_t"),
+            "box.depth": o.block("D_i") + o.block("d"),
             "fingertip.r": bases.params(fingers).hand[0].r}[key]
 
 
