@@ -98,7 +98,7 @@ class GeneratedCoulomb(Generated):
         self.vdot = Minv_F - ca.mtimes(Minv_At, self.lam_stick)
         self.u_dot = ca.mtimes(self.A, self.vdot) + Adot_v   # d/dt of every row's u
         N_dot = [cv(model.ctrl.N_hat_dot[f.name]) for f in model.hand.fingers] \
-            if self.triple else []
+            if self.adaptive else []
         self.dissipation = cv(T.dissipation)
         self.friction_power = ca.vertcat(*[cv(pw) for pw in T.friction_power])
         self.xdot = ca.vertcat(self.qd, xs[sl["object.xd"]], self.quat_dot, self.vdot, *N_dot,

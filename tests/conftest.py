@@ -101,7 +101,7 @@ def random_state(model, params, rng: np.random.Generator, consistent: bool = Tru
     x = tf_state.config_state(model, params)
     for f in params.hand:
         x[model.state[f"{f.name}.q"].slice] += rng.uniform(-q_spread, q_spread, len(f.q0))
-        if model.triple:
+        if model.adaptive:
             x[model.state[f"{f.name}.N_hat"].slice] = rng.normal(0, 1e-2, 3)
     x[model.state["object.x"].slice] += rng.uniform(-1e-3, 1e-3, 3)
     qt = x[model.state["object.quat"].slice] + rng.normal(0, 0.02, 4)

@@ -27,7 +27,7 @@ def _close(a, b, scale=None, tol=TOL):
 def model_samples(request, model3, model2):
     """(model, samples) for each shipped model: random parameters and states."""
     model = model3 if request.param == "three_finger" else model2
-    rng = np.random.default_rng(7 if model.triple else 8)
+    rng = np.random.default_rng(7 if model.adaptive else 8)
     out = []
     for _ in range(N_CONFIGS):
         prm = random_params(rng, fingers=len(model.fingers))
@@ -145,7 +145,7 @@ def test_spring_potential_gradient(model_samples):
         x_M = sum(kin[f"x0_{f}"].ravel() for f in model3.fingers) / 3
         gain = prm.block("control.f_d") / sum(prm.finger(f).r for f in model3.fingers)
         for f in model3.fingers:
-            if not model3.triple:
+            if not model3.adaptive:
                 x_M = next(kin[f"x0_{g}"].ravel() for g in model3.fingers if g != f)
             hand = gain * kin[f"J0_{f}"].T @ (kin[f"x0_{f}"].ravel() - x_M)
             _close(terms[f"grad_phi_{f}"].ravel(), hand)
