@@ -130,7 +130,7 @@ def valid_state(model, params, rng: np.random.Generator, q_spread: float = 0.05)
     for f in params.hand:
         dr = float(y[model.outputs[f"delta_r_{f.name}"].offset])
         key = FACE_DISTANCE[f.name]
-        current = getattr(params.object, key.split(".")[1])
+        current = params.object.block(key.split(".")[1])
         moved[key] = current + rng.uniform(0.1, 0.9) * f.r - dr
     params = params.with_values(**moved)
     p = tf_params.pack(params, model.manifest)

@@ -13,6 +13,7 @@ from PIL import Image
 
 from scipy.integrate import trapezoid
 
+from tripfinger.plotting import scene as tf_scene
 from tripfinger.plotting import animate, figures
 from tripfinger.commands import cli
 from tripfinger import from_dict, table1
@@ -54,7 +55,7 @@ def _expected(res, k: int) -> dict:
     x_0j = x + R·(offset in the object frame), with (docs/model.md §3)
     index (D_i + r − Δr_i, Y_i, Z_i), middle (X_m, W_m + r − Δr_m, Z_m),
     thumb (X_t, −(W_t + r − Δr_t), Z_t)."""
-    o = res.params.object
+    o = res.params.object.shape
     x = res.state("object.x")[k]
     R = _R(res.state("object.quat")[k])
     out = {"corners": {}, "tips": {}}
@@ -86,7 +87,7 @@ def test_writes_the_animation_and_the_still(animated):
     with Image.open(animated / animate.STILL) as still:
         assert still.format == "PNG"
         # two poses, one scale: twice the frame's width at the still's resolution
-        scale = figures.DEFAULT_DPI / animate.DPI
+        scale = figures.DEFAULT_DPI / tf_scene.DPI
         assert still.size == (round(2 * size[0] * scale), round(size[1] * scale))
     assert not list(animated.glob(".*"))
 
@@ -152,7 +153,7 @@ def test_gif_pixels_show_the_box_and_the_tips(animated):
             exp = _expected(res, idx[frame_no])
             top = np.mean([c for key, c in exp["corners"].items() if key[2] == 1], axis=0)
             row, col = scene.pixel(top, img.shape[0])
-            assert np.abs(img[row, col] - _rgb(animate.BOX_COLOR)).max() <= 24
+            assert np.abs(img[row, col] - _rgb(tf_scene.BOX_COLOR)).max() <= 24
             shown = [f for f in exp["tips"] if exp["normals"][f] @ towards > 0]
             assert set(shown) == {"index", "thumb"}
             for f in shown:
@@ -295,12 +296,12 @@ def test_default_polyhedral_faces_are_the_touched_faces_of_table1s_box():
     +X, +Y and −Y faces (from Table I's face distances, here), at the trajectory's pose."""
     res = simulate(from_dict({"model": {"name": "three_finger_polyhedron"}}), t_end=0.01)
     assert res.status == "success"
-    o = table1().object
+    o = table1().object.shape
     X, Y, Z = (-o.d, o.D_i), (-o.W_t, o.W_m), (-o.h / 2, o.h / 2)
     box = {"+X": [(X[1], y, z) for y in Y for z in Z], "+Y": [(x, Y[1], z) for x in X for z in Z],
            "-Y": [(x, Y[0], z) for x in X for z in Z]}
-    assert animate.partial(res.params)
-    (pose,) = animate.poses(res, [len(res.t) - 1])
+    assert tf_scene.partial(res.params)
+    (pose,) = tf_scene.poses(res, [len(res.t) - 1])
     R, x = res.rotation()[-1], res.state("object.x")[-1]
     assert len(pose.faces) == 3
     for (idx, normal), key in zip(pose.faces, ("+X", "+Y", "-Y")):  # index, middle, thumb
@@ -314,9 +315,9 @@ def test_hidden_points_of_a_unit_cube():
     not, and seen from +Z the same point behind is not hidden."""
     cube = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
     pts = np.array([[-2.0, 0.0, 0.0], [-2.0, 1.5, 0.0], [2.0, 0.0, 0.0], [-2.0, 0.9, 0.9]])
-    assert animate.hidden(pts, cube, np.array([1.0, 0.0, 0.0])).tolist() == [True, False,
+    assert tf_scene.hidden(pts, cube, np.array([1.0, 0.0, 0.0])).tolist() == [True, False,
                                                                               False, True]
-    assert not animate.hidden(pts[:1], cube, np.array([0.0, 0.0, 1.0]))[0]
+    assert not tf_scene.hidden(pts[:1], cube, np.array([0.0, 0.0, 1.0]))[0]
 
 
 def test_the_default_view_shows_every_fingertip(run_dir):
@@ -324,18 +325,18 @@ def test_the_default_view_shows_every_fingertip(run_dir):
     (it touches the far +Y face); the automatic view hides no fingertip centre at the first or
     the last sample, and `--view` overrides it."""
     res = results.load(run_dir)
-    ps = animate.poses(res, [0, len(res.t) - 1])
+    ps = tf_scene.poses(res, [0, len(res.t) - 1])
 
     def hidden_tips(cam):
         towards = cam.basis()[2]
         return {f for p in ps for f, pts in p.links.items()
-                if animate.hidden(pts[-1:], p.corners, towards)[0]}
-    assert hidden_tips(animate.Camera()) == {"middle"}
-    assert hidden_tips(animate.auto_camera(ps)) == set()
-    assert animate.parse_view("30,-60") == animate.Camera(azimuth=-60.0, elevation=30.0)
+                if tf_scene.hidden(pts[-1:], p.corners, towards)[0]}
+    assert hidden_tips(tf_scene.Camera()) == {"middle"}
+    assert hidden_tips(tf_scene.auto_camera(ps)) == set()
+    assert tf_scene.parse_view("30,-60") == tf_scene.Camera(azimuth=-60.0, elevation=30.0)
     for bad in ("30", "a,b", "95,0", "nan,0"):
         with pytest.raises(ConfigError, match="--view"):
-            animate.parse_view(bad)
+            tf_scene.parse_view(bad)
 
 
 def test_frames_follow_the_motion_as_well_as_the_clock(run_dir):

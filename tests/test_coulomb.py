@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tripfinger.plotting import scene as tf_scene
 from tripfinger.config import params as tf_params
 from tripfinger.config import state as tf_state
 from tripfinger.base.errors import ConfigError
@@ -463,17 +464,16 @@ def test_animation_marks_slipping_and_separated_tips():
     colour (sticking black as under rolling contact) and the slipping fingers are named."""
     from matplotlib.colors import to_rgba
 
-    from tripfinger.plotting import animate
     res = simulate(coulomb_params(0.5), 0.003)
-    pose = animate.poses(res, [1])[0]
+    pose = tf_scene.poses(res, [1])[0]
     assert pose.modes == {f: "slip" for f in FINGERS}       # all slip in the first ms
-    fig = animate._figure()
+    fig = tf_scene._figure()
     ax = fig.subplots()
-    scene = animate.Scene(ax, animate.Camera(), res.model, animate.limits([pose], animate.Camera()))
+    scene = tf_scene.Scene(ax, tf_scene.Camera(), res.model, tf_scene.limits([pose], tf_scene.Camera()))
     scene.draw(pose)
-    assert scene.patches["thumb"].get_edgecolor() == to_rgba(animate.PATCH_COLORS["slip"])
+    assert scene.patches["thumb"].get_edgecolor() == to_rgba(tf_scene.PATCH_COLORS["slip"])
     assert "thumb slip" in scene.text.get_text()
-    rolling = animate.poses(simulate(tf_params.table1(), 0.003), [1])[0]
+    rolling = tf_scene.poses(simulate(tf_params.table1(), 0.003), [1])[0]
     assert rolling.modes is None
 
 

@@ -47,7 +47,7 @@ def hand_rows(model, prm, x, kin, y):
     """docs/model.md §4's six rows, typed in from the document (the generated ones are derived)."""
     R = R_from_quat(x[model.state["object.quat"].slice])
     rX, rY, rZ = R[:, 0], R[:, 1], R[:, 2]
-    o = prm.object
+    o = prm.object.shape
     nv = sum(model.dof.values()) + 6
     rows = []
     col = 0

@@ -69,7 +69,7 @@ def _substitutions(model, prm, x, p):
             s.Gamma: M(np.asarray(fp.Gamma_N)),
             s.N_hat: M(x[model.state[f"{f.name}.N_hat"].slice]),
             s.r: fp.r, s.k: fp.k, s.dr: dr, s.rho: fp.r - dr,
-            s.face_distance: getattr(prm.object, f.face.distance),
+            s.face_distance: prm.object.block(f.face.distance),
         })
         for a, c in s.coords.items():
             subs[c] = float(y[model.outputs[f"{a}_{f.name}"].slice][0])

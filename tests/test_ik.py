@@ -42,7 +42,7 @@ def _targets(model, P, case):
     dr = dict(zip(("index", "middle", "thumb"), case["delta_r"]))
     face = ik.faces(model)
     return {f.name: ik.tip_target(face[f.name], case["x"], R,
-                                  getattr(P.object, face[f.name].distance), f.r,
+                                  P.object.block(face[f.name].distance), f.r,
                                   np.array(case[f.name]), dr[f.name]) for f in P.hand}
 
 

@@ -103,7 +103,7 @@ class Point:
         fc = self.face(f)
         kin = self.model.kinematics(x, self.p)
         R = R_from_quat(self.s("object.quat", x))
-        D = getattr(self.prm.object, FACE_DISTANCE[f].split(".")[1])
+        D = self.prm.object.block(FACE_DISTANCE[f].split(".")[1])
         return (self.prm.finger(f).r + D + fc["sign"] * R[:, AXIS[fc["normal"]]]
                 @ (self.s("object.x", x) - kin[f"x0_{f}"].ravel()))
 

@@ -71,7 +71,7 @@ class Face:
                     float(f.face_offset))
         eye = np.eye(3)
         return (self.sign * eye[self.normal], eye[self.tangents[0]], eye[self.tangents[1]],
-                float(getattr(params.object, self.distance)))
+                float(params.object.block(self.distance)))
 
 
 def faces(model: Model) -> dict[str, Face]:
