@@ -557,10 +557,10 @@ TRUST = [
     ("model-c-and-record-edited", MSIM, ["model.c, model.h or tf_status.h",
                                         "does not match the manifest"],
      _model(edit=lambda m: (_append("model.c", b"\n")(m), __import__("tripfinger.compiled.trust")
-                            .trust.record(m, "trusted")))),
+                            .compiled.trust.record(m, "trusted")))),
     ("model-rhs-and-record-edited", ["stability", "r"], ["rhs.casadi", "does not match"],
      _result_with_model(edit_model=lambda wd: (_append("rhs.casadi", b" ")(wd / "m"),
-                                               __import__("tripfinger.compiled.trust").trust
+                                               __import__("tripfinger.compiled.trust").compiled.trust
                                                .record(wd / "m", "trusted")))),
     ("model-manifest-not-json", MSIM, ["manifest", "not valid JSON"],
      _model(edit=_manifest(b"{model: oops"))),
@@ -681,7 +681,7 @@ TRUST = [
     ("stability-nan-state", ["stability", "r"], ["not finite", "--time"],
      _result(_nan_state)),
     ("stability-model-untrusted", ["stability", "r"], ["not derived on this machine"],
-     _result_with_model(edit_model=lambda wd: __import__("tripfinger.compiled.trust").trust
+     _result_with_model(edit_model=lambda wd: __import__("tripfinger.compiled.trust").compiled.trust
                         .record_path(wd / "m").unlink())),
     # bounded reading of every other file kind, and --set
     ("config-deep", [*SIM, "--config", "deep.toml"], ["deep.toml", "nested deeper"],

@@ -70,7 +70,7 @@ def test_truncated_library_is_rebuilt(warm_cache):
     assert p.returncode == 0, err[-500:]
     assert len(_builds(warm_cache)) == n + 1
     rec = json.loads(lib.with_suffix(".json").read_text())
-    from tripfinger.compiled.model import _sha256
+    from tripfinger.compiled.build import _sha256
     assert rec["sha256"] == _sha256(lib) and len(lib.read_bytes()) > len(data) // 3
 
 

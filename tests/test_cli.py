@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from tripfinger.commands import animate_command, arguments, simulate_command
 from tripfinger.commands import cli
 from tripfinger.storage import results
 from tripfinger.compiled.model import load as load_model
@@ -202,7 +203,7 @@ def test_interrupt_writes_what_was_computed(tmp_path, monkeypatch, capsys):
     def interrupt(self, t, t_end):
         if t >= 0.2:
             raise KeyboardInterrupt
-    monkeypatch.setattr(cli._Progress, "__call__", interrupt)
+    monkeypatch.setattr(simulate_command._Progress, "__call__", interrupt)
     monkeypatch.chdir(tmp_path)
     rc = cli.main(["simulate", "--t-end", "3", "--out", "i", "-q"])
     err = capsys.readouterr().err
@@ -244,23 +245,23 @@ def test_debug_shows_the_traceback(tmp_path, monkeypatch, capsys):
 
 
 def test_registered_subcommands(monkeypatch, capsys):
-    """A module in cli.PLUGINS with register(subparsers) adds its command; func's return is
+    """A module in cli.COMMANDS with register(subparsers) adds its command; func's return is
     the exit code."""
-    fake = types.ModuleType("tripfinger.sweep")
+    fake = types.ModuleType("tripfinger.commands.fake_command")
 
     def register(sub):
         p = sub.add_parser("fakecmd", help="a registered command")
         p.add_argument("--n", type=int, default=3)
         p.set_defaults(func=lambda args: args.n)
     fake.register = register
-    monkeypatch.setitem(sys.modules, "tripfinger.sweep", fake)
+    monkeypatch.setattr(cli, "COMMANDS", (*cli.COMMANDS, fake))
     assert cli.main(["fakecmd", "--n", "7"]) == 7
     assert cli.main(["--help"]) == 0
     assert "fakecmd" in capsys.readouterr().out
 
 
 def test_set_values_are_toml_never_evaluated():
-    parsed = cli.parse_set(["object.m=0.06", "index.C=[1e-3,1e-3,1e-3,1e-3]", "fingers=2",
+    parsed = arguments.parse_set(["object.m=0.06", "index.C=[1e-3,1e-3,1e-3,1e-3]", "fingers=2",
                             "a.b=__import__('os').system('false')", "x=true", "y='s'"])
     assert parsed["object.m"] == 0.06 and parsed["fingers"] == 2
     assert parsed["index.C"] == [1e-3] * 4
@@ -310,7 +311,7 @@ def test_unexpected_failures_are_one_line_with_the_contract_code(exc, code, star
                                                                  capsys):
     def fail(args):
         raise exc
-    monkeypatch.setattr(cli, "cmd_animate", fail)
+    monkeypatch.setattr(animate_command, "cmd_animate", fail)
     monkeypatch.setattr(cli, "build_parser", _parser_calling(fail))
     assert cli.main(["animate", "x"]) == code
     err = capsys.readouterr().err

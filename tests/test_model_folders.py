@@ -164,8 +164,11 @@ def test_ctrl_c_while_the_console_script_starts(tmp_path):
                       "from tripfinger.commands.cli import entry\n"
                       "sys.exit(entry())\n")
     t0 = time.monotonic()
+    # Ctrl-C as at a terminal: a shell starts background jobs with SIGINT ignored, and a
+    # child inherits that (Python then installs no handler), so restore the default first
     proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
-                          timeout=120)
+                          timeout=120,
+                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     assert proc.returncode == 130, proc
     assert proc.stderr.count("\n") == 1 and "interrupted" in proc.stderr, proc.stderr
     assert "Traceback" not in proc.stderr and time.monotonic() - t0 < 60
