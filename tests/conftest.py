@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from tripfinger import model as tf_model
-from tripfinger import params as tf_params
-from tripfinger import state as tf_state
+from tripfinger.compiled import model as tf_model
+from tripfinger.config import params as tf_params
+from tripfinger.config import state as tf_state
 
 
 @pytest.fixture(scope="session")
@@ -29,7 +29,7 @@ def table1():
 @pytest.fixture(scope="session")
 def table1_run():
     """Table I for 10 s at the default tolerances (the reference run of several tests)."""
-    from tripfinger.simulate import simulate
+    from tripfinger.run.simulate import simulate
     return simulate(tf_params.table1(), t_end=10.0)
 
 
@@ -101,7 +101,7 @@ def random_state(model, params, rng: np.random.Generator, consistent: bool = Tru
     x = tf_state.config_state(model, params)
     for f in params.hand:
         x[model.state[f"{f.name}.q"].slice] += rng.uniform(-q_spread, q_spread, len(f.q0))
-        if model.triple:
+        if model.adaptive:
             x[model.state[f"{f.name}.N_hat"].slice] = rng.normal(0, 1e-2, 3)
     x[model.state["object.x"].slice] += rng.uniform(-1e-3, 1e-3, 3)
     qt = x[model.state["object.quat"].slice] + rng.normal(0, 0.02, 4)
@@ -130,7 +130,7 @@ def valid_state(model, params, rng: np.random.Generator, q_spread: float = 0.05)
     for f in params.hand:
         dr = float(y[model.outputs[f"delta_r_{f.name}"].offset])
         key = FACE_DISTANCE[f.name]
-        current = getattr(params.object, key.split(".")[1])
+        current = params.object.block(key.split(".")[1])
         moved[key] = current + rng.uniform(0.1, 0.9) * f.r - dr
     params = params.with_values(**moved)
     p = tf_params.pack(params, model.manifest)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from tripfinger import ConfigError, simulate, simulate_batch, table1
-from tripfinger.params import from_dict
+from tripfinger.config.params import from_dict
 
 T_END = 1.0   # s: about 2,000 DOP853 steps per run, enough for many chunks (50 ms each)
 

@@ -10,9 +10,9 @@ import importlib
 import numpy as np
 import pytest
 
-import tripfinger.certificate as cert
+import tripfinger.run.certificate as cert
 from tripfinger import simulate, simulate_batch, table1
-sim_module = importlib.import_module("tripfinger.simulate")   # the module, not the function
+sim_module = importlib.import_module("tripfinger.run.simulate")   # the module, not the function
 
 T_END = 1.0
 

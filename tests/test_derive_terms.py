@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from conftest import random_params, random_state
-from tripfinger.state import R_from_quat
+from tripfinger.config.state import R_from_quat
 
 N_CONFIGS = 20
 TOL = 1e-12
@@ -27,7 +27,7 @@ def _close(a, b, scale=None, tol=TOL):
 def model_samples(request, model3, model2):
     """(model, samples) for each shipped model: random parameters and states."""
     model = model3 if request.param == "three_finger" else model2
-    rng = np.random.default_rng(7 if model.triple else 8)
+    rng = np.random.default_rng(7 if model.adaptive else 8)
     out = []
     for _ in range(N_CONFIGS):
         prm = random_params(rng, fingers=len(model.fingers))
@@ -47,7 +47,7 @@ def hand_rows(model, prm, x, kin, y):
     """docs/model.md §4's six rows, typed in from the document (the generated ones are derived)."""
     R = R_from_quat(x[model.state["object.quat"].slice])
     rX, rY, rZ = R[:, 0], R[:, 1], R[:, 2]
-    o = prm.object
+    o = prm.object.shape
     nv = sum(model.dof.values()) + 6
     rows = []
     col = 0
@@ -89,7 +89,7 @@ def test_pfaffian_rows_match_design(model_samples):
 def test_rows_mean_no_slip(model_samples):
     """A·v = tangential velocity of the fingertip's material point at the contact centre minus
     the object's material point there, from rigid-body kinematics alone."""
-    from tripfinger.state import velocity_indices
+    from tripfinger.config.state import velocity_indices
     model3, samples = model_samples
     for prm, x, p, kin, terms, y in samples:
         R = R_from_quat(x[model3.state["object.quat"].slice])
@@ -126,7 +126,7 @@ def test_object_force_directions_and_moment_arms(model3):
         nq = sum(model3.dof.values())
         gen = (t["potential_force"] + t["damping"]).ravel()[nq:]
         # remove gravity's share: −m g on x, nothing on w
-        gen[:3] += prm.object.m * np.asarray(prm.gravity)
+        gen[:3] += prm.object.m * np.asarray(prm.block("model.gravity"))
         f = {n: float(_out(model3, y, f"f_{n}")[0]) for n in model3.fingers}
         g = lambda n: float(_out(model3, y, n)[0])  # noqa: E731
         force = f["index"] * R[:, 0] + f["middle"] * R[:, 1] - f["thumb"] * R[:, 1]
@@ -143,9 +143,9 @@ def test_spring_potential_gradient(model_samples):
     model3, samples = model_samples
     for prm, x, p, kin, terms, y in samples:
         x_M = sum(kin[f"x0_{f}"].ravel() for f in model3.fingers) / 3
-        gain = prm.f_d / sum(prm.finger(f).r for f in model3.fingers)
+        gain = prm.block("control.f_d") / sum(prm.finger(f).r for f in model3.fingers)
         for f in model3.fingers:
-            if not model3.triple:
+            if not model3.adaptive:
                 x_M = next(kin[f"x0_{g}"].ravel() for g in model3.fingers if g != f)
             hand = gain * kin[f"J0_{f}"].T @ (kin[f"x0_{f}"].ravel() - x_M)
             _close(terms[f"grad_phi_{f}"].ravel(), hand)
@@ -182,8 +182,8 @@ def test_table1_initial_contacts(model3, table1):
     """docs/model.md §2: 0 < Δr_j < r with (0.205, 0.219, 0.188) mm and contact coordinates
     (−6.20, 2.32, −5.00, 5.95, −5.00, −0.26) mm (printed to 3 digits: compared to ±0.5 in
     the last printed digit)."""
-    from tripfinger import params as tp
-    from tripfinger.state import config_state
+    from tripfinger.config import params as tp
+    from tripfinger.config.state import config_state
     x = config_state(model3, table1)
     p = tp.pack(table1, model3.manifest)
     y = model3.outputs_of(x, p)

@@ -13,11 +13,11 @@ import pytest
 from conftest import random_state, same_sample, static_finger_closure
 from docsgen.compare import stored
 from docsgen.output import load_script
-from tripfinger import cli
-from tripfinger import params as tp
-from tripfinger.model import load
-from tripfinger.simulate import simulate
-from tripfinger.state import R_from_quat
+from tripfinger.commands import cli
+from tripfinger.config import params as tp
+from tripfinger.compiled.model import load
+from tripfinger.run.simulate import simulate
+from tripfinger.config.state import R_from_quat
 
 ROOT = Path(__file__).resolve().parents[1]
 HAND = ROOT / "examples" / "hands" / "four_finger.toml"
@@ -77,7 +77,7 @@ def test_four_finger_manifest(model4):
     assert model4.fingers == ["index", "middle", "thumb", "ring"]
     assert model4.dof["ring"] == 4 and model4.faces["ring"]["distance"] == "d"
     assert len(model4.manifest["constraints"]) == 8
-    assert model4.triple  # the paper's controller, n = 4
+    assert model4.adaptive  # the paper's controller, n = 4
 
 
 @pytest.mark.slow
@@ -137,7 +137,7 @@ def test_four_finger_static_equations_close(run4, model4):
     for f, rel in static_finger_closure(r).items():
         assert rel <= 1e-4, (f, rel)
     g = lambda n: r.y[-1][model4.outputs[n].slice]  # noqa: E731
-    assert abs(g("Q")[0] - P.f_d / (4 * sum(h.r for h in P.hand))) <= 1e-15
+    assert abs(g("Q")[0] - P.block("control.f_d") / (4 * sum(h.r for h in P.hand))) <= 1e-15
 
 
 @pytest.mark.slow

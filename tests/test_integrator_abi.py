@@ -10,10 +10,10 @@ from pathlib import Path
 
 import pytest
 
-from tripfinger import integrator_abi as abi
-from tripfinger import model as tf_model
+from tripfinger.compiled import build, integrator_abi as abi
+from tripfinger.compiled import model as tf_model
 
-HEADER = Path(tf_model.PACKAGE_DIR) / "csrc" / abi.HEADER
+HEADER = tf_model.INTEGRATOR_C.parent / abi.HEADER
 # the header's C field types and the ctypes type each must be mirrored by
 SCALARS = {"double": ctypes.c_double, "long": ctypes.c_long, "int": ctypes.c_int}
 
@@ -68,7 +68,7 @@ def test_offsets_and_sizes_agree_with_the_compiler(tmp_path):
     lines += ["  return 0;", "}"]
     src, exe = tmp_path / "layout.c", tmp_path / "layout"
     src.write_text("\n".join(lines) + "\n")
-    subprocess.run([tf_model.compiler(), str(src), "-o", str(exe)], check=True)
+    subprocess.run([build.compiler(), str(src), "-o", str(exe)], check=True)
     got = dict(ln.split() for ln in subprocess.run([str(exe)], capture_output=True, text=True,
                                                    check=True).stdout.splitlines())
     for name, cls in abi.STRUCTS.items():
@@ -80,9 +80,9 @@ def test_offsets_and_sizes_agree_with_the_compiler(tmp_path):
 def test_cancelled_batch_runs_nothing(model3):
     """With the cancel flag set before the call, every run comes back TF_CANCELLED with no
     chunk made and the done counter counts every run."""
-    from tripfinger.batch import _Record
-    from tripfinger.params import table1
-    from tripfinger.simulate import prepare
+    from tripfinger.run.batch import _Record
+    from tripfinger.config.params import table1
+    from tripfinger.run.simulate import prepare
     runs = [prepare(table1(), 0.01) for _ in range(3)]
     records = [_Record(r) for r in runs]
     arr = (abi.Run * 3)(*[r.rec for r in records])

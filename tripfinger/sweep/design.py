@@ -11,17 +11,18 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ConfigError
-from ..params import all_keys
-from ..settling import THRESHOLD
-from ..schema import DEFAULT_MODEL, schema
+from ..base.errors import ConfigError
+from ..config.params import all_keys
+from ..run.settling import THRESHOLD
+from ..config.schema import DEFAULT_MODEL, schema
+from ..run.statuses import STATUSES
 
 
 # ---------------------------------------------------------------------------------------------
 # Defaults and names
 
 T_END = 10.0           # s: Table I itself settles below 1e-3 only after ~5.6 s
-# THRESHOLD: |v| of "settled" (tripfinger/settling.py), the default of a sweep file's threshold
+# THRESHOLD: |v| of "settled" (tripfinger/run/settling.py), the default of a sweep file's threshold
 MAX_RUNS = 1000
 HARD_MAX_RUNS = 200_000  # max_runs may be raised up to this (the points are held in memory)
 # integrator.max_steps per simulated second of a sweep's run (the sweep file's
@@ -44,10 +45,11 @@ DERIVED = {
 # Axes that change where the faces or fingertips are: the base's grasp (contact coordinates
 # and penetrations) is kept by inverse kinematics.
 GEOMETRY = ("box.width", "box.depth", "fingertip.r")
-CLASSES = ("converged", "not_settled", "contact_lost", "left_face", "penetration_limit",
-           "nonfinite", "integrator_failed", "certificate_failed", "past_rim", "friction_limit",
-           "interrupted", "invalid_initial", "unreachable", "invalid_config", "error",
-           "chattering")
+# A run's class: converged or not settled when it succeeded, else its status
+# (tripfinger/run/statuses.py), or one of the endings only a sweep has (its initial state or
+# configuration refused, an error).
+SWEEP_ONLY = ("invalid_initial", "unreachable", "invalid_config", "error")
+CLASSES = ("converged", "not_settled") + tuple(s for s in STATUSES if s != "success") + SWEEP_ONLY
 COLOURS = {"converged": "#2ca02c", "not_settled": "#e6c229", "contact_lost": "#d62728",
            "left_face": "#ff7f0e", "penetration_limit": "#9467bd", "nonfinite": "#111111",
            "integrator_failed": "#8c564b", "certificate_failed": "#e377c2",
