@@ -1,4 +1,4 @@
-"""The integrator's call interface is declared once (tripfinger/csrc/tf_integrator.h) and
+"""The integrator's call interface is declared once (tripfinger/compiled/csrc/tf_integrator.h) and
 mirrored by tripfinger.integrator_abi: every struct's fields agree with the header by name,
 type and order, and by offset and size as the C compiler lays them out."""
 from __future__ import annotations

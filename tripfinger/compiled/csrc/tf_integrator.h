@@ -1,6 +1,6 @@
 /* The compiled integrator's call interface as data: the structs tf_integrate and
  * tf_integrate_batch take, declared once here and mirrored field by field by the ctypes
- * Structures of tripfinger/integrator_abi.py (tests/test_integrator_abi.py reads this file
+ * Structures of tripfinger/compiled/integrator_abi.py (tests/test_integrator_abi.py reads this file
  * and checks the two agree: names, types, order).
  *
  * Conventions: every field is a double, a long or an int (no padding surprises beyond the
@@ -45,7 +45,7 @@ typedef struct tf_samples {
 } tf_samples;
 
 /* One run of a batch: integrated from t = 0 to t_end in chunks of n_chunk output samples,
- * each chunk one tf_integrate call exactly as tripfinger.simulate makes them, so that a batch
+ * each chunk one tf_integrate call exactly as tripfinger.run.simulate makes them, so that a batch
  * run is bit-identical to the same run made alone. The run stops at the first chunk whose
  * code is not TF_OK, or at t_end. */
 typedef struct tf_run {
