@@ -255,6 +255,28 @@ def _merge(base: dict, over: dict) -> dict:
     return out
 
 
+# A hand file is a few kB; the runtime's configuration files have the same bound (1 MiB).
+MAX_HAND_BYTES = 1 << 20
+
+
+def read_hand_text(p: Path, where: str) -> str:
+    """A hand file's text, bounded: a regular file of at most MAX_HAND_BYTES, UTF-8 (with or
+    without a byte-order mark); anything else is a HandError naming the file."""
+    if p.exists() and not p.is_file():     # a folder, a device, a pipe: never opened
+        raise HandError(f"{where}: not a regular file")
+    try:
+        with open(p, "rb") as fh:
+            data = fh.read(MAX_HAND_BYTES + 1)
+    except OSError as exc:
+        raise HandError(f"{where}: cannot be read ({exc.strerror})") from None
+    if len(data) > MAX_HAND_BYTES:
+        raise HandError(f"{where}: larger than {MAX_HAND_BYTES >> 20} MiB; a hand file is a few kB")
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise HandError(f"{where}: not UTF-8 text (byte {exc.start})") from None
+
+
 def _read(text: str, where: str, folder: Path | None, depth: int = 0) -> tuple[dict, bytes]:
     """A hand file's data with `extends = "other.toml"` (a file beside it) resolved, and the
     bytes of every file it was read from (hashed into the manifest)."""
@@ -269,10 +291,7 @@ def _read(text: str, where: str, folder: Path | None, depth: int = 0) -> tuple[d
         raise HandError(f"{where}: extends = {parent!r}: expected the name of a hand file "
                         "beside this one")
     p = folder / parent
-    try:
-        base_text = p.read_text()
-    except OSError as exc:
-        raise HandError(f"{where}: extends = {parent!r}: cannot be read ({exc.strerror})") from None
+    base_text = read_hand_text(p, f"{where}: extends = {parent!r}")
     base, base_bytes = _read(base_text, f"hand file {p.name!r}", p.parent, depth + 1)
     return _merge(base, data), base_bytes + b"\0" + text.encode()
 
@@ -337,10 +356,7 @@ def parse_hand(text: str, where: str = "hand", folder: Path | None = None) -> Ha
 def load_hand(path: str | Path) -> Hand:
     """Read a hand file."""
     p = Path(path)
-    try:
-        text = p.read_text()
-    except OSError as exc:
-        raise HandError(f"hand file {str(p)!r}: cannot be read ({exc.strerror})") from None
+    text = read_hand_text(p, f"hand file {str(p)!r}")
     return parse_hand(text, f"hand file {p.name!r}", p.parent)
 
 

@@ -844,3 +844,12 @@ def test_result_formats(tmp_path, table1_run, capsys):
     assert cli.main(["animate", str(old)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "'tripfinger-result/9'" in err and "reads" in err, err
+
+
+def test_fingers_must_be_an_integer():
+    """`fingers = 3.0` is not a finger count (it was taken as 3): refused, one line."""
+    from tripfinger.base.errors import ConfigError
+    from tripfinger.config.params import from_dict
+    with pytest.raises(ConfigError, match="fingers = 3.0: must be 2 or 3"):
+        from_dict({"fingers": 3.0})
+    assert from_dict({"fingers": 3}).fingers == 3

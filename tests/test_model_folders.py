@@ -306,3 +306,21 @@ def test_deep_nesting_is_refused_before_any_parser_runs(tmp_path):
     finally:
         sys.setrecursionlimit(limit)
     assert textfile.bracket_depth('a = ["[[[[", 1]  # ]]]]') == 1
+
+
+def test_hand_files_are_read_bounded(tmp_path):
+    """A hand file and the file its `extends` names are read with the same bounds as a
+    configuration: a device or pipe is never opened, more than 1 MiB or non-UTF-8 is
+    refused, each with one line naming the file."""
+    from derive import hand
+    (tmp_path / "dev.toml").write_text('extends = "/dev/zero"\n')
+    (tmp_path / "big.toml").write_text("# " + "x" * (hand.MAX_HAND_BYTES + 10) + "\n")
+    (tmp_path / "huge.toml").write_text('extends = "big.toml"\n')
+    (tmp_path / "bytes.toml").write_bytes(b'name = "\xff"\n')
+    os.mkfifo(tmp_path / "pipe.toml")
+    cases = {"dev.toml": "not a regular file", "huge.toml": "larger than 1 MiB",
+             "bytes.toml": "not UTF-8", "pipe.toml": "not a regular file"}
+    for name, words in cases.items():
+        with pytest.raises(hand.HandError) as err:
+            hand.load_hand(tmp_path / name)
+        assert words in str(err.value) and "\n" not in str(err.value), (name, err.value)

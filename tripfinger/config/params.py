@@ -69,7 +69,7 @@ def _model_of(layer: dict[str, Any]) -> str | None:
     alias = None
     if "fingers" in layer:
         n = layer["fingers"]
-        if isinstance(n, bool) or not isinstance(n, (int, float)) or n not in FINGERS_ALIAS:
+        if isinstance(n, bool) or not isinstance(n, int) or n not in FINGERS_ALIAS:
             raise ConfigError(f"fingers = {_fmt(n)}: must be 2 or 3 (an alias of model.name "
                               f"{FINGERS_ALIAS[2]!r} or {FINGERS_ALIAS[3]!r}; another hand is "
                               "selected by model.name)")
