@@ -17,6 +17,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from tripfinger.base import textfile
+from tripfinger.base.errors import ConfigError
+
 from .chain import CHAIN_KEYS, Chain, ChainError, parse_chain
 
 AXES = "xyz"
@@ -255,26 +258,14 @@ def _merge(base: dict, over: dict) -> dict:
     return out
 
 
-# A hand file is a few kB; the runtime's configuration files have the same bound (1 MiB).
-MAX_HAND_BYTES = 1 << 20
-
-
 def read_hand_text(p: Path, where: str) -> str:
-    """A hand file's text, bounded: a regular file of at most MAX_HAND_BYTES, UTF-8 (with or
-    without a byte-order mark); anything else is a HandError naming the file."""
-    if p.exists() and not p.is_file():     # a folder, a device, a pipe: never opened
-        raise HandError(f"{where}: not a regular file")
+    """A hand file's text through the runtime's one bounded reader (tripfinger's textfile: a
+    regular file of at most 1 MiB, never a pipe or device, UTF-8); its refusal as a
+    HandError."""
     try:
-        with open(p, "rb") as fh:
-            data = fh.read(MAX_HAND_BYTES + 1)
-    except OSError as exc:
-        raise HandError(f"{where}: cannot be read ({exc.strerror})") from None
-    if len(data) > MAX_HAND_BYTES:
-        raise HandError(f"{where}: larger than {MAX_HAND_BYTES >> 20} MiB; a hand file is a few kB")
-    try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise HandError(f"{where}: not UTF-8 text (byte {exc.start})") from None
+        return textfile.read_text(p, textfile.HAND.max_bytes, where, textfile.HAND.too_large)
+    except ConfigError as exc:
+        raise HandError(str(exc)) from None
 
 
 def _read(text: str, where: str, folder: Path | None, depth: int = 0) -> tuple[dict, bytes]:

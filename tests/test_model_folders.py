@@ -314,7 +314,7 @@ def test_hand_files_are_read_bounded(tmp_path):
     refused, each with one line naming the file."""
     from derive import hand
     (tmp_path / "dev.toml").write_text('extends = "/dev/zero"\n')
-    (tmp_path / "big.toml").write_text("# " + "x" * (hand.MAX_HAND_BYTES + 10) + "\n")
+    (tmp_path / "big.toml").write_text("# " + "x" * (1 << 20) + "\n")
     (tmp_path / "huge.toml").write_text('extends = "big.toml"\n')
     (tmp_path / "bytes.toml").write_bytes(b'name = "\xff"\n')
     os.mkfifo(tmp_path / "pipe.toml")

@@ -60,7 +60,7 @@ def read_text(path: str | Path, max_bytes: int, where: str, too_large: str) -> s
     except ValueError as exc:   # a path with a NUL byte
         raise ConfigError(f"{where}: not a usable path ({exc})") from None
     if len(data) > max_bytes:
-        size = f"{max_bytes >> 20} MiB" if max_bytes >= 1 << 21 else f"{max_bytes >> 10} KiB"
+        size = f"{max_bytes >> 20} MiB" if max_bytes % (1 << 20) == 0 else f"{max_bytes >> 10} KiB"
         raise ConfigError(f"{where}: larger than {size}; {too_large}")
     try:
         return data.decode("utf-8-sig")

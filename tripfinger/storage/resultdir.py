@@ -28,6 +28,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+from ..base import textfile
 from ..base.errors import ConfigError, EnvironmentFailure, Interrupted
 from ..base.atomic import atomic_write, write_bytes_fully  # noqa: F401 (re-exported)
 from ..plotting.figures import FORMATS, all_names
@@ -248,8 +249,8 @@ def marker(folder: Path) -> tuple[str, dict] | None:
         p = Path(folder) / name
         if p.is_file():
             try:
-                data = json.loads(p.read_bytes()[:50_000_000])
-            except (OSError, ValueError):
+                data = textfile.read(p, textfile.RESULT_JSON)
+            except ConfigError:    # unreadable, too large, not JSON: not tripfinger's marker
                 continue
             family = fmt.rsplit("/", 1)[0] + "/"   # any version of tripfinger's format
             if isinstance(data, dict) and (str(data.get("format", "")).startswith(family) or (
