@@ -56,14 +56,8 @@ def face_frame(P: tp.Params, f: str, R: np.ndarray):
 
 def _box_twin(P3: tp.Params) -> tp.Params:
     """P3 (a three_finger configuration) on the polyhedral model with box.toml's faces."""
-    d = P3.to_dict()
-    for k in ("D_i", "d", "W_m", "W_t", "h"):
-        d["object"].pop(k)
-    box = example("box")
-    d["object"]["faces"] = box["object"]["faces"]
-    d["object"]["contacts"] = box["object"]["contacts"]
-    d["model"]["name"] = POLY
-    return tp.from_dict(d)
+    box = example("box")["object"]
+    return tp.on_model(P3, POLY, {"faces": box["faces"], "contacts": box["contacts"]})
 
 
 def test_box_rhs_equals_three_finger(poly, model3):

@@ -232,14 +232,9 @@ def box_check(n_states: int = 20, seed: int = 15, t_end: float = 5.0) -> dict:
 
 def box_twin(P3: tp.Params) -> tp.Params:
     """P3 (a three_finger configuration) on the polyhedral model with box.toml's faces."""
-    d = P3.to_dict()
-    for k in ("D_i", "d", "W_m", "W_t", "h"):
-        d["object"].pop(k)
-    box = config("box")
-    d["object"]["faces"] = box["object"]["faces"]
-    d["object"]["contacts"] = box["object"]["contacts"]
-    d["model"]["name"] = "three_finger_polyhedron"
-    return tp.from_dict(d)
+    box = config("box")["object"]
+    return tp.on_model(P3, "three_finger_polyhedron",
+                       {"faces": box["faces"], "contacts": box["contacts"]})
 
 
 def off_face_margins(angles) -> dict[float, float]:

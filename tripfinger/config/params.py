@@ -23,7 +23,7 @@ from . import contact_options, polyhedron
 from ..base.errors import ConfigError
 from .ik import resolve_grasp
 from ..compiled.model import MODELS, model_dir
-from .paramtypes import (_CHECK_KEYS, MAX_C_LONG, MAX_CONFIG_BYTES, METHODS,  # noqa: F401
+from .paramtypes import (_CHECK_KEYS, _OBJECT_FIELDS, MAX_C_LONG, MAX_CONFIG_BYTES, METHODS,  # noqa: F401
                          STEPS_PER_SECOND, CheckOptions, FingerParams, GraspFinger, GraspParams, IntegratorOptions, ObjectParams,
                          ParamValues, block_value, pack)
 from ..base import textfile
@@ -258,6 +258,17 @@ def from_dict(data: dict | None = None, overrides: dict[str, Any] | None = None)
     return params
 
 
+def on_model(params: Params, model: str, obj: dict[str, Any]) -> Params:
+    """The same run on another model with the object geometry `obj` (what an [object] table
+    gives: a polyhedron's faces, prism or wedge and contacts, or a box's distances): every
+    other value carries over, the geometry of the model it leaves does not. E.g. a box run on
+    the polyhedral model with the box as faces."""
+    d = params.to_dict()
+    d["object"] = {**{k: d["object"][k] for k in _OBJECT_FIELDS}, **obj}
+    d["model"]["name"] = model
+    return from_dict(d)
+
+
 def load_toml(path: str | Path) -> dict:
     """Read a configuration (TOML; textfile.read's rules: a regular file of at most 1 MiB,
     UTF-8 with or without a BOM, bounded nesting); errors name the file: syntax errors with
@@ -271,4 +282,4 @@ def table1() -> Params:
 
 __all__ = ["Params", "FingerParams", "ObjectParams", "IntegratorOptions", "GraspParams",
            "GraspFinger", "from_dict",
-           "load_toml", "table1", "pack", "replace", "box_inertia"]
+           "load_toml", "table1", "pack", "replace", "box_inertia", "on_model"]
