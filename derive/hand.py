@@ -17,6 +17,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from tripfinger.base import textfile
+from tripfinger.base.errors import ConfigError
+
 from .chain import CHAIN_KEYS, Chain, ChainError, parse_chain
 
 AXES = "xyz"
@@ -255,6 +258,16 @@ def _merge(base: dict, over: dict) -> dict:
     return out
 
 
+def read_hand_text(p: Path, where: str) -> str:
+    """A hand file's text through the runtime's one bounded reader (tripfinger's textfile: a
+    regular file of at most 1 MiB, never a pipe or device, UTF-8); its refusal as a
+    HandError."""
+    try:
+        return textfile.read_text(p, textfile.HAND.max_bytes, where, textfile.HAND.too_large)
+    except ConfigError as exc:
+        raise HandError(str(exc)) from None
+
+
 def _read(text: str, where: str, folder: Path | None, depth: int = 0) -> tuple[dict, bytes]:
     """A hand file's data with `extends = "other.toml"` (a file beside it) resolved, and the
     bytes of every file it was read from (hashed into the manifest)."""
@@ -269,10 +282,7 @@ def _read(text: str, where: str, folder: Path | None, depth: int = 0) -> tuple[d
         raise HandError(f"{where}: extends = {parent!r}: expected the name of a hand file "
                         "beside this one")
     p = folder / parent
-    try:
-        base_text = p.read_text()
-    except OSError as exc:
-        raise HandError(f"{where}: extends = {parent!r}: cannot be read ({exc.strerror})") from None
+    base_text = read_hand_text(p, f"{where}: extends = {parent!r}")
     base, base_bytes = _read(base_text, f"hand file {p.name!r}", p.parent, depth + 1)
     return _merge(base, data), base_bytes + b"\0" + text.encode()
 
@@ -337,10 +347,7 @@ def parse_hand(text: str, where: str = "hand", folder: Path | None = None) -> Ha
 def load_hand(path: str | Path) -> Hand:
     """Read a hand file."""
     p = Path(path)
-    try:
-        text = p.read_text()
-    except OSError as exc:
-        raise HandError(f"hand file {str(p)!r}: cannot be read ({exc.strerror})") from None
+    text = read_hand_text(p, f"hand file {str(p)!r}")
     return parse_hand(text, f"hand file {p.name!r}", p.parent)
 
 
