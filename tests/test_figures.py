@@ -95,7 +95,7 @@ def test_fig5_contact_patches_are_where_the_contacts_are(svg_run, k):
     res = results.load(svg_run)
     k = k % len(res.t)
     frames, scene, ps = animate.render_frames(res, [k])
-    o = res.params.object
+    o = res.params.object.shape
     x = res.state("object.x")[k]
     R = res.rotation()[k]
     g = lambda n: float(np.ravel(res.output(n))[k])  # noqa: E731
