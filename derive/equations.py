@@ -21,6 +21,7 @@ from .energy import Energies, energies
 from .kinematics import FingerKinematics, bias_forces, finger_kinematics
 from .parameters import Parameters, hand_parameters
 from .state import State, make_state, rotation_force
+from .surface import surface_contact, surface_rows
 
 
 @dataclass
@@ -39,6 +40,7 @@ class Model:
     bias: sp.Matrix                # velocity terms (finger Coriolis, w × I w)
     damping: sp.Matrix             # ξ and η generalized forces
     potential_force: sp.Matrix     # ∂V/∂(config) along v's directions
+    surfaces: list | None = None   # surface.SurfaceContact per finger on a smooth object
 
 
 def generalized_gradient(V: sp.Expr, s: State) -> sp.Matrix:
@@ -52,10 +54,16 @@ def build(hand: hd.Hand) -> Model:
     P = hand_parameters(hand)
     s = make_state(hand)
     kins = [finger_kinematics(f, s.fingers[f.name].q, P) for f in hand.fingers]
-    contacts = [finger_contact(k, s, P) for k in kins]
+    surfaces = None
+    if hand.curved:
+        pairs = [surface_contact(k, s, P) for k in kins]
+        contacts, surfaces = [c for c, _ in pairs], [sc for _, sc in pairs]
+    else:
+        contacts = [finger_contact(k, s, P) for k in kins]
     en = energies(hand, kins, contacts, s, P)
     ctrl = control(hand, kins, contacts, s, P)
-    rows = [row for k, c in zip(kins, contacts) for row in rolling_rows(k, c, s)]
+    roll = surface_rows if hand.curved else rolling_rows
+    rows = [row for k, c in zip(kins, contacts) for row in roll(k, c, s)]
     A = pfaffian(rows, s)
     v = s.v
 
@@ -81,4 +89,4 @@ def build(hand: hd.Hand) -> Model:
     F = U - bias - potential_force - damping
     H_blocks = [k.H for k in kins] + [P["object.m"].scalar * sp.eye(3), I_obj]
     return Model(hand, P, s, kins, contacts, en, ctrl, rows, A, H_blocks, F, bias, damping,
-                 potential_force)
+                 potential_force, surfaces)

@@ -27,7 +27,7 @@ from typing import Any
 import sympy as sp
 
 from .contact import AXIS, Contact
-from .hand import PolyFace
+from .hand import PolyFace, SurfaceFace
 from .controller import spring_share
 from .energy import centroid
 from .kinematics import FingerKinematics
@@ -73,7 +73,7 @@ def delta_D(kins: list[FingerKinematics], contacts: list[Contact], s: State, P: 
     Q = spring_share(contacts, P)
     D = {k.finger.name: n * s.R.T * (k.x_0 - x_M) for k in kins}
     out: list[tuple[str, sp.Expr | sp.Matrix]] = []
-    poly = {c.finger.name: isinstance(c.finger.face, PolyFace) for c in contacts}
+    poly = {c.finger.name: isinstance(c.finger.face, (PolyFace, SurfaceFace)) for c in contacts}
 
     def along(c: Contact, k: int) -> sp.Expr:
         """Q times D_j's component along the face's outward normal (k = -1) or tangent k."""

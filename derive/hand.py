@@ -81,7 +81,19 @@ class PolyFace:
     tangents: tuple[str, str] = ("u", "v")
 
 
-OBJECTS = ("box", "polyhedron")
+@dataclass(frozen=True)
+class SurfaceFace:
+    """The smooth convex surface of a superellipsoid object (derive/surface.py,
+    docs/model.md §16): the finger's contact coordinates (u, v) are chart angles on the
+    surface, states of the model with their own differential equations; the shape (semi-axes,
+    exponents) is a run-time parameter. `name` is the box side the finger starts near (the
+    hand file's face), for reports only."""
+
+    name: str
+    tangents: tuple[str, str] = ("u", "v")
+
+
+OBJECTS = ("box", "polyhedron", "surface")
 
 
 @dataclass(frozen=True)
@@ -102,7 +114,7 @@ class Finger:
     name: str
     joints: tuple[tuple[str, ...], ...]
     link_axis: str
-    face: Face | PolyFace
+    face: Face | PolyFace | SurfaceFace
     root: tuple[float, float, float]
     q0: tuple[float, ...]
     defaults: dict[str, Any] = field(default_factory=dict, compare=False)
@@ -156,6 +168,11 @@ class Hand:
         return self.object == "polyhedron"
 
     @property
+    def curved(self) -> bool:
+        """Whether the object is the smooth superellipsoid (contact coordinates as state)."""
+        return self.object == "surface"
+
+    @property
     def source_sha256(self) -> str:
         return hashlib.sha256(self.source).hexdigest()
 
@@ -202,7 +219,7 @@ def _imported(where: str, t: dict, robot: tuple[str, Path]) -> Chain:
 
 
 def _finger(where: str, t: dict, shared: dict, max_edges: int | None, fmt: int,
-            robot: tuple[str, Path] | None = None) -> Finger:
+            robot: tuple[str, Path] | None = None, curved: bool = False) -> Finger:
     name = _need(where, t, "name", str)
     if not name.isidentifier():
         raise HandError(f"{where}.name = {name!r}: must be an identifier (letters, digits, _)")
@@ -237,7 +254,8 @@ def _finger(where: str, t: dict, shared: dict, max_edges: int | None, fmt: int,
     q0 = _numbers(f"{where}.q0", _need(where, t, "q0", list), dof)
     defaults = {**shared, **{k: v for k, v in t.items() if k not in structural}}
     return Finger(name=name, joints=tuple(tuple(g) for g in joints), link_axis=link_axis,
-                  face=BOX_FACES[face] if max_edges is None else PolyFace(face, max_edges),
+                  face=SurfaceFace(face) if curved else
+                  BOX_FACES[face] if max_edges is None else PolyFace(face, max_edges),
                   root=root, q0=q0, defaults=defaults, chain=chain)  # type: ignore[arg-type]
 
 
@@ -320,7 +338,8 @@ def parse_hand(text: str, where: str = "hand", folder: Path | None = None) -> Ha
     robot = _robot(where, data, folder, fmt)
     if robot is not None and robot[1].is_file():  # its numbers are the hand's: hashed too
         source += b"\0" + robot[1].read_bytes()
-    fingers = tuple(_finger(f"{where}: finger[{i}]", t, shared, max_edges, fmt, robot)
+    fingers = tuple(_finger(f"{where}: finger[{i}]", t, shared, max_edges, fmt, robot,
+                            obj == "surface")
                     for i, t in enumerate(tables))
     names = [f.name for f in fingers]
     if len(set(names)) != len(names):

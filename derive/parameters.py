@@ -110,6 +110,8 @@ CONSTRAINTS = {
     "inertia": "symmetric positive definite, principal moments obeying the triangle inequality",
     "unit": "a unit vector (|n| = 1 to 1e-9)",
     "tangent": "a unit vector orthogonal to the finger's face_normal (and face_u) to 1e-9",
+    "superellipsoid_exponent": "every entry in [0.1, 1]: the surface convex and twice "
+                               "differentiable (docs/model.md §16)",
 }
 
 
@@ -172,6 +174,13 @@ BOX_BLOCKS = [
     Block("object.W_t", (), "m", "centre to the -Y (thumb) face", "positive"),
     Block("object.h", (), "m", "height along r_Z (centre at mid-height)", "positive"),
 ]
+# The superellipsoid's shape (derive/surface.py); only on a surface model.
+SURFACE_BLOCKS = [
+    Block("object.semi_axes", (3,), "m", "semi-axes a, b, c along the object's X, Y, Z",
+          "positive"),
+    Block("object.exponents", (2,), "1", "superellipsoid exponents (e1 north-south, e2 east-"
+          "west); (1, 1) is the ellipsoid, towards 0 the box", "superellipsoid_exponent"),
+]
 OBJECT_BLOCKS = [
     Block("object.m", (), "kg", "object mass", "positive"),
     Block("object.I", (3, 3), "kg m^2", "object inertia in the object frame", "inertia"),
@@ -208,7 +217,8 @@ def hand_parameters(hand: hd.Hand) -> Parameters:
             name = f"{f.name}.{b.key}"
             P.add(name, b.shape, b.unit, b.doc, _default(name, b.shape, values.get(b.key)),
                   b.constraint)
-    for b in ([] if hand.polyhedral else BOX_BLOCKS) + OBJECT_BLOCKS:
+    shape = SURFACE_BLOCKS if hand.curved else [] if hand.polyhedral else BOX_BLOCKS
+    for b in shape + OBJECT_BLOCKS:
         sec, key = b.key.split(".")
         P.add(b.key, b.shape, b.unit, b.doc,
               _default(b.key, b.shape, hand.defaults.get(sec, {}).get(key)), b.constraint)

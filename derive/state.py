@@ -9,6 +9,7 @@ R from a unit quaternion in the state (see codegen.py); the state layout is
 
     q (all fingers) | x (3) | quat (4: w, x, y, z) | q̇ (all fingers) | ẋ (3) | w (3)
     | N̂_j (3 per finger, tahara controller only) | ∫dissipation (1)
+    | σ_j (2 per finger, on a smooth surface only: derive/surface.py)
 """
 from __future__ import annotations
 
@@ -28,6 +29,7 @@ class FingerState:
     q: sp.Matrix
     qd: sp.Matrix
     N_hat: sp.Matrix | None
+    sigma: sp.Matrix | None = None     # surface contact coordinates (derive/surface.py)
 
 
 @dataclass
@@ -63,8 +65,9 @@ def make_state(hand: Hand) -> State:
     for f in hand.fingers:
         n = f.dof
         N_hat = sp.Matrix(_syms(f"Nhat_{f.name}_", 3)) if hand.adaptive else None
+        sigma = sp.Matrix(_syms(f"sigma_{f.name}_", 2)) if hand.curved else None
         fingers[f.name] = FingerState(sp.Matrix(_syms(f"q_{f.name}_", n)),
-                                      sp.Matrix(_syms(f"qd_{f.name}_", n)), N_hat)
+                                      sp.Matrix(_syms(f"qd_{f.name}_", n)), N_hat, sigma)
     R = sp.Matrix(3, 3, [sp.Symbol(f"R{i}{j}", real=True) for i in range(3) for j in range(3)])
     return State(fingers, sp.Matrix(_syms("x", 3)), R, sp.Matrix(_syms("xd", 3)),
                  sp.Matrix(_syms("w", 3)))

@@ -21,6 +21,8 @@ def test_wheel_contains_generated_and_runs(tmp_path):
             assert f"tripfinger/_generated/{model}/{f}" in names
             assert f"tripfinger/_generated/{model}/coulomb/{f}" in names   # contact.model
     assert "tripfinger/csrc/integrator.c" in names
+    for f in ("model.c", "model.h", "rhs.casadi", "manifest.json", "table1.toml", "tf_status.h"):
+        assert f"tripfinger/_generated/three_finger_surface/{f}" in names   # no coulomb/
     for model in ("three_finger", "two_finger", "three_finger_polyhedron"):
         assert f"tripfinger/_generated/{model}/tf_status.h" in names
         assert f"tripfinger/hands/{model}.toml" in names

@@ -32,7 +32,9 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 from scipy.spatial import ConvexHull
 
+from . import surface
 from .errors import ConfigError
+from .model import load as load_model
 from .figures import FigureOutput, finger_colors
 from .modes import MODE_NAMES
 from .params import ObjectParams
@@ -205,11 +207,21 @@ def polyhedron_solid(params: Any) -> Solid:
 def partial(params: Any) -> bool:
     """Is the drawn object only the faces the fingers touch (a polyhedral model run on its
     default faces, with no shape in the configuration)?"""
-    return params.object.D_i is None and params.object.faces is None
+    return (params.object.D_i is None and params.object.faces is None
+            and params.object.semi_axes is None)
+
+
+def surface_solid(params: Any) -> Solid:
+    """A smooth object (tripfinger/surface.py): its surface as a mesh from the model's chart."""
+    model = load_model(params.model)
+    vertices, faces = surface.mesh(model, pack(params, model.manifest))
+    return Solid(vertices, tuple(faces))
 
 
 def solid(params: Any) -> Solid:
-    """The drawn object of a run's parameters: the box, or a polyhedron."""
+    """The drawn object of a run's parameters: the box, a polyhedron or a smooth surface."""
+    if params.object.semi_axes is not None:
+        return surface_solid(params)
     return box_solid(params.object) if params.object.D_i is not None else polyhedron_solid(params)
 
 
@@ -295,13 +307,23 @@ def poses(res: Result, indices: list[int]) -> list[Pose]:
         out.append(Pose(float(res.t[k]), xs[k] + body.vertices @ R.T,
                         tuple((idx, R @ n) for idx, n in body.faces), links,
                         {f.name: f.r for f in params.hand},
-                        {f: R @ contact_normal(params, model, f) for f in model.fingers},
+                        contact_normals(model, params, X[k], p, R),
                         {f: float(np.ravel(res.output(f"delta_r_{f}")[k])[0])
                          for f in model.fingers},
                         None if res.contact is None else
                         {f: MODE_NAMES[int(round(float(res.output(f"mode_{f}")[k])))]
                          for f in model.fingers}))
     return out
+
+
+def contact_normals(model: Any, params: Any, x: np.ndarray, p: np.ndarray,
+                    R: np.ndarray) -> dict[str, np.ndarray]:
+    """Each finger's outward contact normal (world) at state x: the face's, or on a smooth
+    surface the normal at the contact (the generated grasp frame)."""
+    if params.object.semi_axes is None:
+        return {f: R @ contact_normal(params, model, f) for f in model.fingers}
+    frames = model.function("grasp").call({"x": x, "p": p})
+    return {f: -np.asarray(frames[f"frame_{f}"])[:, 0] for f in model.fingers}
 
 
 def contact_normal(params: Any, model: Any, finger: str) -> np.ndarray:

@@ -27,7 +27,7 @@ SPARE_COLORS = ("#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf")
 def face_key(face: dict) -> str:
     """A manifest face record as "+X", "-Y", ...: a box face by its normal, a polyhedral
     model's face by the default face its hand file names."""
-    if face.get("kind") == "polyhedron":
+    if face.get("kind") in ("polyhedron", "surface"):
         return str(face["default"])
     return ("+" if face["sign"] > 0 else "-") + face["normal"]
 

@@ -40,7 +40,7 @@ from .errors import CacheError, CompileError, ConfigError
 from .modelfiles import check_name, stamp, verify_files
 
 PACKAGE_DIR = Path(__file__).resolve().parent
-MODELS = ("three_finger", "two_finger", "three_finger_polyhedron")
+MODELS = ("three_finger", "two_finger", "three_finger_polyhedron", "three_finger_surface")
 # The model-folder format this runtime reads (derive/codegen.py MANIFEST_FORMAT).
 MANIFEST_FORMAT = 2
 BASE_CFLAGS = ("-O2", "-fPIC", "-shared", "-fno-fast-math")
@@ -420,6 +420,10 @@ def load(name: str | os.PathLike = "three_finger", contact: str = "rolling") -> 
     folder = model_dir(name)
     if contact == "coulomb":
         folder = folder / COULOMB_DIR
+        if not (folder / "manifest.json").is_file() and \
+                read_manifest(folder.parent).get("object") == "surface":
+            raise ConfigError(f"contact.model = \"coulomb\": the smooth-surface model "
+                              f"{str(name)!r} has rolling contacts only (docs/model.md §16)")
         if not (folder / "manifest.json").is_file():
             raise ConfigError(f"model {str(name)!r} has no Coulomb contact functions "
                               f"({COULOMB_DIR}/ is missing); re-derive it with `tripfinger derive`")

@@ -19,7 +19,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from . import contact_options, polyhedron
+from . import contact_options, polyhedron, surface
 from .errors import ConfigError
 from .ik import resolve_grasp
 from .model import MODELS, model_dir
@@ -133,6 +133,8 @@ def check_constraint(key: str, value: Any, constraint: str, finger: dict[str, An
         _spd(key, value, semi=constraint == "psd")
     elif constraint == "inertia":
         _inertia(key, value)
+    elif constraint == "superellipsoid_exponent":
+        surface.check_exponents(key, value)
     elif constraint in ("unit", "tangent"):
         sec = key.rsplit(".", 1)[0]
         if constraint == "unit":
@@ -143,6 +145,12 @@ def check_constraint(key: str, value: Any, constraint: str, finger: dict[str, An
     else:
         raise ConfigError(f"{key}: the model's manifest names an unknown constraint "
                           f"{constraint!r}; update tripfinger")
+
+
+def _surface_only(key: str) -> bool:
+    """A key only the smooth-object model has (tripfinger/surface.py's, the shape blocks)."""
+    sec, _, name = key.partition(".")
+    return sec == "object" and name in surface.KEYS + ["semi_axes", "exponents"]
 
 
 def _polyhedral_only(key: str) -> bool:
@@ -167,6 +175,10 @@ def from_dict(data: dict | None = None, overrides: dict[str, Any] | None = None)
     for k in list(user):
         if k in known:
             continue
+        if k in other and _surface_only(k) and sch.manifest.get("object") != "surface":
+            raise ConfigError(f"{k}: the model {sch.ref!r} has no smooth object; a sphere, "
+                              "ellipsoid or superellipsoid needs model.name = "
+                              "\"three_finger_surface\"")
         if k in other and _polyhedral_only(k):
             shapes = [n for n in MODELS if schema(n).manifest.get("object") == "polyhedron"]
             raise ConfigError(f"{k}: the model {sch.ref!r} grasps the box; a polyhedral object "
@@ -189,6 +201,11 @@ def from_dict(data: dict | None = None, overrides: dict[str, Any] | None = None)
         if shape is not None:
             values.update(shape.values)
             notes += shape.notes
+    elif sch.manifest.get("object") == "surface":
+        smooth = surface.resolve(values, set(user))
+        if smooth is not None:
+            values.update(smooth.values)
+            notes += smooth.notes
     elif obj_geometry & set(user) and "object.I" not in user:
         values["object.I"] = box_inertia(
             _number("object.m", values["object.m"]),

@@ -75,6 +75,9 @@ class ObjectParams:
     # shape (its fingers' face_* parameters then stand alone). Drawn by tripfinger animate.
     faces: tuple[dict, ...] | None = None
     contacts: dict[str, str] | None = None
+    # A smooth object's shape (tripfinger/surface.py; None on the box and polyhedral models).
+    semi_axes: Vec | None = None
+    exponents: Vec | None = None
 
     def __post_init__(self) -> None:
         R = np.array(self.R0)

@@ -18,6 +18,7 @@ from .model import MODELS, model_dir, read_manifest
 from .modelfiles import stamp
 from .paramtypes import _CHECK_KEYS, IntegratorOptions
 from .polyhedron import KEYS as POLYHEDRON_KEYS
+from .surface import KEYS as SURFACE_KEYS
 
 # `fingers = n` in a configuration: an alias of the shipped model with n fingers.
 FINGERS_ALIAS = {3: "three_finger", 2: "two_finger"}
@@ -85,6 +86,8 @@ def _schema(ref: str, given: str | None = None, files: tuple = ()) -> Schema:
     sections["object"] += INITIAL_KEYS["object"]
     if m.get("object") == "polyhedron":
         sections["object"] += POLYHEDRON_KEYS
+    if m.get("object") == "surface":
+        sections["object"] += SURFACE_KEYS
     sections["integrator"] = list(_INTEGRATOR_KEYS)
     sections["checks"] = list(_CHECK_KEYS)
     sections["contact"] = list(CONTACT_KEYS)   # docs/model.md §15

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import block_diag
 
+from . import surface
 from .errors import InitialStateError
 from .model import Model
 from .paramtypes import ParamValues, pack
@@ -92,6 +93,8 @@ def config_state(model: Model, params: ParamValues) -> np.ndarray:
             x[model.state[f"{f.name}.N_hat"].slice] = f.N_hat0
     x[model.state["object.x"].slice] = params.object.x0
     x[model.state["object.quat"].slice] = quat_from_R(np.array(params.object.R0))
+    if surface.is_surface(model):   # σ_j: the closest points (docs/model.md §16)
+        surface.solve_sigma(model, x, pack(params, model.manifest))
     return x
 
 

@@ -1,0 +1,48 @@
+"""Smooth objects (docs/README-objects.md "Smooth convex objects"): the three examples of
+examples/objects/ (sphere, ellipsoid, superellipsoid) for 10 s on three_finger_surface —
+status, certificate, settling, final forces, the holonomic residual — and the polyhedral
+box (examples/objects/box.toml) for comparison."""
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from tripfinger import params as tp
+from tripfinger.settling import settling_time
+from tripfinger.simulate import simulate
+
+from ..output import Output
+
+ROOT = Path(__file__).resolve().parents[2]
+EXAMPLES = ("sphere", "ellipsoid", "superellipsoid", "box")
+T_END = 10.0
+COMMAND = ("tripfinger simulate --config examples/objects/{sphere,ellipsoid,superellipsoid,box}"
+           ".toml --t-end 10")
+
+
+def run_numbers(res) -> dict:
+    """The numbers the docs show of one 10 s run."""
+    fingers = res.model.fingers
+    out = {"status": str(res.status),
+           "certificate": "passed" if res.certificate.passed else "FAILED",
+           "balance": float(res.certificate.balance_residual),
+           "speed": float(res.speed[-1]),
+           "settle": settling_time(res.t, res.speed)}
+    for f in fingers:
+        out[f"f_{f}"] = float(res.output(f"f_{f}")[-1][0])
+        out[f"mu_{f}"] = float(res.output(f"mu_{f}")[-1][0])
+    if f"chart_residual_{fingers[0]}" in res.model.outputs:
+        out["residual"] = max(float(np.abs(res.output(f"chart_residual_{f}")).max())
+                              for f in fingers)
+    return out
+
+
+def produce(out: Output) -> None:
+    for name in EXAMPLES:
+        data = tomllib.loads((ROOT / "examples" / "objects" / f"{name}.toml").read_text())
+        res = simulate(tp.from_dict(data), t_end=T_END)
+        for k, v in run_numbers(res).items():
+            if v is not None:
+                out.set(f"{name}_{k}", v)
