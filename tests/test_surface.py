@@ -260,7 +260,7 @@ def test_mass_properties_against_quadrature(semi, ex):
 
     def integral(fn):
         return integrate.dblquad(lambda v, u: fn(*rho(u, v)) * np.cos(v), 0, 2 * np.pi,
-                                 -np.pi / 2, np.pi / 2, epsabs=0, epsrel=1e-10)[0]
+                                 -np.pi / 2, np.pi / 2, epsabs=0, epsrel=1e-9)[0]
 
     V = integral(lambda r, d: r**3 / 3)
     Ixx = integral(lambda r, d: r**5 / 5 * (d[1] ** 2 + d[2] ** 2))
@@ -362,21 +362,30 @@ def test_coulomb_refused_on_the_surface_model(capsys):
     assert rc == 2 and err.count("\n") == 1 and "rolling contacts only" in err
 
 
-def test_animate_draws_the_surface(tmp_path):
-    """simulate + animate of the sphere example through the CLI: the GIF and still are
-    written, every drawn vertex lies on the sphere (|p − x| = R to 1e-12 relative: the chart
-    at rounding) at the trajectory's pose, and every mesh normal points outwards."""
+def _drawn_on_the_sphere(res) -> None:
+    """Every drawn vertex lies on the sphere (|p − x| = R to 1e-12 relative: the chart at
+    rounding) at the trajectory's pose, and every mesh normal points outwards."""
+    from tripfinger import animate
+    n = len(res.t)
+    _, _, ps = animate.render_frames(res, [0, n - 1])
+    for pose, k in zip(ps, (0, n - 1)):
+        centre = res.state("object.x")[k]
+        assert np.allclose(np.linalg.norm(pose.corners - centre, axis=1), 0.0129, rtol=1e-12)
+        for idx, normal in pose.faces:
+            assert (pose.corners[list(idx)].mean(axis=0) - centre) @ normal > 0
+
+
+def test_animate_draws_the_surface():
+    _drawn_on_the_sphere(simulate(tp.from_dict(example("sphere")), t_end=0.05))
+
+
+@pytest.mark.slow
+def test_animate_command_on_the_sphere(tmp_path):
+    """simulate + animate through the CLI: the GIF and still are written, the surface drawn."""
     from tripfinger import animate, results
     out = tmp_path / "run"
     assert cli.main(["simulate", "--config", str(EXAMPLES / "sphere.toml"), "--t-end", "0.2",
                      "--out", str(out), "-q"]) == 0
     assert cli.main(["animate", str(out), "--every", "100", "-q"]) == 0
     assert (out / animate.GIF).is_file() and (out / animate.STILL).is_file()
-    res = results.load(out)
-    n = len(res.t)
-    _, scene, ps = animate.render_frames(res, [0, n - 1])
-    for pose, k in zip(ps, (0, n - 1)):
-        centre = res.state("object.x")[k]
-        assert np.allclose(np.linalg.norm(pose.corners - centre, axis=1), 0.0129, rtol=1e-12)
-        for idx, normal in pose.faces:
-            assert (pose.corners[list(idx)].mean(axis=0) - centre) @ normal > 0
+    _drawn_on_the_sphere(results.load(out))

@@ -31,8 +31,8 @@ def run_numbers(res) -> dict:
            "speed": float(res.speed[-1]),
            "settle": settling_time(res.t, res.speed)}
     for f in fingers:
-        out[f"f_{f}"] = float(res.output(f"f_{f}")[-1][0])
-        out[f"mu_{f}"] = float(res.output(f"mu_{f}")[-1][0])
+        out[f"f_{f}"] = float(np.ravel(res.output(f"f_{f}"))[-1])
+        out[f"mu_{f}"] = float(np.ravel(res.output(f"mu_{f}"))[-1])
     if f"chart_residual_{fingers[0]}" in res.model.outputs:
         out["residual"] = max(float(np.abs(res.output(f"chart_residual_{f}")).max())
                               for f in fingers)
