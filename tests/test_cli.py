@@ -14,11 +14,13 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from tripfinger import cli, results
-from tripfinger.model import load as load_model
-from tripfinger.params import from_dict, table1
-from tripfinger.simulate import simulate
-from tripfinger.state import R_from_quat
+from tripfinger.commands import animate_command, arguments, simulate_command
+from tripfinger.commands import cli
+from tripfinger.storage import results
+from tripfinger.compiled.model import load as load_model
+from tripfinger.config.params import from_dict, table1
+from tripfinger.run.simulate import simulate
+from tripfinger.config.state import R_from_quat
 
 SCRIPT = Path(sys.executable).with_name("tripfinger")
 PLOTS = {"fig6_delta_D.png", "fig7_velocity.png", "energy.png", "contact_forces.png"}
@@ -149,7 +151,7 @@ def test_config_file_and_set_give_the_python_run(tmp_path, monkeypatch, capsys):
                   {"control.f_d": 0.8, "thumb.xi": 400.0, "t_end": 0.3})
     ref = simulate(p)
     back = results.load(tmp_path / "run")
-    assert back.params == p and p.f_d == 0.8 and p.t_end == 0.3  # --set and --t-end win
+    assert back.params == p and p.block("control.f_d") == 0.8 and p.t_end == 0.3  # --set and --t-end win
     assert back.t[-1] == pytest.approx(0.3, abs=1e-12)
     np.testing.assert_array_equal(back.t, ref.t)
     np.testing.assert_array_equal(back.x, ref.x)
@@ -201,7 +203,7 @@ def test_interrupt_writes_what_was_computed(tmp_path, monkeypatch, capsys):
     def interrupt(self, t, t_end):
         if t >= 0.2:
             raise KeyboardInterrupt
-    monkeypatch.setattr(cli._Progress, "__call__", interrupt)
+    monkeypatch.setattr(simulate_command._Progress, "__call__", interrupt)
     monkeypatch.chdir(tmp_path)
     rc = cli.main(["simulate", "--t-end", "3", "--out", "i", "-q"])
     err = capsys.readouterr().err
@@ -243,23 +245,23 @@ def test_debug_shows_the_traceback(tmp_path, monkeypatch, capsys):
 
 
 def test_registered_subcommands(monkeypatch, capsys):
-    """A module in cli.PLUGINS with register(subparsers) adds its command; func's return is
+    """A module in cli.COMMANDS with register(subparsers) adds its command; func's return is
     the exit code."""
-    fake = types.ModuleType("tripfinger.sweep")
+    fake = types.ModuleType("tripfinger.commands.fake_command")
 
     def register(sub):
         p = sub.add_parser("fakecmd", help="a registered command")
         p.add_argument("--n", type=int, default=3)
         p.set_defaults(func=lambda args: args.n)
     fake.register = register
-    monkeypatch.setitem(sys.modules, "tripfinger.sweep", fake)
+    monkeypatch.setattr(cli, "COMMANDS", (*cli.COMMANDS, fake))
     assert cli.main(["fakecmd", "--n", "7"]) == 7
     assert cli.main(["--help"]) == 0
     assert "fakecmd" in capsys.readouterr().out
 
 
 def test_set_values_are_toml_never_evaluated():
-    parsed = cli.parse_set(["object.m=0.06", "index.C=[1e-3,1e-3,1e-3,1e-3]", "fingers=2",
+    parsed = arguments.parse_set(["object.m=0.06", "index.C=[1e-3,1e-3,1e-3,1e-3]", "fingers=2",
                             "a.b=__import__('os').system('false')", "x=true", "y='s'"])
     assert parsed["object.m"] == 0.06 and parsed["fingers"] == 2
     assert parsed["index.C"] == [1e-3] * 4
@@ -287,8 +289,8 @@ def test_exit_codes_by_status_value():
     """One mapping, by the status's string value (an Enum with string values works too)."""
     import enum
 
-    from tripfinger.errors import status_exit_code
-    from tripfinger.simulate import STATUSES
+    from tripfinger.run.statuses import STATUSES
+    from tripfinger.run.statuses import exit_code as status_exit_code
 
     class S(str, enum.Enum):
         success = "success"
@@ -309,7 +311,7 @@ def test_unexpected_failures_are_one_line_with_the_contract_code(exc, code, star
                                                                  capsys):
     def fail(args):
         raise exc
-    monkeypatch.setattr(cli, "cmd_animate", fail)
+    monkeypatch.setattr(animate_command, "cmd_animate", fail)
     monkeypatch.setattr(cli, "build_parser", _parser_calling(fail))
     assert cli.main(["animate", "x"]) == code
     err = capsys.readouterr().err

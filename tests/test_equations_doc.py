@@ -9,7 +9,7 @@ import sympy as sp
 from conftest import random_params, random_state
 from derive import hand as hd
 from derive import printing as pr
-from tripfinger.state import R_from_quat
+from tripfinger.config.state import R_from_quat
 
 N_STATES = 5
 TOL = 1e-12          # the printed forms are evaluated in floating point: rounding only
@@ -54,7 +54,7 @@ def _substitutions(model, prm, x, p):
     subs.update({pr.XD: M(x[model.state["object.xd"].slice]), pr.R_MAT: M(R),
                  pr.OMEGA_VEC: M(x[model.state["object.w"].slice]),
                  pr.I_OBJ: M(np.asarray(prm.object.I)), pr.M_OBJ: prm.object.m,
-                 pr.F_D: prm.f_d, pr.SIGMA_R: sum(prm.finger(f).r for f in model.fingers),
+                 pr.F_D: prm.block("control.f_d"), pr.SIGMA_R: sum(prm.finger(f).r for f in model.fingers),
                  pr.X_M: M(sum(kin[f"x0_{f}"] for f in model.fingers) / 3)})
     subs.update(dict(zip(pr.OMEGA, x[model.state["object.w"].slice])))
     fingers = {}
@@ -69,7 +69,7 @@ def _substitutions(model, prm, x, p):
             s.Gamma: M(np.asarray(fp.Gamma_N)),
             s.N_hat: M(x[model.state[f"{f.name}.N_hat"].slice]),
             s.r: fp.r, s.k: fp.k, s.dr: dr, s.rho: fp.r - dr,
-            s.face_distance: getattr(prm.object, f.face.distance),
+            s.face_distance: prm.object.block(f.face.distance),
         })
         for a, c in s.coords.items():
             subs[c] = float(y[model.outputs[f"{a}_{f.name}"].slice][0])

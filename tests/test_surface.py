@@ -13,12 +13,13 @@ import pytest
 from scipy import integrate
 
 from conftest import random_rotation
-from tripfinger import cli, surface
-from tripfinger import params as tp
-from tripfinger.errors import ConfigError
-from tripfinger.model import load
-from tripfinger.simulate import simulate
-from tripfinger.state import R_from_quat, config_state, quat_from_R, velocity_indices
+from tripfinger.base.errors import ConfigError
+from tripfinger.commands import cli
+from tripfinger.compiled.model import load
+from tripfinger.config import params as tp
+from tripfinger.config import surface
+from tripfinger.config.state import R_from_quat, config_state, velocity_indices
+from tripfinger.run.simulate import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples" / "objects"
@@ -365,7 +366,7 @@ def test_coulomb_refused_on_the_surface_model(capsys):
 def _drawn_on_the_sphere(res) -> None:
     """Every drawn vertex lies on the sphere (|p − x| = R to 1e-12 relative: the chart at
     rounding) at the trajectory's pose, and every mesh normal points outwards."""
-    from tripfinger import animate
+    from tripfinger.plotting import animate
     n = len(res.t)
     _, _, ps = animate.render_frames(res, [0, n - 1])
     for pose, k in zip(ps, (0, n - 1)):
@@ -382,10 +383,11 @@ def test_animate_draws_the_surface():
 @pytest.mark.slow
 def test_animate_command_on_the_sphere(tmp_path):
     """simulate + animate through the CLI: the GIF and still are written, the surface drawn."""
-    from tripfinger import animate, results
+    from tripfinger.plotting import animate
+    from tripfinger.storage import reader
     out = tmp_path / "run"
     assert cli.main(["simulate", "--config", str(EXAMPLES / "sphere.toml"), "--t-end", "0.2",
                      "--out", str(out), "-q"]) == 0
     assert cli.main(["animate", str(out), "--every", "100", "-q"]) == 0
     assert (out / animate.GIF).is_file() and (out / animate.STILL).is_file()
-    _drawn_on_the_sphere(results.load(out))
+    _drawn_on_the_sphere(reader.load(out))

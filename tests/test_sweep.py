@@ -16,8 +16,10 @@ import pytest
 
 from conftest import same_sample
 from docsgen.compare import stored
-from tripfinger import cli, ik, params, sweep
-from tripfinger.errors import ConfigError
+from tripfinger.commands import cli
+from tripfinger.config import ik, params
+from tripfinger import sweep
+from tripfinger.base.errors import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -114,7 +116,7 @@ def test_derived_axes_keep_the_grasp():
     base = ik.current_grasp(params.table1())
     for p, ov in zip(sw.points, sw.overrides):
         P = params.from_dict(None, ov)
-        assert P.object.W_m == P.object.W_t == 0.012 and P.object.D_i == P.object.d == 0.015
+        assert P.object.shape.W_m == P.object.shape.W_t == 0.012 and P.object.shape.D_i == P.object.shape.d == 0.015
         assert any("uniform-box" in n for n in P.notes)
         for f in P.hand:
             np.testing.assert_allclose(np.diag(f.C), 2 * np.diag(params.table1().finger(
@@ -206,7 +208,7 @@ def test_dask_equals_serial(small, small_file, reference, client, tmp_path):
 
 
 def test_maps_in_the_format_asked(small, reference, tmp_path):
-    from tripfinger.figures import FigureOutput
+    from tripfinger.plotting.figures import FigureOutput
     files = sweep.write_maps(reference, small, tmp_path, figures=FigureOutput("pdf"))
     assert [p.name for p in files] == ["map.pdf"]
     assert files[0].read_bytes()[:5] == b"%PDF-"

@@ -9,9 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
-from tripfinger import params as tp
-from tripfinger.settling import settling_time
-from tripfinger.simulate import simulate
+from tripfinger.config import params as tp
+from tripfinger.run.settling import settling_time
+from tripfinger.run.simulate import simulate
 
 from ..output import Output
 
