@@ -391,3 +391,14 @@ def test_animate_command_on_the_sphere(tmp_path):
     assert cli.main(["animate", str(out), "--every", "100", "-q"]) == 0
     assert (out / animate.GIF).is_file() and (out / animate.STILL).is_file()
     _drawn_on_the_sphere(reader.load(out))
+
+
+def test_a_smooth_object_round_trips_through_tuned_toml():
+    """tune's tuned.toml of the superellipsoid example holds its shape (semi_axes, exponents,
+    m, I as blocks) and reads back as the same configuration."""
+    from tripfinger.commands import tune_command as tc
+    P = tp.from_dict(example("superellipsoid"))
+    text = tc.toml_text(P, {})
+    again = tp.from_dict(tomllib.loads(text))
+    assert again.to_dict() == P.to_dict()
+    assert again.object.shape == P.object.shape
