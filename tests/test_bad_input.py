@@ -223,7 +223,7 @@ MORE = [
     ("config-folder", [*SIM, "--config", "."], ["'.'", "not a regular file"], None),
     ("config-dev-null", [*SIM, "--config", "/dev/null"], ["/dev/null", "not a regular file"],
      None),
-    ("config-huge", [*SIM, "--config", "big.toml"], ["big.toml", "larger than 1024 KiB"],
+    ("config-huge", [*SIM, "--config", "big.toml"], ["big.toml", "larger than 1 MiB"],
      _bytes("big.toml", b"# " + b"x" * (2 << 20) + b"\n")),
     ("config-utf16", [*SIM, "--config", "u16.toml"], ["u16.toml", "not UTF-8"],
      _bytes("u16.toml", "[object]\nm = 0.05\n".encode("utf-16"))),
@@ -603,7 +603,7 @@ TRUST = [
     ("hand-fifo", HAND, ["hand file", "not a regular file"], _fifo("hand.toml")),
     ("hand-dev-zero", ["derive", "--hand", "/dev/zero", "--out", "hm"],
      ["/dev/zero", "not a regular file"], None),
-    ("hand-huge", HAND, ["hand file", "larger than 1024 KiB"],
+    ("hand-huge", HAND, ["hand file", "larger than 1 MiB"],
      _hand(data=b"# " + b"x" * (2 << 20) + b"\n")),
     ("hand-deep", HAND, ["hand file", "nested deeper"], _hand(data=DEEP)),
     ("hand-folder", ["derive", "--hand", ".", "--out", "hm"], ["not a regular file"], None),
@@ -844,3 +844,12 @@ def test_result_formats(tmp_path, table1_run, capsys):
     assert cli.main(["animate", str(old)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "'tripfinger-result/9'" in err and "reads" in err, err
+
+
+def test_fingers_must_be_an_integer():
+    """`fingers = 3.0` is not a finger count (it was taken as 3): refused, one line."""
+    from tripfinger.base.errors import ConfigError
+    from tripfinger.config.params import from_dict
+    with pytest.raises(ConfigError, match="fingers = 3.0: must be 2 or 3"):
+        from_dict({"fingers": 3.0})
+    assert from_dict({"fingers": 3}).fingers == 3
