@@ -149,7 +149,7 @@ def check_constraint(key: str, value: Any, constraint: str, finger: dict[str, An
 
 
 def _surface_only(key: str) -> bool:
-    """A key only the smooth-object model has (tripfinger/surface.py's, the shape blocks)."""
+    """A key only the smooth-object model has (tripfinger/config/surface.py's, the shape blocks)."""
     sec, _, name = key.partition(".")
     return sec == "object" and name in surface.KEYS + ["semi_axes", "exponents"]
 
