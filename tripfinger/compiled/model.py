@@ -23,7 +23,7 @@ from .build import _compiler_identity, _cpu_flags, cflags, compile_cached
 
 PACKAGE_DIR = Path(__file__).resolve().parent.parent      # tripfinger/
 INTEGRATOR_C = Path(__file__).resolve().parent / "csrc" / "integrator.c"
-MODELS = ("three_finger", "two_finger", "three_finger_polyhedron")
+MODELS = ("three_finger", "two_finger", "three_finger_polyhedron", "three_finger_surface")
 # The model-folder format this runtime reads (derive/codegen.py MANIFEST_FORMAT).
 MANIFEST_FORMAT = 2
 TERMS_SOURCE = TERMS_SOURCES[0]   # terms.c: compiled on demand, never with model.c
@@ -228,6 +228,10 @@ def load(name: str | os.PathLike = "three_finger", contact: str = "rolling") -> 
     folder = model_dir(name)
     if contact == "coulomb":
         folder = folder / COULOMB_DIR
+        if not (folder / "manifest.json").is_file() and \
+                read_manifest(folder.parent).get("object") == "surface":
+            raise ConfigError(f"contact.model = \"coulomb\": the smooth-surface model "
+                              f"{str(name)!r} has rolling contacts only (docs/model.md §16)")
         if not (folder / "manifest.json").is_file():
             raise ConfigError(f"model {str(name)!r} has no Coulomb contact functions "
                               f"({COULOMB_DIR}/ is missing); re-derive it with `tripfinger derive`")

@@ -19,7 +19,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from . import contact_options, polyhedron
+from . import contact_options, polyhedron, surface
 from ..base.errors import ConfigError
 from .ik import resolve_grasp
 from ..compiled.model import MODELS, model_dir
@@ -32,7 +32,7 @@ from .schema import (_INTEGRATOR_KEYS, DEFAULT_MODEL, FINGERS_ALIAS, Schema,  # 
                      table1_data)
 from ..base.values import (Mat, Vec, _fingers_word, _fmt, _inertia, _matrix,  # noqa: F401
                      _nonnegative, _number, _positive, _spd, _unit_vector, _vector)
-from .shapes import BOX_KEYS, Box, Polyhedron, TouchedFaces
+from .shapes import BOX_KEYS, SURFACE_KEYS, Box, Polyhedron, Superellipsoid, TouchedFaces
 
 
 @dataclass(frozen=True)
@@ -134,6 +134,8 @@ def check_constraint(key: str, value: Any, constraint: str, finger: dict[str, An
         _spd(key, value, semi=constraint == "psd")
     elif constraint == "inertia":
         _inertia(key, value)
+    elif constraint == "superellipsoid_exponent":
+        surface.check_exponents(key, value)
     elif constraint in ("unit", "tangent"):
         sec = key.rsplit(".", 1)[0]
         if constraint == "unit":
@@ -144,6 +146,12 @@ def check_constraint(key: str, value: Any, constraint: str, finger: dict[str, An
     else:
         raise ConfigError(f"{key}: the model's manifest names an unknown constraint "
                           f"{constraint!r}; update tripfinger")
+
+
+def _surface_only(key: str) -> bool:
+    """A key only the smooth-object model has (tripfinger/config/surface.py's, the shape blocks)."""
+    sec, _, name = key.partition(".")
+    return sec == "object" and name in surface.KEYS + ["semi_axes", "exponents"]
 
 
 def _polyhedral_only(key: str) -> bool:
@@ -168,6 +176,10 @@ def from_dict(data: dict | None = None, overrides: dict[str, Any] | None = None)
     for k in list(user):
         if k in known:
             continue
+        if k in other and _surface_only(k) and sch.manifest.get("object") != "surface":
+            raise ConfigError(f"{k}: the model {sch.ref!r} has no smooth object; a sphere, "
+                              "ellipsoid or superellipsoid needs model.name = "
+                              "\"three_finger_surface\"")
         if k in other and _polyhedral_only(k):
             shapes = [n for n in MODELS if schema(n).manifest.get("object") == "polyhedron"]
             raise ConfigError(f"{k}: the model {sch.ref!r} grasps the box; a polyhedral object "
@@ -190,6 +202,11 @@ def from_dict(data: dict | None = None, overrides: dict[str, Any] | None = None)
         if shape is not None:
             values.update(shape.values)
             notes += shape.notes
+    elif sch.manifest.get("object") == "surface":
+        smooth = surface.resolve(values, set(user))
+        if smooth is not None:
+            values.update(smooth.values)
+            notes += smooth.notes
     elif obj_geometry & set(user) and "object.I" not in user:
         values["object.I"] = box_inertia(
             _number("object.m", values["object.m"]),
@@ -217,11 +234,14 @@ def from_dict(data: dict | None = None, overrides: dict[str, Any] | None = None)
     own_sections = {*sch.fingers, "object"}   # the rest are the model's own blocks
     o = {k.split(".", 1)[1]: v for k, v in blocks.items() if k.startswith("object.")}
     box = {k: o.pop(k) for k in BOX_KEYS if k in o}
+    smooth_shape = {k: o.pop(k) for k in SURFACE_KEYS if k in o}
     obj = ObjectParams(**o, x0=_vector("object.x0", values["object.x0"], 3),
                        R0=_matrix("object.R0", values["object.R0"], 3),
                        xd0=_vector("object.xd0", values["object.xd0"], 3),
                        w0=_vector("object.w0", values["object.w0"], 3),
-                       shape=Box(**box) if box else TouchedFaces() if shape is None else
+                       shape=Box(**box) if box else
+                       Superellipsoid(**smooth_shape) if smooth_shape else
+                       TouchedFaces() if shape is None else
                        Polyhedron(faces=tuple(f.to_dict() for f in shape.faces),
                                   contacts=dict(shape.contacts)))
     integ = {}

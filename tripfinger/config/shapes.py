@@ -57,5 +57,20 @@ class TouchedFaces:
         return {}
 
 
-Shape = Box | Polyhedron | TouchedFaces
+@dataclass(frozen=True)
+class Superellipsoid:
+    """A smooth convex object (config/surface.py, docs/model.md §16): semi-axes (a, b, c) [m]
+    along the object's X, Y, Z and exponents (e1, e2); the sphere and the ellipsoid are
+    special cases. Its blocks are the surface model's object.semi_axes, object.exponents."""
+
+    semi_axes: tuple[float, float, float]
+    exponents: tuple[float, float]
+    kind: ClassVar[str] = "superellipsoid"
+
+    def blocks(self) -> dict[str, Any]:
+        return {"semi_axes": self.semi_axes, "exponents": self.exponents}
+
+
+Shape = Box | Polyhedron | TouchedFaces | Superellipsoid
 BOX_KEYS = ("D_i", "d", "W_m", "W_t", "h")
+SURFACE_KEYS = ("semi_axes", "exponents")

@@ -31,7 +31,9 @@ from ..config.params import ObjectParams
 from ..config.polyhedron import parse_faces
 from ..run.simulate import Result
 from ..config.paramtypes import pack
-from ..config.shapes import Box, Polyhedron, TouchedFaces
+from ..config.shapes import Box, Polyhedron, Superellipsoid, TouchedFaces
+from ..config import surface
+from ..compiled.model import load as load_model
 
 
 # The contact patch's outline by contact mode: black while sticking (rolling), orange while
@@ -204,8 +206,17 @@ def partial(params: Any) -> bool:
     return isinstance(params.object.shape, TouchedFaces)
 
 
+def surface_solid(params: Any) -> Solid:
+    """A smooth object (config/surface.py): its surface as a mesh from the model's chart."""
+    model = load_model(params.model)
+    vertices, faces = surface.mesh(model, pack(params, model.manifest))
+    return Solid(vertices, tuple(faces))
+
+
 def solid(params: Any) -> Solid:
-    """The drawn object of a run's parameters: the box, or a polyhedron."""
+    """The drawn object of a run's parameters: the box, a polyhedron or a smooth surface."""
+    if isinstance(params.object.shape, Superellipsoid):
+        return surface_solid(params)
     return box_solid(params.object) if isinstance(params.object.shape, Box) \
         else polyhedron_solid(params)
 
@@ -292,13 +303,23 @@ def poses(res: Result, indices: list[int]) -> list[Pose]:
         out.append(Pose(float(res.t[k]), xs[k] + body.vertices @ R.T,
                         tuple((idx, R @ n) for idx, n in body.faces), links,
                         {f.name: f.r for f in params.hand},
-                        {f: R @ contact_normal(params, model, f) for f in model.fingers},
+                        contact_normals(model, params, X[k], p, R),
                         {f: float(np.ravel(res.output(f"delta_r_{f}")[k])[0])
                          for f in model.fingers},
                         None if res.contact is None else
                         {f: MODE_NAMES[int(round(float(res.output(f"mode_{f}")[k])))]
                          for f in model.fingers}))
     return out
+
+
+def contact_normals(model: Any, params: Any, x: np.ndarray, p: np.ndarray,
+                    R: np.ndarray) -> dict[str, np.ndarray]:
+    """Each finger's outward contact normal (world) at state x: the face's, or on a smooth
+    surface the normal at the contact (the generated grasp frame)."""
+    if not isinstance(params.object.shape, Superellipsoid):
+        return {f: R @ contact_normal(params, model, f) for f in model.fingers}
+    frames = model.function("grasp").call({"x": x, "p": p})
+    return {f: -np.asarray(frames[f"frame_{f}"])[:, 0] for f in model.fingers}
 
 
 def contact_normal(params: Any, model: Any, finger: str) -> np.ndarray:
