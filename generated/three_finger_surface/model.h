@@ -36,24 +36,6 @@ int rhs_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, ca
 #define rhs_SZ_RES 1
 #define rhs_SZ_IW 0
 #define rhs_SZ_W 0
-int outputs(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int outputs_checkout(void);
-void outputs_release(int mem);
-void outputs_incref(void);
-void outputs_decref(void);
-casadi_int outputs_n_in(void);
-casadi_int outputs_n_out(void);
-casadi_real outputs_default_in(casadi_int i);
-const char* outputs_name_in(casadi_int i);
-const char* outputs_name_out(casadi_int i);
-const casadi_int* outputs_sparsity_in(casadi_int i);
-const casadi_int* outputs_sparsity_out(casadi_int i);
-int outputs_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int outputs_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define outputs_SZ_ARG 2
-#define outputs_SZ_RES 1
-#define outputs_SZ_IW 0
-#define outputs_SZ_W 0
 int validity(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int validity_checkout(void);
 void validity_release(int mem);
@@ -90,24 +72,6 @@ int kinematics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz
 #define kinematics_SZ_RES 20
 #define kinematics_SZ_IW 0
 #define kinematics_SZ_W 0
-int terms(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int terms_checkout(void);
-void terms_release(int mem);
-void terms_incref(void);
-void terms_decref(void);
-casadi_int terms_n_in(void);
-casadi_int terms_n_out(void);
-casadi_real terms_default_in(casadi_int i);
-const char* terms_name_in(casadi_int i);
-const char* terms_name_out(casadi_int i);
-const casadi_int* terms_sparsity_in(casadi_int i);
-const casadi_int* terms_sparsity_out(casadi_int i);
-int terms_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int terms_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define terms_SZ_ARG 2
-#define terms_SZ_RES 27
-#define terms_SZ_IW 0
-#define terms_SZ_W 0
 int grasp(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int grasp_checkout(void);
 void grasp_release(int mem);
