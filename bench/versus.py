@@ -34,9 +34,13 @@ ROOT = Path(__file__).resolve().parents[1]
 PROBE = r"""
 import json, sys, time
 import numpy as np
-from tripfinger.compiled import model as tm
-from tripfinger.config import params as tp
-from tripfinger.run.simulate import simulate
+try:                                         # a release before the layers (tried first:
+    from tripfinger import model as tm, params as tp   # an editable install would serve the
+    from tripfinger.simulate import simulate           # layered modules to an old checkout)
+except ImportError:                          # the layered runtime
+    from tripfinger.compiled import model as tm
+    from tripfinger.config import params as tp
+    from tripfinger.run.simulate import simulate
 P = tp.table1()
 m = tm.load("three_finger")
 simulate(P, t_end=0.05)                      # warm: compile, page in
@@ -50,7 +54,7 @@ t0 = time.perf_counter()
 for _ in range(n):
     m.c_rhs(x, p)
 t_rhs = (time.perf_counter() - t0) / n
-print(json.dumps({"simulate_s": t_sim, "rhs_us": t_rhs * 1e6, "steps": int(r.stats["steps"]),
+print(json.dumps({"module": tm.__file__, "simulate_s": t_sim, "rhs_us": t_rhs * 1e6, "steps": int(r.stats["steps"]),
                   "status": str(getattr(r.status, "value", r.status)),
                   "x_final": r.x[-1].tolist()}))
 """
@@ -72,7 +76,11 @@ def probe(src: Path, cache: Path) -> dict:
                OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
     out = subprocess.run([sys.executable, "-c", PROBE], cwd=src, env=env, check=True,
                          capture_output=True, text=True)
-    return json.loads(out.stdout.strip().splitlines()[-1])
+    got = json.loads(out.stdout.strip().splitlines()[-1])
+    # an editable install can serve a submodule the checkout lacks from another tree: refuse
+    if not Path(got["module"]).resolve().is_relative_to(src.resolve()):
+        raise SystemExit(f"the probe in {src} ran {got['module']}, not that checkout's code")
+    return got
 
 
 def main(argv: list[str] | None = None) -> int:
