@@ -13,12 +13,12 @@ from typing import Any
 from ..base.errors import ConfigError
 from ..plotting.animate import (GIF, MP4, STILL_STEM, frame_indices, render_frames, still,
                                 write_gif, write_mp4)
-from ..plotting.figures import FigureOutput
+from ..plotting.figures import FigureOutput, from_args
 from ..plotting.scene import Camera, auto_camera, parse_view, poses
 from ..run.simulate import Result
 from ..storage.resultdir import add_file, locked
 from ..storage.results import load
-from .arguments import PROG, common_options, figure_options, figures_from_args
+from .arguments import PROG, common_options, figure_options
 from .arguments import positive_int as _positive_int
 
 
@@ -65,7 +65,7 @@ def cmd_animate(args: argparse.Namespace) -> int:
         raise ConfigError(f"{str(folder)!r}: no such result folder")
     camera = parse_view(args.view) if args.view is not None else None
     out = animate(folder, fps=args.fps, every=args.every, camera=camera,
-                  figures=figures_from_args(args))
+                  figures=from_args(args))
     if out["mp4_error"]:
         print(f"{PROG}: warning: no MP4 ({out['mp4_error']}); the GIF is written",
               file=sys.stderr)

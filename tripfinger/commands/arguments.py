@@ -9,7 +9,6 @@ from typing import Any
 
 from ..base.errors import EXIT_BAD_INPUT, ConfigError
 from ..plotting.figures import add_arguments as _add_figure_arguments
-from ..plotting.figures import from_args as figures_from_args  # noqa: F401 (for the commands)
 
 PROG = "tripfinger"
 

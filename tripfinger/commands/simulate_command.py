@@ -19,7 +19,8 @@ from ..run.statuses import Status
 from ..storage import results
 from ..storage.resultdir import check_replaceable, locked
 from ..storage.results import check_writable
-from .arguments import PROG, common_options, figure_options, figures_from_args, parse_set
+from ..plotting.figures import from_args
+from .arguments import PROG, common_options, figure_options, parse_set
 
 DEFAULT_OUT = {"three_finger": Path("results") / "table1",
                "two_finger": Path("results") / "two_finger"}  # else results/<model name>
@@ -136,7 +137,7 @@ def warn_crossings(res: Any) -> None:
 
 def cmd_simulate(args: argparse.Namespace) -> int:
 
-    figures = figures_from_args(args)  # a bad --dpi is refused before the run
+    figures = from_args(args)  # a bad --dpi is refused before the run
     if args.out:   # an --out that cannot work is refused before anything is compiled
         check_output(Path(args.out), args.overwrite)
     params = build_params(args.config, args.set or [], args.t_end, args.fingers, args.model)

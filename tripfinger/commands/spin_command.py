@@ -6,14 +6,14 @@ import sys
 from pathlib import Path
 
 from ..base.errors import ConfigError, RunFailed
-from ..plotting.figures import all_names
+from ..plotting.figures import all_names, from_args
 from ..run.limits import describe_over_runs, over_runs
 from ..storage.resultdir import building, check_replaceable, locked
 from ..storage.results import check_out_files as _check_out
 from ..studies.gravity import GRAVITY_FILES, gravity_files, run_gravity
 from ..studies.spin import (FINGER_COUNTS, OMEGAS, SPIN_FILES, SpinRun, base_params,
                             run_spin_set, spin_files)
-from .arguments import common_options, figure_options, figures_from_args
+from .arguments import common_options, figure_options
 
 
 def _check_folder(out: Path, overwrite: bool) -> None:
@@ -27,7 +27,7 @@ def _check_folder(out: Path, overwrite: bool) -> None:
 
 def cmd_spin(args) -> int:
     out = Path(args.out)
-    figures = figures_from_args(args)
+    figures = from_args(args)
     files = spin_files(figures) + gravity_files(figures)
     model = getattr(args, "model", None)
     if model:

@@ -11,14 +11,15 @@ from ..analysis.stability import (EIGENVALUES_STEM, STABILITY_JSON, not_at_rest,
                                   summary_lines)
 from ..base.errors import ConfigError
 from ..storage import results
-from .arguments import common_options, figure_options, figures_from_args
+from ..plotting.figures import from_args
+from .arguments import common_options, figure_options
 
 
 def cmd_stability(args: argparse.Namespace) -> int:
     folder = Path(args.dir)
     if not folder.is_dir():
         raise ConfigError(f"{str(folder)!r}: no such result folder")
-    figures = figures_from_args(args)  # a bad --dpi is refused before the analysis
+    figures = from_args(args)  # a bad --dpi is refused before the analysis
     results.check_writable(folder)
     d = stability(folder, args.time, figures=figures)
     warning = not_at_rest(d)
