@@ -100,3 +100,16 @@ def test_fingers_alias_and_model_name_agree():
         params.from_dict({"fingers": 2, "model": {"name": "three_finger"}})
     with pytest.raises(params.ConfigError, match="unknown model"):
         params.from_dict({"model": {"name": "no_such_hand"}})
+
+
+def test_model_blocks_survive_the_round_trip_through_plain_data():
+    """The model's own blocks (Params.blocks: control.f_d, model.alpha, model.gravity) are
+    written by to_dict under their manifest keys and read back unchanged: a result folder
+    stores the configuration this way."""
+    P = params.from_dict(None, {"control.f_d": 0.7, "model.alpha": 55.0,
+                                "model.gravity": [0.0, 0.0, -9.81]})
+    d = P.to_dict()
+    assert d["control"]["f_d"] == 0.7 and d["model"]["alpha"] == 55.0
+    assert d["model"]["gravity"] == [0.0, 0.0, -9.81] and d["model"]["name"] == "three_finger"
+    back = params.from_dict(d)
+    assert back == P and back.block("model.gravity") == (0.0, 0.0, -9.81)
