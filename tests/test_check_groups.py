@@ -45,11 +45,26 @@ def test_grouped_checks_equal_per_chunk_checks(case, monkeypatch):
     _same(ref, simulate_batch([P], T_END)[0])
 
 
+def _balance_residual_until(t_stop: float) -> float:
+    """Table I's energy-balance residual (the certificate's running maximum) over its samples
+    up to t_stop, on this machine: the residual is rounding, so it differs between builds
+    (the portable one's stays below a fixed 2e-13 all second long)."""
+    r = simulate(table1(), T_END)
+    k = int(np.searchsorted(r.t, t_stop, side="right"))
+    m, o = r.model, r.model.outputs
+    av = slice(o[f"Av_{m.manifest['constraints'][0]}"].offset,
+               o[f"Av_{m.manifest['constraints'][-1]}"].offset + 1)
+    opts = r.params.integrator
+    return cert.certify(r.output("E")[:k], r.output("dE_dt")[:k], r.state("dissipated")[:k, 0],
+                        r.y[:k, av], r.speed[:k], opts.rtol, opts.atol).balance_residual
+
+
 def test_a_certificate_violation_inside_a_group(monkeypatch):
-    """A balance tolerance of 2e-13 (Table I's residual reaches it at 0.35 s, in the 8th
+    """A balance tolerance just below the residual Table I reaches by 0.35 s (in the 8th
     chunk of the first group of 10) stops the run at the same sample with the counters of
     that chunk, not of the group's last."""
-    monkeypatch.setattr(cert, "balance_tolerance", lambda rtol: 2e-13)
+    tol = 0.999 * _balance_residual_until(0.35)
+    monkeypatch.setattr(cert, "balance_tolerance", lambda rtol: tol)
     monkeypatch.setattr(sim_module, "CHECK_EVERY", 1)
     ref = simulate(table1(), T_END)
     assert ref.status == "certificate_failed" and 0.05 < ref.t[-1] < 0.45
