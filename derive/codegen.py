@@ -25,7 +25,7 @@ from .equations import Model, build
 from .equilibrium import delta_D, lambda_symbols, net_wrench
 from .grasp import contact_frame, contact_point, contact_rows, twist_moment
 from .friction import ramp
-from .kinematics import christoffel_coriolis
+from .kinematics import christoffel_coriolis, joint_derivatives
 from .parameters import CONSTRAINTS
 from .serialize import write_serialized
 from .statuses import C_STATUSES, status_header
@@ -508,8 +508,9 @@ class Generated:
             outs.append((f"u_spring_{n}", cv(m.ctrl.u_s[n])))
             fs = m.s.fingers[n]
             outs.append((f"Cor_{n}", cv(christoffel_coriolis(k.H, fs.q, fs.qd))))
+            dH = joint_derivatives(k.H, fs.q)
             outs.append((f"dH_dt_{n}", cv(sp.Matrix(k.H.rows, k.H.cols, [
-                sum(sp.diff(h, qk) * qdk for qk, qdk in zip(fs.q, fs.qd)) for h in k.H]))))
+                sum(dH_k[i] * qdk for dH_k, qdk in zip(dH, fs.qd)) for i in range(len(k.H))]))))
         return self._fn("terms", outs)
 
 

@@ -10,6 +10,8 @@ elementary rotation, so exact numbers stay exact and the paper's hand gives its 
 """
 from __future__ import annotations
 
+import functools
+
 import math
 from dataclasses import dataclass
 
@@ -223,6 +225,17 @@ def finger_kinematics(finger: Finger, q: sp.Matrix, P: Parameters) -> FingerKine
                             ch.dome)
 
 
+def joint_derivatives(H: sp.Matrix, q: sp.Matrix) -> tuple[sp.Matrix, ...]:
+    """∂H/∂q_k for each joint k. The bias forces, the Christoffel matrix and Ḣ all need them;
+    they are differentiated once per derivation (the slowest step of `make derive`)."""
+    return _joint_derivatives(sp.ImmutableMatrix(H), tuple(q))
+
+
+@functools.lru_cache(maxsize=64)
+def _joint_derivatives(H: sp.ImmutableMatrix, q: tuple) -> tuple[sp.Matrix, ...]:
+    return tuple(sp.Matrix(H).diff(qk) for qk in q)
+
+
 def bias_forces(H: sp.Matrix, q: sp.Matrix, qd: sp.Matrix) -> sp.Matrix:
     """Velocity terms of Lagrange's equations: Ḣ q̇ − ½ ∂(q̇ᵀ H q̇)/∂q.
 
@@ -230,7 +243,7 @@ def bias_forces(H: sp.Matrix, q: sp.Matrix, qd: sp.Matrix) -> sp.Matrix:
     """
     Hqd = H * qd
     Hdot_qd = Hqd.jacobian(q) * qd
-    grad = sp.Matrix([(qd.T * H.diff(qk) * qd)[0, 0] for qk in q]) / 2
+    grad = sp.Matrix([(qd.T * dH_k * qd)[0, 0] for dH_k in joint_derivatives(H, q)]) / 2
     return Hdot_qd - grad
 
 
@@ -238,7 +251,7 @@ def christoffel_coriolis(H: sp.Matrix, q: sp.Matrix, qd: sp.Matrix) -> sp.Matrix
     """The Christoffel-symbol Coriolis matrix Cor(q, q̇), with Cor q̇ = bias_forces (tests)."""
     n = len(q)
     Cor = sp.zeros(n, n)
-    dH = [H.diff(qk) for qk in q]
+    dH = joint_derivatives(H, q)
     for i in range(n):
         for j in range(n):
             Cor[i, j] = sum((dH[k][i, j] + dH[j][i, k] - dH[i][j, k]) * qd[k] for k in range(n)) / 2

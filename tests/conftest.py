@@ -2,6 +2,11 @@
 from __future__ import annotations
 
 import math
+import os
+
+# The tests that derive in this process (test_backends, test_pinocchio, …) share derive/'s
+# unbounded SymPy cache (derive/__init__.py); set before any test module imports SymPy.
+os.environ.setdefault("SYMPY_CACHE_SIZE", "none")
 
 import numpy as np
 import pytest

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from test_generated_current import folder_differences
 from tripfinger.commands import cli
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -15,13 +16,13 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def test_derive_then_simulate_by_folder(tmp_path, capsys):
     """Deriving the shipped pair from its hand file reproduces generated/two_finger byte for
-    byte (so its first compile is a cache hit), and `simulate --model DIR` runs it and records
-    the model in summary.json."""
+    byte, every file (this is two_finger's regenerate-and-diff check; its first compile is a
+    cache hit), and `simulate --model DIR` runs it and records the model in summary.json."""
     model = tmp_path / "pair"
     assert cli.main(["derive", "--hand", str(ROOT / "hands" / "two_finger.toml"),
                      "--out", str(model), "-q"]) == 0
-    for f in ("model.c", "rhs.casadi", "tf_status.h", "table1.toml"):
-        assert (model / f).read_bytes() == (ROOT / "generated" / "two_finger" / f).read_bytes(), f
+    problems = folder_differences(model, ROOT / "generated" / "two_finger")
+    assert not problems, "generated/ is out of date; run `make derive`\n" + "\n".join(problems)
     out = tmp_path / "run"
     assert cli.main(["simulate", "--model", str(model), "--t-end", "0.2", "--out", str(out),
                      "-q"]) == 0
