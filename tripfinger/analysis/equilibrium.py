@@ -14,9 +14,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .jacobians import Derivatives
-from .linearize import Tangent, quat_mul, tangent
+from .linearize import Tangent, quat_mul, sigma_indices, tangent_at
 from ..compiled.model import Model
 from ..config.state import velocity_indices
+from ..config.surface import solve_sigma
 
 
 @dataclass(frozen=True)
@@ -29,8 +30,10 @@ class Equilibrium:
     history: list[float]           # max |v̇| per iterate
 
 
-def retract(model: Model, x: np.ndarray, tan: Tangent, dz: np.ndarray) -> np.ndarray:
-    """x moved by dz in tangent coordinates; the quaternion stays a unit quaternion."""
+def retract(model: Model, x: np.ndarray, tan: Tangent, dz: np.ndarray,
+            p: np.ndarray | None = None) -> np.ndarray:
+    """x moved by dz in tangent coordinates; the quaternion stays a unit quaternion, and a
+    smooth object's contact coordinates go back onto g = 0 (Newton, needs p)."""
     out = x + tan.T @ dz
     sq = model.state["object.quat"].slice
     theta = dz[tan.blocks["object"]][3:]
@@ -39,6 +42,8 @@ def retract(model: Model, x: np.ndarray, tan: Tangent, dz: np.ndarray) -> np.nda
     rot = np.concatenate([[np.cos(angle / 2)], np.sin(angle / 2) * axis])
     quat = quat_mul(x[sq], rot)
     out[sq] = quat / np.linalg.norm(quat)
+    if p is not None and sigma_indices(model).size:
+        solve_sigma(model, out, p)
     return out
 
 
@@ -70,20 +75,22 @@ def find(model: Model, deriv: Derivatives, x_near: np.ndarray, p: np.ndarray,
     x = x_near.copy()
     x[iv] = 0.0
     history: list[float] = []
-    tan = tangent(model, x, model.kinematics(x, p)["A"])
+    if sigma_indices(model).size:
+        solve_sigma(model, x, p)
+    tan = tangent_at(model, deriv, x, p)
     for it in range(max_iter + 1):
         vdot = model.c_rhs(x, p)[iv]
         history.append(float(np.abs(vdot).max()))
         if history[-1] < tol or it == max_iter:
             break
-        tan = tangent(model, x, model.kinematics(x, p)["A"])
+        tan = tangent_at(model, deriv, x, p)
         Jr = tan.P @ deriv.jac_x(x, p) @ tan.T
         rows, cols = tan.blocks["velocity"], tan.static
         K = Jr[rows][:, cols]
         step = np.linalg.lstsq(K, -(tan.P @ model.c_rhs(x, p))[rows], rcond=None)[0]
         dz = np.zeros(tan.nz)
         dz[cols] = step
-        x = retract(model, x, tan, dz)
-    tan0 = tangent(model, x_near, model.kinematics(x_near, p)["A"])
+        x = retract(model, x, tan, dz, p)
+    tan0 = tangent_at(model, deriv, x_near, p)
     return Equilibrium(x, history[-1], len(history) - 1, history[-1] < tol,
                        distances(model, tan0, x, x_near), history)

@@ -10,7 +10,12 @@ or never feels (docs/model.md §4, §5, §7):
   decays at −2α by the norm-restoring term; a rotation δθ (object frame) enters as
   δquat = ½ quat ⊗ (0, δθ);
 * ∫dissipation is bookkeeping: no right-hand side depends on it (a structural zero
-  eigenvalue with no dynamics), so it is dropped.
+  eigenvalue with no dynamics), so it is dropped;
+* a smooth object's contact coordinates σ are not free (docs/model.md §16): they sit on the
+  closest-point conditions g(σ, c) = 0, a manifold that is invariant (ġ = −β g), so a
+  configuration direction δc carries δσ = −G⁻¹ (∂g/∂c) δc and the direction off g = 0
+  (eigenvalue −β) is dropped like the quaternion's norm. Holding σ instead would glue each
+  contact to the object and add a stiffness the model does not have.
 
 With the basis T (nx × nz) of those coordinates z and a left inverse P (P T = I), the
 reduced Jacobian is J_r = P (∂f/∂x) T. On an invariant subspace (J T = T K) J_r = K for any
@@ -57,8 +62,48 @@ class Tangent:
         return np.concatenate([idx[self.blocks[b]] for b in ("q", "object", "N_hat")])
 
 
-def tangent(model: Model, x: np.ndarray, A: np.ndarray) -> Tangent:
-    """The tangent basis at state x with rolling-constraint matrix A (from `kinematics`)."""
+def sigma_indices(model: Model) -> np.ndarray:
+    """State indices of the contact coordinates σ (empty for a model without them)."""
+    idx = [np.arange(model.nx)[model.state[f"{f}.sigma"].slice] for f in model.fingers
+           if f"{f}.sigma" in model.state]
+    return np.concatenate(idx) if idx else np.zeros(0, dtype=int)
+
+
+def configuration_indices(model: Model) -> np.ndarray:
+    """State indices of the configuration: joint angles, object position, quaternion."""
+    keys = [f"{f}.q" for f in model.fingers] + ["object.x", "object.quat"]
+    return np.concatenate([np.arange(model.nx)[model.state[k].slice] for k in keys])
+
+
+def sigma_slope(model: Model, jac_at_rest: np.ndarray) -> np.ndarray | None:
+    """dσ/dx on g = 0 (nσ × nx, non-zero in the configuration columns only), from the state
+    Jacobian at the same configuration with v = 0: there σ̇ = −β G⁻¹ g (ṗ is linear in v),
+    so ∂σ̇/∂(c, σ) = −β G⁻¹ ∂g/∂(c, σ) where g = 0, and −(∂σ̇/∂σ)⁻¹ ∂σ̇/∂c = −G⁻¹ ∂g/∂c.
+    None for a model without contact coordinates."""
+    sig = sigma_indices(model)
+    if sig.size == 0:
+        return None
+    conf = configuration_indices(model)
+    S = np.zeros((sig.size, model.nx))
+    S[:, conf] = -np.linalg.solve(jac_at_rest[np.ix_(sig, sig)], jac_at_rest[np.ix_(sig, conf)])
+    return S
+
+
+def tangent_at(model: Model, deriv, x: np.ndarray, p: np.ndarray) -> Tangent:
+    """`tangent` at (x, p) with A from the model's kinematics and, for a smooth object, σ
+    slaved to the configuration (`sigma_slope`; `deriv` a jacobians.Derivatives)."""
+    A = model.kinematics(x, p)["A"]
+    if sigma_indices(model).size == 0:
+        return tangent(model, x, A)
+    rest = x.copy()
+    rest[velocity_indices(model)] = 0.0
+    return tangent(model, x, A, sigma_slope(model, deriv.jac_x(rest, p)))
+
+
+def tangent(model: Model, x: np.ndarray, A: np.ndarray,
+            dsigma: np.ndarray | None = None) -> Tangent:
+    """The tangent basis at state x with rolling-constraint matrix A (from `kinematics`);
+    `dsigma` (from `sigma_slope`) fills in the contact coordinates of every direction."""
     nx = model.nx
     cols: list[np.ndarray] = []
     rows: list[np.ndarray] = []
@@ -106,7 +151,10 @@ def tangent(model: Model, x: np.ndarray, A: np.ndarray) -> Tangent:
             s = model.state[f"{f}.N_hat"]
             for k in range(3):
                 add("N_hat", unit(s.offset + k), unit(s.offset + k), f"{f}.N_hat[{k}]")
-    return Tangent(np.array(cols).T, np.array(rows), blocks, labels)
+    T = np.array(cols).T
+    if dsigma is not None:
+        T[sigma_indices(model)] = dsigma @ T
+    return Tangent(T, np.array(rows), blocks, labels)
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,7 @@ from . import equilibrium as eqm
 from ..storage import results
 from ..base.errors import ConfigError
 from .jacobians import Derivatives, derivatives
-from .linearize import EPS, Modes, Tangent, block_shares, modes, tangent, zero_tolerance
+from .linearize import EPS, Modes, Tangent, block_shares, modes, tangent_at, zero_tolerance
 from ..compiled.model import Model
 from ..plotting.figures import FigureOutput, legend_outside
 from ..plotting.plots import _figure
@@ -51,7 +51,7 @@ def linearise(model: Model, x: np.ndarray, p: np.ndarray,
               deriv: Derivatives | None = None) -> Linearisation:
     """J_r = P (∂f/∂x) T at (x, p) and its modes."""
     deriv = deriv or derivatives(str(model.dir))
-    tan = tangent(model, x, model.kinematics(x, p)["A"])
+    tan = tangent_at(model, deriv, x, p)
     J = tan.P @ deriv.jac_x(x, p) @ tan.T
     return Linearisation(model, x, p, tan, J, modes(J))
 
@@ -87,15 +87,16 @@ def jordan_partners(J: np.ndarray) -> int:
 
 def zero_count(lin: Linearisation, at_eq: Linearisation) -> dict[str, Any]:
     """n_zero (at lin's state) and n_zero_predicted: the manifold's dimension from the static
-    equations at lin's state, the Jordan partners at the exact equilibrium `at_eq` (off it,
-    J_r's near-null singular values are shifted by ~|v| and its rank is not sharp)."""
+    equations and the Jordan partners, both at the exact equilibrium `at_eq` (off it, the
+    singular values that vanish on the manifold are lifted by ~|v| and the rank is not
+    sharp: a weak but real stiffness, such as a smooth object's, cannot be told from them)."""
     lam = lin.modes.eigenvalues
     tol = zero_tolerance(lin.J)
-    tan = lin.tangent
-    K = lin.J[tan.blocks["velocity"]][:, tan.static]
-    # √eps·σ_max: off the equilibrium by O(|v|), the singular values that vanish on the
-    # manifold are lifted far above eps·σ_max (the gap is recorded)
-    rank_static, rank_tol = numerical_rank(K, np.sqrt(EPS))
+    tan = at_eq.tangent
+    K = at_eq.J[tan.blocks["velocity"]][:, tan.static]
+    # numpy's max(shape)·eps·σ_max: at Newton's equilibrium (max |v̇| < 1e-9) the singular
+    # values that vanish on the manifold are at rounding (the gap is recorded)
+    rank_static, rank_tol = numerical_rank(K)
     manifold = K.shape[1] - rank_static
     partners = jordan_partners(at_eq.J)
     return {
@@ -114,7 +115,8 @@ def zero_count(lin: Linearisation, at_eq: Linearisation) -> dict[str, Any]:
                 "singular_values_at_gap": [float(v) for v in gap(K, rank_static)],
                 "why": f"{K.shape[1]} unknowns at v = 0 (configuration in tangent coordinates "
                        f"and N̂) minus rank {rank_static} of the static equations' Jacobian "
-                       f"∂v̇/∂(q, x, θ, N̂) (threshold √eps·σ_max = {rank_tol:.3g}; "
+                       f"∂v̇/∂(q, x, θ, N̂) at the equilibrium (threshold max(shape)·eps·σ_max = "
+                       f"{rank_tol:.3g}; "
                        f"singular values kept/dropped at the gap: "
                        f"{gap(K, rank_static)[0]:.3g} / {gap(K, rank_static)[1]:.3g})"},
             "jordan_partners": {
