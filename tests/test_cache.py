@@ -237,3 +237,23 @@ def test_read_only_cache_names_the_cache(tmp_path, monkeypatch):
     monkeypatch.setenv("TRIPFINGER_CACHE", str(cache))
     with pytest.raises(CacheError, match="compile cache .*not writable"):
         cache_dir()
+
+
+def test_reading_a_result_compiles_nothing(tmp_path):
+    """A result folder is data: loading it (layout from the manifest, parameters from the
+    file) needs no compiler and builds no library, on an empty cache with CC unusable."""
+    from tripfinger.config import params
+    from tripfinger.run.simulate import simulate
+    from tripfinger.storage import results
+    folder = tmp_path / "run"
+    r = simulate(params.from_dict({"fingers": 2}), t_end=0.02)
+    results.write(r, folder)
+    cache = tmp_path / "empty"
+    code = ("import sys; from tripfinger.storage import results; "
+            "r = results.load(sys.argv[1]); print(r.status, r.x.shape[0], len(r.p))")
+    env = dict(os.environ, TRIPFINGER_CACHE=str(cache), CC="false")
+    proc = subprocess.run([sys.executable, "-c", code, str(folder)], env=env, cwd=ROOT,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-800:]
+    assert proc.stdout.split() == [str(r.status), str(r.x.shape[0]), str(len(r.p))]
+    assert not list(cache.rglob("*.so")), "a library was compiled to read a result"

@@ -1,6 +1,7 @@
 """The integrator's call interface is declared once (tripfinger/compiled/csrc/tf_integrator.h) and
-mirrored by tripfinger.integrator_abi: every struct's fields agree with the header by name,
-type and order, and by offset and size as the C compiler lays them out."""
+mirrored by tripfinger.compiled.integrator_abi: every struct's fields agree with the header by
+name, type and order, and by offset and size as the C compiler lays them out; the return codes
+agree by name and value, and each stands for a run status."""
 from __future__ import annotations
 
 import ctypes
@@ -103,3 +104,19 @@ def test_the_library_a_run_compiles_is_lean(model3):
         assert not hasattr(lib, name), name
     assert model3.terms_library() != model3.library
     assert hasattr(ctypes.CDLL(str(model3.terms_library())), "terms")
+
+
+def test_return_codes_mirror_the_header():
+    """tf_integrator.h defines exactly C_STATUSES's codes (and TF_CANCELLED), integrator.c
+    defines none of its own, no model folder carries a status header any more, and each code
+    stands for a run status, "event" or "caller_error"."""
+    from tripfinger.run.statuses import Status
+    text = re.sub(r"/\*.*?\*/", "", HEADER.read_text(), flags=re.S)
+    defined = {n: int(c) for n, c in re.findall(r"#define (TF_\w+)\s+\(?(-?\d+)\)?", text)}
+    assert defined == {**abi.CODES, "TF_CANCELLED": abi.TF_CANCELLED}
+    assert len(set(defined.values())) == len(defined)
+    csrc = (tf_model.INTEGRATOR_C).read_text()
+    assert not re.search(r"#define TF_[A-Z_]+\s+-?\(?\d", csrc)
+    assert not list(tf_model.generated_dir().rglob("tf_status.h"))
+    for e in abi.C_STATUSES:
+        assert e["status"] in ("event", "caller_error") or Status(e["status"])

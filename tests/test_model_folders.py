@@ -224,7 +224,7 @@ def test_a_folder_edited_with_its_record_is_refused_by_the_manifest_hashes(tmp_p
     folder = tmp_path / "pair"
     shutil.copytree(PAIR, folder)
     m = json.loads((folder / "manifest.json").read_text())
-    for name, words in (("model.c", "model.c, model.h, outputs.c, outputs.h or tf_status.h"),
+    for name, words in (("model.c", "model.c, model.h, outputs.c or outputs.h"),
                         ("rhs.casadi", "rhs.casadi")):
         original = (folder / name).read_bytes()
         (folder / name).write_bytes(original + b"\n")

@@ -22,12 +22,12 @@ def test_wheel_contains_generated_and_runs(tmp_path):
             assert f"tripfinger/_generated/{model}/{f}" in names
             assert f"tripfinger/_generated/{model}/coulomb/{f}" in names   # contact.model
     assert {"tripfinger/compiled/csrc/integrator.c",
-            "tripfinger/compiled/csrc/tf_integrator.h"} <= names
+            "tripfinger/compiled/csrc/tf_integrator.h"} <= names   # the return codes too
     for f in ("model.c", "model.h", "outputs.c", "terms.c", "rhs.casadi", "manifest.json",
-              "table1.toml", "tf_status.h"):
+              "table1.toml"):
         assert f"tripfinger/_generated/three_finger_surface/{f}" in names   # no coulomb/
+    assert not [n for n in names if n.endswith("tf_status.h")]   # the runtime's, not a model's
     for model in ("three_finger", "two_finger", "three_finger_polyhedron"):
-        assert f"tripfinger/_generated/{model}/tf_status.h" in names
         assert f"tripfinger/hands/{model}.toml" in names
     assert "tripfinger/_derive/codegen.py" in names and "tripfinger/commands/derive_command.py" in names
     site = tmp_path / "site"

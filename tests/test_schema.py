@@ -36,7 +36,7 @@ def test_grep_pattern_catches_a_literal():
 def test_manifest_records(name, model3, model2):
     model = model3 if name == "three_finger" else model2
     m = model.manifest
-    assert m["format"] == 2
+    assert m["format"] == 3
     kinds = m["parameters"]["constraints"]
     for b in m["parameters"]["layout"]:
         assert b["unit"] and b["doc"] and b["constraint"] in kinds, b["name"]
@@ -45,20 +45,6 @@ def test_manifest_records(name, model3, model2):
         assert c["finger"] in fingers and c["bound"] in ("lower", "upper")
         assert sim.Status(c["status"]).hint
     assert len(m["validity"]) == 6 * len(fingers)
-
-
-@pytest.mark.parametrize("name", ["three_finger", "two_finger"])
-def test_status_header_is_the_manifest_table(name, model3, model2):
-    """tf_status.h defines exactly the manifest's codes, and integrator.c uses no others."""
-    model = model3 if name == "three_finger" else model2
-    header = (model.dir / "tf_status.h").read_text()
-    defined = {n: int(c) for n, c in re.findall(r"#define (TF_\w+)\s+(\d+)", header)}
-    assert defined == {e["name"]: e["code"] for e in model.manifest["integrator_status"]}
-    csrc = (ROOT / "tripfinger" / "compiled" / "csrc" / "integrator.c").read_text()
-    assert not re.search(r"#define TF_(OK|EVENT|NONFINITE|STEP_FAILED|EVAL_FAILED|OUT_FULL)\b",
-                         csrc)
-    for e in model.manifest["integrator_status"]:
-        assert e["status"] in ("event", "caller_error") or sim.Status(e["status"])
 
 
 def test_status_enum_carries_hints_and_compares_as_text():
@@ -79,11 +65,10 @@ def test_full_output_buffer_is_a_caller_error(model3):
     out = abi.samples(np.empty(1), np.empty((1, model3.nx)), np.empty((1, model3.ny)))
     rc = model3.integrate(ctypes.byref(opt), abi.ptr(p), abi.ptr(x), 0.01, ctypes.byref(cur),
                           ctypes.byref(out), ctypes.byref(stats))
-    codes = {e["name"]: e["code"] for e in model3.manifest["integrator_status"]}
-    assert rc == codes["TF_OUT_FULL"]
+    assert rc == abi.CODES["TF_OUT_FULL"]
     with pytest.raises(CallerError, match="TF_OUT_FULL"):
-        sim.c_status(model3, rc)
-    assert sim.c_status(model3, codes["TF_STEP_FAILED"]) == sim.Status.INTEGRATOR_FAILED
+        sim.c_status(rc)
+    assert sim.c_status(abi.CODES["TF_STEP_FAILED"]) == sim.Status.INTEGRATOR_FAILED
 
 
 def test_constraints_come_from_the_manifest():

@@ -1,7 +1,8 @@
 """The compiled integrator's call interface in Python: ctypes mirrors of the structs of
 csrc/tf_integrator.h (tf_options, tf_cursor, tf_stats, tf_samples, tf_run), field by field and
-in the same order (tests/test_integrator_abi.py checks them against the header), and the
-declarations of the library's entries tf_integrate and tf_integrate_batch."""
+in the same order, its return codes with the run status each stands for
+(tests/test_integrator_abi.py checks both against the header), and the declarations of the
+library's entries tf_integrate and tf_integrate_batch."""
 from __future__ import annotations
 
 import ctypes
@@ -11,6 +12,23 @@ import numpy as np
 HEADER = "tf_integrator.h"
 # integrator.method → tf_options.method
 METHODS = {"dopri5": 0, "dop853": 1}
+# tf_integrator.h's return codes. `status` is the run status (tripfinger.run.statuses.Status)
+# a code stands for; "caller_error" marks a code only a bug in the caller can produce (never a
+# property of the dynamics).
+C_STATUSES = (
+    {"code": 0, "name": "TF_OK", "status": "success", "doc": "reached t_stop"},
+    {"code": 1, "name": "TF_EVENT", "status": "event",
+     "doc": "a validity function crossed zero; *t is its located time"},
+    {"code": 2, "name": "TF_NONFINITE", "status": "nonfinite",
+     "doc": "the state or its derivative became non-finite"},
+    {"code": 3, "name": "TF_STEP_FAILED", "status": "integrator_failed",
+     "doc": "step size underflow or too many steps"},
+    {"code": 4, "name": "TF_EVAL_FAILED", "status": "caller_error",
+     "doc": "a generated function returned an error (work memory could not be allocated)"},
+    {"code": 5, "name": "TF_OUT_FULL", "status": "caller_error",
+     "doc": "output buffer full before t_stop (caller passes a larger one)"},
+)
+CODES = {e["name"]: e["code"] for e in C_STATUSES}
 # A batch run stopped by the caller's cancel flag (tf_integrator.h TF_CANCELLED).
 TF_CANCELLED = -1
 

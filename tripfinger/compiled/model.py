@@ -1,5 +1,6 @@
 """Load a generated model: its manifest and state layout, its compiled library (built by
-tripfinger/compiled/build.py into the per-user cache) and its CasADi functions."""
+tripfinger/compiled/build.py into the per-user cache the first time a run or a function needs
+it, so that reading a result folder compiles nothing) and its CasADi functions."""
 from __future__ import annotations
 
 import ctypes
@@ -25,7 +26,7 @@ PACKAGE_DIR = Path(__file__).resolve().parent.parent      # tripfinger/
 INTEGRATOR_C = Path(__file__).resolve().parent / "csrc" / "integrator.c"
 MODELS = ("three_finger", "two_finger", "three_finger_polyhedron", "three_finger_surface")
 # The model-folder format this runtime reads (derive/codegen.py MANIFEST_FORMAT).
-MANIFEST_FORMAT = 2
+MANIFEST_FORMAT = 3
 TERMS_SOURCE = TERMS_SOURCES[0]   # terms.c: compiled on demand, never with model.c
 # The controllers a manifest may name (derive/hand.py CONTROLLERS), by whether they carry the
 # adaptive law (33) and its N̂_j states: the paper's ("tahara") does, the pair's does not.
@@ -86,7 +87,7 @@ def model_dir(ref: str | os.PathLike) -> Path:
 # What a manifest must hold for the runtime to read it (derive/codegen.py writes them all).
 MANIFEST_KEYS = {"model": str, "controller": str, "fingers": list, "state": dict,
                  "parameters": dict, "outputs": dict, "validity": list,
-                 "c_sources_sha256": str, "serialized": dict}
+                 "c_sources_sha256": str, "serialized": dict, "functions": dict}
 
 
 def read_manifest(folder: Path, trusted: bool = False) -> dict:
@@ -112,7 +113,8 @@ def read_manifest(folder: Path, trusted: bool = False) -> dict:
 
 
 class Model:
-    """One compiled model: its manifest, CasADi functions and the C integrator entry."""
+    """One compiled model: its manifest and layout (read at once), its library, CasADi
+    functions and C integrator entries (compiled and loaded on first use)."""
 
     def __init__(self, name: str = "three_finger"):
         self.ref = str(name)
@@ -128,15 +130,6 @@ class Model:
         verify_files(self.dir, m, ("model.c",), shipped=is_shipped(self.dir))
         # the model's C files (model.c, outputs.c: compiled side by side) and the integrator
         self.sources = [*(self.dir / f for f in library_sources(m)), INTEGRATOR_C]
-        headers = [self.dir / f for f in library_files(m) if f.endswith(".h")]
-        self.library = compile_cached(self.name, self.sources, cflags(), self.dir,
-                                      headers=(*headers, INTEGRATOR_C.parent / abi.HEADER))
-        try:
-            self._c = ctypes.CDLL(str(self.library))
-        except OSError as exc:
-            raise CompileError(f"the compiled {self.name} library {str(self.library)!r} cannot be "
-                               f"loaded ({exc}); remove it to rebuild") from None
-        self._declare()
         self._fns: dict[str, ca.Function] = {}
         self._terms_lib: Path | None = None
 
@@ -164,16 +157,39 @@ class Model:
     def hash(self) -> str:
         return self.manifest["c_sources_sha256"]
 
-    def _declare(self) -> None:
-        c = self._c
-        dp = ctypes.POINTER(ctypes.c_double)
+    @functools.cached_property
+    def library(self) -> Path:
+        """The model's library (model.c, outputs.c and the integrator), compiled into the
+        cache on first use (a cache hit after that: tripfinger/compiled/build.py)."""
+        headers = [self.dir / f for f in library_files(self.manifest) if f.endswith(".h")]
+        return compile_cached(self.name, self.sources, cflags(), self.dir,
+                              headers=(*headers, INTEGRATOR_C.parent / abi.HEADER))
+
+    @functools.cached_property
+    def _c(self) -> ctypes.CDLL:
+        """The library, loaded, its entries declared."""
+        try:
+            c = ctypes.CDLL(str(self.library))
+        except OSError as exc:
+            raise CompileError(f"the compiled {self.name} library {str(self.library)!r} cannot be "
+                               f"loaded ({exc}); remove it to rebuild") from None
         abi.declare(c)
-        # tf_integrate(options, p, x, t_stop, cursor, samples, stats) and
-        # tf_integrate_batch(runs, n, threads, cancel, done): tripfinger.compiled.integrator_abi
-        self.integrate = c.tf_integrate
-        self.integrate_batch = c.tf_integrate_batch
         c.tf_rhs.restype = ctypes.c_int
+        dp = ctypes.POINTER(ctypes.c_double)
         c.tf_rhs.argtypes = [dp, dp, dp]
+        return c
+
+    @property
+    def integrate(self):
+        """tf_integrate(options, p, x, t_stop, cursor, samples, stats)
+        (tripfinger.compiled.integrator_abi)."""
+        return self._c.tf_integrate
+
+    @property
+    def integrate_batch(self):
+        """tf_integrate_batch(runs, n, threads, cancel, done)
+        (tripfinger.compiled.integrator_abi)."""
+        return self._c.tf_integrate_batch
 
     def function(self, fname: str) -> ca.Function:
         """A generated CasADi function (rhs, outputs, validity, kinematics, grasp, terms); the
@@ -185,9 +201,8 @@ class Model:
         return self._fns[fname]
 
     def _terms_functions(self) -> list[str]:
-        """The functions of terms.c (none in a folder derived before terms.c was split off:
-        there `terms` is in model.c)."""
-        return list(self.manifest.get("functions", {}).get(TERMS_SOURCE, []))
+        """The functions of terms.c."""
+        return list(self.manifest["functions"].get(TERMS_SOURCE, []))
 
     def terms_library(self) -> Path:
         """The library of terms.c (the KKT terms: tests, the stiffness analysis, the Coulomb

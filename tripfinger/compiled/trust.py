@@ -94,7 +94,7 @@ def describe(folder: Path, manifest: dict) -> list[str]:
     lines = [f"model folder {folder}: model {manifest['model']!r}, "
              f"{len(manifest['fingers'])} fingers, controller {manifest['controller']!r}"]
     roles = {"model.c": "C source, compiled and run as you",
-             "model.h": "C header, compiled", "tf_status.h": "C header, compiled",
+             "model.h": "C header, compiled",
              "rhs.casadi": "CasADi function, loaded and evaluated",
              "table1.toml": "default parameters", MANIFEST: "manifest (layout, hashes)",
              "outputs.c": "C source, compiled and run as you", "outputs.h": "C header, compiled",

@@ -297,8 +297,7 @@ def finish(run: Run, chunks, check_certificate: bool,
     ts, xs, ys = [], [], []
     out = {"status": Status.SUCCESS, "message": "", "event": None}
     checks = Checks(run, check_certificate)
-    ok_code = next(e["code"] for e in model.manifest["integrator_status"]
-                   if e["status"] == "success")
+    ok_code = abi.CODES["TF_OK"]
     pending: list[tuple] = []        # chunks integrated, not yet checked: (code, t, x, y, cursor, stats)
     last = [abi.Cursor.from_buffer_copy(chunks.cursor), abi.Stats()]   # of the chunk in hand
 
@@ -313,7 +312,7 @@ def finish(run: Run, chunks, check_certificate: bool,
             ts.append(t_c)
             xs.append(x_c)
             ys.append(y_c)
-        status_c = c_status(model, rc)
+        status_c = c_status(rc)
         bad = checks.certificate(x_c, y_c) if check else None
         if bad is not None:
             i_bad, what = bad

@@ -1,12 +1,12 @@
 """How a run ends, in one place: every status with its hint for the user and its exit code
 (success 0, interrupted 130, any other ending 1), and the compiled integrator's return codes
-read through the model's manifest (derive/statuses.py declares those codes)."""
+(tripfinger.compiled.integrator_abi.C_STATUSES, the mirror of csrc/tf_integrator.h)."""
 from __future__ import annotations
 
 from enum import Enum
 
 from ..base.errors import EXIT_FAILED_RUN, EXIT_INTERRUPTED, EXIT_SUCCESS, CallerError
-from ..compiled.model import Model
+from ..compiled.integrator_abi import C_STATUSES
 
 
 class Status(str, Enum):
@@ -64,12 +64,12 @@ STATUSES = tuple(s.value for s in Status)
 HINTS = {s.value: s.hint for s in Status}
 
 
-def c_status(model: Model, rc: int) -> str:
-    """The integrator's return code as "event" or a Status value, by the manifest's table.
+def c_status(rc: int) -> str:
+    """The integrator's return code as "event" or a Status value (integrator_abi.C_STATUSES).
 
     A code only a caller's bug produces (output buffer too small, work memory) raises
     CallerError: it says nothing about the dynamics and is never reported as stiffness."""
-    for entry in model.manifest["integrator_status"]:
+    for entry in C_STATUSES:
         if entry["code"] == rc:
             if entry["status"] == "caller_error":
                 raise CallerError(f"tf_integrate returned {entry['name']} ({entry['doc']}): a "

@@ -24,15 +24,13 @@
 #include <time.h>
 
 #include "model.h"
-/* outputs() lives in outputs.c (its own translation unit, compiled beside model.c; a model
- * folder derived before that split has it in model.c): declared here, as CasADi declares it. */
+/* outputs() lives in outputs.c (its own translation unit, compiled beside model.c): declared
+ * here, as CasADi declares it. */
 int outputs(const casadi_real **arg, casadi_real **res, casadi_int *iw, casadi_real *w, int mem);
 const casadi_int *outputs_sparsity_out(casadi_int i);
 int outputs_work(casadi_int *sz_arg, casadi_int *sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-/* TF_OK, TF_EVENT, ...: the return codes, generated from derive/statuses.py (the manifest's
- * "integrator_status" lists the same codes for the runtime). */
-#include "tf_status.h"
-/* tf_options, tf_cursor, tf_stats, tf_samples, tf_run: the call interface as data. */
+/* TF_OK, TF_EVENT, ... (the return codes) and tf_options, tf_cursor, tf_stats, tf_samples,
+ * tf_run: the call interface as data. */
 #include "tf_integrator.h"
 
 typedef int (*casadi_fn)(const casadi_real **, casadi_real **, casadi_int *, casadi_real *, int);

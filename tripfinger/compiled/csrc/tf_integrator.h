@@ -4,10 +4,21 @@
  * and checks the two agree: names, types, order).
  *
  * Conventions: every field is a double, a long or an int (no padding surprises beyond the
- * platform's C ABI, which ctypes follows); the return codes are tf_status.h's.
+ * platform's C ABI, which ctypes follows). The return codes below are mirrored by
+ * integrator_abi.C_STATUSES, each with the run status it stands for (the same test checks them).
  */
 #ifndef TF_INTEGRATOR_H
 #define TF_INTEGRATOR_H
+
+/* Return codes of tf_integrate (and of each run of tf_integrate_batch). */
+#define TF_OK          0  /* reached t_stop */
+#define TF_EVENT       1  /* a validity function crossed zero; *t is its located time */
+#define TF_NONFINITE   2  /* the state or its derivative became non-finite */
+#define TF_STEP_FAILED 3  /* step size underflow or too many steps */
+#define TF_EVAL_FAILED 4  /* a generated function returned an error (work memory could not be allocated) */
+#define TF_OUT_FULL    5  /* output buffer full before t_stop (caller passes a larger one) */
+/* A batch run stopped by the caller (tf_integrate_batch's cancel flag). */
+#define TF_CANCELLED (-1)
 
 /* How to integrate: the method and its tolerances, the output grid, the step limits. */
 typedef struct tf_options {
@@ -73,8 +84,5 @@ int tf_integrate(const tf_options *opt, const double *p, double *x, double t_sto
                  tf_cursor *cur, tf_samples *out, tf_stats *stats);
 int tf_integrate_batch(tf_run *runs, int n_runs, int threads, volatile const int *cancel,
                        volatile int *done);
-
-/* A batch run stopped by the caller (tf_integrate_batch's cancel flag); not a tf_status.h code. */
-#define TF_CANCELLED (-1)
 
 #endif
