@@ -36,7 +36,7 @@ if str(ROOT) not in sys.path:
 
 
 def quat_to_R(q: np.ndarray) -> np.ndarray:
-    """R(q) = R̃(q)/|q|² (q = (w, x, y, z), object → world), as derive/codegen.py."""
+    """R(q) = R̃(q)/|q|² (q = (w, x, y, z), object → world), as derive/sx.py."""
     w, x, y, z = q
     n2 = w * w + x * x + y * y + z * z
     return np.array([
@@ -46,7 +46,7 @@ def quat_to_R(q: np.ndarray) -> np.ndarray:
 
 
 def quat_rate(q: np.ndarray, w: np.ndarray, gain: float) -> np.ndarray:
-    """q̇ = ½ q ⊗ (0, w) + gain·(1 − |q|²)·q, as derive/codegen.py."""
+    """q̇ = ½ q ⊗ (0, w) + gain·(1 − |q|²)·q, as derive/sx.py."""
     a, b, c, d = q
     p, qq, r = w
     prod = 0.5 * np.array([-b * p - c * qq - d * r, a * p + c * r - d * qq,

@@ -1,7 +1,8 @@
 """Build-time derivation of a hand's model (the paper's and others) (SymPy → CasADi → C).
 
 Pipeline: hand file (hands/*.toml, read by hand.py) → kinematics → contact → constraints →
-energy → controller → equations → codegen. The runtime (tripfinger/) never imports this package.
+energy → controller → equations → codegen (sx.py) → model_folder. The runtime (tripfinger/)
+never imports this package.
 """
 import os
 import sys

@@ -1,6 +1,6 @@
 """`python -m derive`: regenerate generated/ from every hands/*.toml (what `make derive` runs)."""
 import sys
 
-from .codegen import main
+from .model_folder import main
 
 sys.exit(main())

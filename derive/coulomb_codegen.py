@@ -28,7 +28,8 @@ from __future__ import annotations
 import casadi as ca
 import sympy as sp
 
-from .codegen import Generated, Layout, chol, chol_solve, quat_rate
+from .codegen import Generated, Layout
+from .sx import chol, chol_solve, quat_rate
 from .contact import edge_margins, face_bounds
 from .equations import Model
 from .friction import HOLD_SPEED, MODES, REST_FLOOR, coulomb_terms

@@ -13,7 +13,9 @@ from PIL import Image
 
 from scipy.integrate import trapezoid
 
+from tripfinger.plotting import camera as tf_camera
 from tripfinger.plotting import scene as tf_scene
+from tripfinger.plotting import solids as tf_solids
 from tripfinger.plotting import animate, figures
 from tripfinger.commands import cli
 from tripfinger import from_dict, table1
@@ -300,7 +302,7 @@ def test_default_polyhedral_faces_are_the_touched_faces_of_table1s_box():
     X, Y, Z = (-o.d, o.D_i), (-o.W_t, o.W_m), (-o.h / 2, o.h / 2)
     box = {"+X": [(X[1], y, z) for y in Y for z in Z], "+Y": [(x, Y[1], z) for x in X for z in Z],
            "-Y": [(x, Y[0], z) for x in X for z in Z]}
-    assert tf_scene.partial(res.params)
+    assert tf_solids.partial(res.params)
     (pose,) = tf_scene.poses(res, [len(res.t) - 1])
     R, x = res.rotation()[-1], res.state("object.x")[-1]
     assert len(pose.faces) == 3
@@ -315,9 +317,9 @@ def test_hidden_points_of_a_unit_cube():
     not, and seen from +Z the same point behind is not hidden."""
     cube = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
     pts = np.array([[-2.0, 0.0, 0.0], [-2.0, 1.5, 0.0], [2.0, 0.0, 0.0], [-2.0, 0.9, 0.9]])
-    assert tf_scene.hidden(pts, cube, np.array([1.0, 0.0, 0.0])).tolist() == [True, False,
+    assert tf_camera.hidden(pts, cube, np.array([1.0, 0.0, 0.0])).tolist() == [True, False,
                                                                               False, True]
-    assert not tf_scene.hidden(pts[:1], cube, np.array([0.0, 0.0, 1.0]))[0]
+    assert not tf_camera.hidden(pts[:1], cube, np.array([0.0, 0.0, 1.0]))[0]
 
 
 def test_the_default_view_shows_every_fingertip(run_dir):
@@ -330,13 +332,13 @@ def test_the_default_view_shows_every_fingertip(run_dir):
     def hidden_tips(cam):
         towards = cam.basis()[2]
         return {f for p in ps for f, pts in p.links.items()
-                if tf_scene.hidden(pts[-1:], p.corners, towards)[0]}
-    assert hidden_tips(tf_scene.Camera()) == {"middle"}
-    assert hidden_tips(tf_scene.auto_camera(ps)) == set()
-    assert tf_scene.parse_view("30,-60") == tf_scene.Camera(azimuth=-60.0, elevation=30.0)
+                if tf_camera.hidden(pts[-1:], p.corners, towards)[0]}
+    assert hidden_tips(tf_camera.Camera()) == {"middle"}
+    assert hidden_tips(tf_camera.auto_camera(ps)) == set()
+    assert tf_camera.parse_view("30,-60") == tf_camera.Camera(azimuth=-60.0, elevation=30.0)
     for bad in ("30", "a,b", "95,0", "nan,0"):
         with pytest.raises(ConfigError, match="--view"):
-            tf_scene.parse_view(bad)
+            tf_camera.parse_view(bad)
 
 
 def test_frames_follow_the_motion_as_well_as_the_clock(run_dir):

@@ -418,7 +418,7 @@ def _two_finger_with_three_params(wd: Path) -> None:
 
 # --------------------------------------------------------------------------------------------
 # Model folders, hand files, analysis commands and output paths: the trust boundary
-# (tripfinger.compiled.trust, tripfinger.compiled.modelfiles, tripfinger.config.hand_values, resultdir.check_out_path)
+# (tripfinger.compiled.trust, tripfinger.compiled.modelfiles, tripfinger.config.hand_values, outfolder.check_out_path)
 
 ROOT = Path(__file__).resolve().parents[1]
 PAIR = ROOT / "generated" / "two_finger"     # a model folder exactly as derive writes it

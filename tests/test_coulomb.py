@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tripfinger.plotting import camera as tf_camera
 from tripfinger.plotting import scene as tf_scene
 from tripfinger.config import params as tf_params
 from tripfinger.config import state as tf_state
@@ -469,7 +470,7 @@ def test_animation_marks_slipping_and_separated_tips():
     assert pose.modes == {f: "slip" for f in FINGERS}       # all slip in the first ms
     fig = tf_scene._figure()
     ax = fig.subplots()
-    scene = tf_scene.Scene(ax, tf_scene.Camera(), res.model, tf_scene.limits([pose], tf_scene.Camera()))
+    scene = tf_scene.Scene(ax, tf_camera.Camera(), res.model, tf_scene.limits([pose], tf_camera.Camera()))
     scene.draw(pose)
     assert scene.patches["thumb"].get_edgecolor() == to_rgba(tf_scene.PATCH_COLORS["slip"])
     assert "thumb slip" in scene.text.get_text()

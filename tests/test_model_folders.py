@@ -88,7 +88,7 @@ def test_trust_lists_what_will_be_compiled_and_records_it(tmp_path, capsys):
 def test_shipped_models_are_trusted_and_match_their_manifests():
     """The shipped models need no record; their files match the manifest's hashes as
     recomputed here, and derive's stamp is the marker the runtime looks for."""
-    from derive.codegen import STAMP
+    from derive.model_folder import STAMP
     assert modelfiles.STAMP == STAMP
     for name in MODELS:
         folder = generated_dir() / name
@@ -236,7 +236,7 @@ def test_a_folder_edited_with_its_record_is_refused_by_the_manifest_hashes(tmp_p
 
 def test_output_paths_that_cannot_work(tmp_path, monkeypatch):
     from tripfinger.base.errors import ConfigError
-    from tripfinger.storage.resultdir import check_out_path
+    from tripfinger.storage.outfolder import check_out_path
     monkeypatch.chdir(tmp_path)
     os.symlink("nowhere", "dangling")
     (tmp_path / "real").mkdir()

@@ -15,7 +15,7 @@ from conftest import random_params, random_state, same_decade, same_sample
 from docsgen.compare import stored
 from docsgen.output import load_script
 from tripfinger.commands import cli
-from tripfinger.config import ik, polyhedron
+from tripfinger.config import face_params, ik, polyhedron
 from tripfinger.config import params as tp
 from tripfinger.base.errors import ConfigError
 from tripfinger.compiled.model import load
@@ -407,7 +407,7 @@ def test_object_frame_at_the_centre_of_mass(poly):
     moved solid's own centre of mass is its origin."""
     values = tp._raw_flatten(example("wedge"), {"object"})
     given = polyhedron.faces_of(values)
-    res = polyhedron.resolve(values, poly.manifest, set(values))
+    res = face_params.resolve(values, poly.manifest, set(values))
     com = res.mass.com
     assert com[0] > 1e-3
     for a, b in zip(given, res.faces):
@@ -498,7 +498,7 @@ def test_validity_is_the_face_polygon(poly):
         data = example("wedge")
         data["object"]["wedge"]["angle"] = float(rng.uniform(-20, 55))
         P = tp.from_dict(data)
-        faces = polyhedron.resolve({**tp._raw_flatten(data, {"object"}), "object.m": 0.05},
+        faces = face_params.resolve({**tp._raw_flatten(data, {"object"}), "object.m": 0.05},
                                    poly.manifest, set()).faces
         x, p = random_state(poly, P, rng, consistent=False)
         g = np.asarray(poly.function("validity")(x, p)).ravel()

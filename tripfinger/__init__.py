@@ -26,7 +26,8 @@ from .base.version import __version__  # noqa: E402,F401
 from .base.errors import (CompileError, ConfigError, InitialStateError, TripfingerError,  # noqa: E402
                      UnreachableGraspError)
 from .config.params import Params, from_dict, load_toml, table1  # noqa: E402
-from .run.simulate import Result, simulate  # noqa: E402
+from .run.result import Result  # noqa: E402
+from .run.simulate import simulate  # noqa: E402
 from .run.statuses import STATUSES, Status  # noqa: E402
 from .run.batch import simulate_batch  # noqa: E402
 

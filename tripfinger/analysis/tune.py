@@ -42,7 +42,8 @@ from ..compiled.model import Model, load
 from ..config.params import Params, flatten, pack
 from ..run.settling import THRESHOLD
 from ..run.settling import settling_time as settled_from
-from ..run.simulate import Result, simulate
+from ..run.result import Result
+from ..run.simulate import simulate
 from .stability import linearise, slowest_index
 
 SCALES = {"scale.C": "C", "scale.Gamma_N": "Gamma_N"}

@@ -14,8 +14,9 @@ from ..base.errors import ConfigError
 from ..plotting.animate import (GIF, MP4, STILL_STEM, frame_indices, render_frames, still,
                                 write_gif, write_mp4)
 from ..plotting.figures import FigureOutput, from_args
-from ..plotting.scene import Camera, auto_camera, parse_view, poses
-from ..run.simulate import Result
+from ..plotting.camera import Camera, auto_camera, parse_view
+from ..plotting.scene import poses
+from ..run.result import Result
 from ..storage.resultdir import add_file, locked
 from ..storage.results import load
 from .arguments import PROG, common_options, figure_options

@@ -21,7 +21,8 @@ from ..compiled import trust
 from ..base.errors import ConfigError, EnvironmentFailure
 from ..config.hand_values import check_hand
 from ..compiled.modelfiles import foreign_entries, is_derived
-from ..storage.resultdir import building, check_out_path, locked
+from ..storage.outfolder import check_out_path
+from ..storage.resultdir import building, locked
 from ..storage.results import check_writable
 from .arguments import common_options
 
@@ -40,7 +41,7 @@ def derive_package() -> ModuleType:
 
 def check_out(out: Path, overwrite: bool) -> None:
     """Refuse --out before anything is written: a path that cannot work
-    (resultdir.check_out_path), a file, an existing non-empty folder without --overwrite, or
+    (outfolder.check_out_path), a file, an existing non-empty folder without --overwrite, or
     (with it) a folder without derive's format marker or holding files derive does not write."""
     check_out_path(out)
     if out.exists() and not out.is_dir():
@@ -85,7 +86,7 @@ def cmd_derive(args: argparse.Namespace) -> int:
                                  f"{INSTALL_HINT}") from None
     pkg = derive_package()
     hand_mod = importlib.import_module(f"{pkg.__name__}.hand")
-    codegen = importlib.import_module(f"{pkg.__name__}.codegen")
+    model_folder = importlib.import_module(f"{pkg.__name__}.model_folder")
     out = Path(args.out)
     check_out_path(out)
     hand = read_hand(hand_mod, args.hand)
@@ -97,7 +98,7 @@ def cmd_derive(args: argparse.Namespace) -> int:
             limit = sys.getrecursionlimit()
             sys.setrecursionlimit(max(limit, 100000))   # SymPy's deep expression trees
             try:
-                codegen.generate(hand, staged)
+                model_folder.generate(hand, staged)
             except hand_mod.HandError as exc:
                 raise ConfigError(str(exc)) from None
             finally:

@@ -14,10 +14,12 @@ from ..compiled.model import load as load_model
 from ..config.params import Params, flatten, from_dict, load_toml
 from ..config.state import initial_state
 from ..run.limits import explain_once, warning_line
-from ..run.simulate import Result, check_sample_count, simulate
+from ..run.result import Result
+from ..run.simulate import check_sample_count, simulate
 from ..run.statuses import Status
 from ..storage import results
-from ..storage.resultdir import check_replaceable, locked
+from ..storage.outfolder import check_replaceable
+from ..storage.resultdir import locked
 from ..storage.results import check_writable
 from ..plotting.figures import from_args
 from .arguments import PROG, common_options, figure_options, parse_set

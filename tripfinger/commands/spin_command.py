@@ -8,7 +8,8 @@ from pathlib import Path
 from ..base.errors import ConfigError, RunFailed
 from ..plotting.figures import all_names, from_args
 from ..run.limits import describe_over_runs, over_runs
-from ..storage.resultdir import building, check_replaceable, locked
+from ..storage.outfolder import check_replaceable
+from ..storage.resultdir import building, locked
 from ..storage.results import check_out_files as _check_out
 from ..studies.gravity import GRAVITY_FILES, gravity_files, run_gravity
 from ..studies.spin import (FINGER_COUNTS, OMEGAS, SPIN_FILES, SpinRun, base_params,

@@ -18,7 +18,8 @@ from ..plotting.figures import FigureOutput, all_names, from_args, legend_outsid
 from ..run.limits import describe_over_runs, over_runs
 from ..config.params import Params, from_dict, load_toml
 from ..plotting.plots import _figure
-from ..storage.resultdir import TUNE_FORMAT, building, check_replaceable, locked
+from ..storage.outfolder import TUNE_FORMAT, check_replaceable
+from ..storage.resultdir import building, locked
 from ..analysis.tune import THRESHOLD, Tuning, check_names, tune
 from .arguments import common_options, figure_options
 
@@ -109,7 +110,7 @@ def check_saveable(params: Params) -> None:
 
 def check_out(out: Path, overwrite: bool) -> None:
     """Refuse --out before anything runs: a file, an existing folder without --overwrite, or a
-    folder holding anything tripfinger did not write (`resultdir.check_replaceable`)."""
+    folder holding anything tripfinger did not write (`outfolder.check_replaceable`)."""
     check_replaceable(out, overwrite, known=KNOWN_FILES)
     results.check_writable(out)
 

@@ -25,7 +25,7 @@ from .build import _compiler_identity, _cpu_flags, cflags, compile_cached
 PACKAGE_DIR = Path(__file__).resolve().parent.parent      # tripfinger/
 INTEGRATOR_C = Path(__file__).resolve().parent / "csrc" / "integrator.c"
 MODELS = ("three_finger", "two_finger", "three_finger_polyhedron", "three_finger_surface")
-# The model-folder format this runtime reads (derive/codegen.py MANIFEST_FORMAT).
+# The model-folder format this runtime reads (derive/model_folder.py MANIFEST_FORMAT).
 MANIFEST_FORMAT = 3
 TERMS_SOURCE = TERMS_SOURCES[0]   # terms.c: compiled on demand, never with model.c
 # The controllers a manifest may name (derive/hand.py CONTROLLERS), by whether they carry the
@@ -84,7 +84,7 @@ def model_dir(ref: str | os.PathLike) -> Path:
                        "written by `tripfinger derive`")
 
 
-# What a manifest must hold for the runtime to read it (derive/codegen.py writes them all).
+# What a manifest must hold for the runtime to read it (derive/model_folder.py writes them all).
 MANIFEST_KEYS = {"model": str, "controller": str, "fingers": list, "state": dict,
                  "parameters": dict, "outputs": dict, "validity": list,
                  "c_sources_sha256": str, "serialized": dict, "functions": dict}

@@ -19,7 +19,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from . import contact_options, polyhedron, surface
+from . import contact_options, face_params, polyhedron, surface
 from ..base.errors import ConfigError
 from .ik import resolve_grasp
 from ..compiled.model import MODELS, model_dir
@@ -198,7 +198,7 @@ def from_dict(data: dict | None = None, overrides: dict[str, Any] | None = None)
     polyhedral = sch.manifest.get("object") == "polyhedron"
     shape = None
     if polyhedral:
-        shape = polyhedron.resolve(values, sch.manifest, set(user))
+        shape = face_params.resolve(values, sch.manifest, set(user))
         if shape is not None:
             values.update(shape.values)
             notes += shape.notes

@@ -18,9 +18,11 @@ from typing import Any, Callable
 import numpy as np
 
 from ..base.atomic import atomic_write
-from ..run.simulate import Result
+from ..run.result import Result
 from .figures import FigureOutput
-from .scene import Camera, Pose, Scene, _figure, auto_camera, limits, partial, poses
+from .camera import Camera, auto_camera
+from .scene import Pose, Scene, _figure, limits, poses
+from .solids import partial
 
 
 GIF = "fig5_animation.gif"

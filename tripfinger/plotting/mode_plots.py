@@ -7,7 +7,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from ..run.modes import MODE_NAMES
-from ..run.simulate import Result
+from ..run.result import Result
 
 STEM = "contact_modes"
 MODE_COLORS = {"stick": "#4c9a2a", "slip": "#e0a800", "separated": "#c0392b"}

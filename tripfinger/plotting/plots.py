@@ -1,6 +1,6 @@
 """The paper's Figs. 6 and 7, the energy certificate (45) and the contact forces.
 
-Each function takes a `simulate.Result` (fresh, or loaded by `results.load`) and returns a
+Each function takes a `Result` (fresh, or loaded by `results.load`) and returns a
 matplotlib Figure built without pyplot (Agg canvas), so importing this module never changes
 the user's backend. `write_all` writes them in the format and resolution of a
 `figures.FigureOutput`.
@@ -16,7 +16,7 @@ from matplotlib.figure import Figure
 
 from . import mode_plots
 from .figures import FigureOutput, finger_colors, legend_outside
-from ..run.simulate import Result
+from ..run.result import Result
 
 LINESTYLES = ("-", "--", ":", "-.")
 # one style per joint (up to the thumb's five) or per constraint row, the colour per finger

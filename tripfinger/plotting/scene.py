@@ -1,11 +1,8 @@
 """The scene of Fig. 5: the hand and the object at one sample, projected by one camera.
 
-The scene is projected orthographically by one `Camera` for the whole run (`--view ELEV,AZIM`,
-or by default the view that hides no fingertip behind the object: auto_camera) and drawn in 2-D with
-matplotlib (Agg, no pyplot), depth-sorted by the painter's algorithm: the object's visible
-faces (the box's 8 corners from x, R and the face distances D_i, d, W_m, W_t, h; a polyhedron's
-faces as its configuration gave them, or only the faces the fingers touch when the run used
-the polyhedral model's default faces), each finger's links as segments between the joint
+The scene is projected orthographically by one `Camera` for the whole run (camera.py) and drawn
+in 2-D with matplotlib (Agg, no pyplot), depth-sorted by the painter's algorithm: the object's
+visible faces (its solid, solids.py, placed by x and R), each finger's links as segments between the joint
 origins of `model.kinematics` (`points_<finger>`), each fingertip as the silhouette of a
 hemisphere of radius r centred at x_0j, its dome along the dome axis (docs/model.md §12), and
 each contact patch — the disc of radius √(2rΔr − Δr²) on the face around the contact centre —
@@ -24,16 +21,13 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 from scipy.spatial import ConvexHull
 
-from ..base.errors import ConfigError
+from .camera import Camera
 from .figures import finger_colors
+from .solids import FACES, solid
 from ..run.modes import MODE_NAMES
-from ..config.params import ObjectParams
-from ..config.polyhedron import parse_faces
-from ..run.simulate import Result
+from ..run.result import Result
 from ..config.paramtypes import pack
-from ..config.shapes import Box, Polyhedron, Superellipsoid, TouchedFaces
-from ..config import surface
-from ..compiled.model import load as load_model
+from ..config.shapes import Superellipsoid
 
 
 # The contact patch's outline by contact mode: black while sticking (rolling), orange while
@@ -52,173 +46,6 @@ SIZE_PX = (480, 560)
 
 
 DPI = 80
-
-
-# Box faces as corner indices (corner i has local X = D_i if i & 1 else −d, Y = W_m if
-# i & 2 else −W_t, Z = h/2 if i & 4 else −h/2), each with its outward normal, object frame.
-FACES = (((1, 3, 7, 5), (1, 0, 0)), ((0, 4, 6, 2), (-1, 0, 0)), ((2, 6, 7, 3), (0, 1, 0)),
-         ((0, 1, 5, 4), (0, -1, 0)), ((4, 5, 7, 6), (0, 0, 1)), ((0, 2, 3, 1), (0, 0, -1)))
-
-
-@dataclass(frozen=True)
-class Camera:
-    """Orthographic view from azimuth/elevation (degrees; azimuth from +X towards +Y)."""
-
-    azimuth: float = -35.0
-    elevation: float = 22.0
-
-    def basis(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(right, up, towards-camera) unit vectors in world coordinates."""
-        az, el = math.radians(self.azimuth), math.radians(self.elevation)
-        d = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
-        u = np.array([-math.sin(az), math.cos(az), 0.0])
-        return u, np.cross(d, u), d
-
-    def project(self, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Screen coordinates (N × 2, metres) and depth (N, larger = nearer the camera)."""
-        u, v, d = self.basis()
-        pts = np.atleast_2d(np.asarray(pts, dtype=float))
-        return np.stack([pts @ u, pts @ v], axis=1), pts @ d
-
-
-def parse_view(text: str) -> Camera:
-    """`--view ELEV,AZIM` (degrees) as a Camera; one line for anything else."""
-    parts = text.split(",")
-    try:
-        elev, azim = (float(v) for v in parts)
-    except ValueError:
-        raise ConfigError(f"--view = {text!r}: expected ELEV,AZIM in degrees, e.g. 22,-35") \
-            from None
-    if not (math.isfinite(elev) and math.isfinite(azim)) or not -90 <= elev <= 90:
-        raise ConfigError(f"--view = {text!r}: the elevation must be within [-90, 90] degrees "
-                          "and both numbers finite")
-    return Camera(azimuth=azim, elevation=elev)
-
-
-# Candidate views for the automatic camera: every 15° of azimuth at three elevations.
-VIEW_AZIMUTHS = tuple(range(-180, 180, 15))
-
-
-VIEW_ELEVATIONS = (22.0, 40.0, 10.0)
-
-
-def hidden(points: np.ndarray, vertices: np.ndarray, towards: np.ndarray) -> np.ndarray:
-    """Which points the object hides from a camera looking along −`towards`: those whose ray
-    to the camera, p + s·towards (s > 0), enters the convex hull of `vertices`."""
-    hull = ConvexHull(vertices)
-    n, c = hull.equations[:, :3], hull.equations[:, 3]     # inside: n·x + c ≤ 0
-    a = points @ n.T + c                                     # (points × faces)
-    b = n @ towards                                          # the ray's rate per face
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s = -a / b
-    # faces the ray leaves through bound s from above, faces it enters through from below
-    upper = np.where(b > 0, s, np.where((b == 0) & (a > 0), -np.inf, np.inf)).min(axis=1)
-    lower = np.maximum(np.where(b < 0, s, -np.inf).max(axis=1), 0.0)
-    return lower < upper
-
-
-def auto_camera(ps: list["Pose"]) -> Camera:
-    """A view that shows every finger: the candidate view hiding the fewest fingertip centres,
-    then the fewest joints, over the given poses (the first and last of a run), the nearest to
-    the classic view (Camera()) among equals. The object's convex hull is the occluder, so a
-    finger is seen beside or in front of the object, never through it."""
-    base = Camera()
-    best: tuple | None = None
-    for el in VIEW_ELEVATIONS:
-        for az in VIEW_AZIMUTHS:
-            cam = Camera(azimuth=float(az), elevation=el)
-            towards = cam.basis()[2]
-            tips = joints = 0
-            for pose in ps:
-                for pts in pose.links.values():
-                    h = hidden(pts, pose.corners, towards)
-                    tips += int(h[-1])
-                    joints += int(h[:-1].sum())
-            turn = abs((az - base.azimuth + 180) % 360 - 180) + abs(el - base.elevation)
-            score = (tips, joints, turn)
-            if best is None or score < best[0]:
-                best = (score, cam)
-    return best[1]
-
-
-def box_corners(x: np.ndarray, R: np.ndarray, obj: ObjectParams) -> np.ndarray:
-    """The box's 8 corners in world coordinates (see FACES for their order)."""
-    return np.asarray(x, float) + box_solid(obj).vertices @ np.asarray(R, float).T
-
-
-@dataclass(frozen=True)
-class Solid:
-    """The object's surface in its own frame: vertices (N × 3) and faces, each its vertex
-    indices in order round the polygon and its outward unit normal."""
-
-    vertices: np.ndarray
-    faces: tuple[tuple[tuple[int, ...], np.ndarray], ...]
-
-
-def box_solid(obj: ObjectParams) -> Solid:
-    """The box from its face distances D_i, d, W_m, W_t and height h."""
-    local = np.array(obj.shape.corners())
-    return Solid(local, tuple((idx, np.array(n, float)) for idx, n in FACES))
-
-
-def face_polygon(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """The convex polygon {a u + b v <= c} (rows with a = b = 0 are padding), its vertices
-    counter-clockwise in (u, v): the pairwise intersections of the edge lines that satisfy
-    every row."""
-    rows = [(ai, bi, ci) for ai, bi, ci in zip(a, b, c) if abs(ai) + abs(bi) > 0]
-    scale = max(abs(ci) for _, _, ci in rows) or 1.0
-    pts = []
-    for i in range(len(rows)):
-        for j in range(i + 1, len(rows)):
-            M = np.array([rows[i][:2], rows[j][:2]])
-            if abs(np.linalg.det(M)) < 1e-12:
-                continue
-            p = np.linalg.solve(M, [rows[i][2], rows[j][2]])
-            if all(ai * p[0] + bi * p[1] <= ci + 1e-9 * scale for ai, bi, ci in rows):
-                pts.append(p)
-    pts = np.unique(np.round(np.array(pts), 12), axis=0)
-    centre = pts.mean(axis=0)
-    return pts[np.argsort(np.arctan2(pts[:, 1] - centre[1], pts[:, 0] - centre[0]))]
-
-
-def polyhedron_solid(params: Any) -> Solid:
-    """A polyhedral object: all its faces when the configuration gave the shape
-    (`object.faces`), else only the faces the fingers touch (their face_* parameters)."""
-    if isinstance(params.object.shape, Polyhedron):
-        faces = [(f.points(), f.normal) for f in parse_faces(list(params.object.shape.faces))]
-    else:
-        faces = []
-        for f in params.hand:
-            n, t_u, t_v = (np.asarray(v, float) for v in (f.face_normal, f.face_u, f.face_v))
-            uv = face_polygon(np.asarray(f.face_a), np.asarray(f.face_b), np.asarray(f.face_c))
-            faces.append((f.face_offset * n + uv[:, :1] * t_u + uv[:, 1:] * t_v, n))
-    vertices, out, k = [], [], 0
-    for pts, n in faces:
-        vertices.append(pts)
-        out.append((tuple(range(k, k + len(pts))), np.asarray(n, float)))
-        k += len(pts)
-    return Solid(np.concatenate(vertices), tuple(out))
-
-
-def partial(params: Any) -> bool:
-    """Is the drawn object only the faces the fingers touch (a polyhedral model run on its
-    default faces, with no shape in the configuration)?"""
-    return isinstance(params.object.shape, TouchedFaces)
-
-
-def surface_solid(params: Any) -> Solid:
-    """A smooth object (config/surface.py): its surface as a mesh from the model's chart."""
-    model = load_model(params.model)
-    vertices, faces = surface.mesh(model, pack(params, model.manifest))
-    return Solid(vertices, tuple(faces))
-
-
-def solid(params: Any) -> Solid:
-    """The drawn object of a run's parameters: the box, a polyhedron or a smooth surface."""
-    if isinstance(params.object.shape, Superellipsoid):
-        return surface_solid(params)
-    return box_solid(params.object) if isinstance(params.object.shape, Box) \
-        else polyhedron_solid(params)
 
 
 def hemisphere_outline(centre: np.ndarray, axis: np.ndarray, r: float, camera: Camera,

@@ -23,7 +23,8 @@ import numpy as np
 from ..base.errors import CallerError, ConfigError
 from ..compiled import integrator_abi as abi
 from ..config.params import Params
-from .simulate import LiveChunks, Result, Run, finish, first_cursor, prepare
+from .result import Result
+from .simulate import LiveChunks, Run, finish, first_cursor, prepare
 
 # How often the waiting thread wakes to report progress and notice Ctrl-C, s.
 POLL = 0.2

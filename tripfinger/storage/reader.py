@@ -15,7 +15,8 @@ from ..base.errors import ConfigError
 from ..compiled.model import MODELS
 from ..compiled.model import load as load_model
 from ..config.params import from_dict
-from ..run.simulate import MAX_SAMPLES, Result
+from ..run.result import Result
+from ..run.simulate import MAX_SAMPLES
 from ..run.statuses import STATUSES, Status
 from ..base import textfile
 
@@ -160,7 +161,7 @@ def _check_model_there(section: Any) -> None:
 
 
 def load(folder: str | Path) -> Result:
-    """Read a result folder written by `write` back into a `simulate.Result` (the same class
+    """Read a result folder written by `write` back into a `Result` (the same class
     as a fresh run, with its Certificate), with `.folder`, `.summary` and `.attrs` set.
     Every file is checked: a malformed one is a ConfigError naming it and the problem."""
     from dataclasses import replace

@@ -7,13 +7,10 @@ place by `commit`; an old folder is first renamed to `.OUT.tripfinger-old`, the 
 renamed in, then the old one removed. The next writer (`recover`, run when the lock is taken)
 finishes or undoes whatever a killed process left: the old folder without OUT is renamed back
 (intact), the old folder beside OUT is removed, a half-built stage is removed, and so are the
-temporary files of `atomic_write` inside OUT. `add_files` writes more files into an existing folder (animate's
-figures, a stability report), each atomically, under the same lock.
+temporary files of `atomic_write` inside OUT. `add_files` writes more files into an existing
+folder (animate's figures, a stability report), each atomically, under the same lock.
 
-`--overwrite` replaces only what tripfinger wrote (`check_replaceable`): a folder whose
-marker file (summary.json with `format: tripfinger-result/N`, sweep.json with
-`format: tripfinger-sweep/N`, or tune.json with `format: tripfinger-tune/N`, any version N)
-lists every entry in it, or a folder of known names only.
+Whether an --out may be written or replaced at all is outfolder.py's (check_replaceable).
 """
 from __future__ import annotations
 
@@ -23,97 +20,34 @@ import os
 import re
 import shutil
 import signal
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from ..base import textfile
 from ..base.errors import ConfigError, EnvironmentFailure, Interrupted
 from ..base.atomic import atomic_write, write_bytes_fully  # noqa: F401 (re-exported)
-from ..plotting.figures import FORMATS, all_names
 from ..compiled.modelfiles import is_derived
 from ..base.phases import pause_point
+from .outfolder import MARKERS, marker, sibling
 
-RESULT_FORMAT = "tripfinger-result/2"  # results.FORMAT; `marker` accepts any version
-SWEEP_FORMAT = "tripfinger-sweep/1"
-TUNE_FORMAT = "tripfinger-tune/1"
-MARKERS = {"summary.json": RESULT_FORMAT, "sweep.json": SWEEP_FORMAT, "tune.json": TUNE_FORMAT}
-# Names each kind of folder held before the marker listed its files (older tripfinger),
-# figures in any of their formats (--fig-format).
-KNOWN = {
-    RESULT_FORMAT: {"trajectory.h5", "summary.json", "fig5_animation.gif", "fig5_animation.mp4",
-                    "stability.json"}
-                   | {n for stem in ("fig6_delta_D", "fig7_velocity", "energy", "contact_forces",
-                                     "fig5_poses", "eigenvalues") for n in all_names(stem)},
-    SWEEP_FORMAT: {"sweep.json", "parts", "runs.parquet", "summary.json", *all_names("map")},
-    TUNE_FORMAT: {"tune.json", "tuned.toml", *all_names("tune")},
-}
 _TEMP = re.compile(r"^\..+\.[a-z0-9_]{8}\.tmp$")   # atomic_write's temporaries
 _held: dict[Path, list[Any]] = {}                   # lock path -> [file, depth] (re-entrant)
-
-
-def _sibling(out: Path, what: str) -> Path:
-    out = out.absolute()
-    return out.parent / f".{out.name}.{what}"
 
 
 STAGE_MARK = ".tripfinger-stage"   # inside a stage while it is built (recover's proof)
 
 
-def check_out_path(out: str | Path) -> None:
-    """Refuse, before anything is written, an output path that cannot work: not UTF-8, a
-    symbolic link (dangling or not: the folder is built beside it and renamed into place,
-    which would replace the link), the current folder or one of its parents (it is renamed
-    aside while replaced), or a name whose lock or staging sibling is too long."""
-    text = str(out)
-    try:
-        text.encode("utf-8")
-    except UnicodeEncodeError:
-        raise ConfigError(f"--out {text!r}: not a UTF-8 path; choose a name in UTF-8") from None
-    path = Path(out)
-    if path.is_symlink():
-        raise ConfigError(f"--out {text!r}: is a symbolic link (to {os.readlink(path)!r}); "
-                          "give the folder itself")
-    full = path.absolute()
-    try:
-        here = Path.cwd().resolve()
-    except OSError:
-        here = None
-    resolved = full.resolve() if full.exists() else None
-    if resolved is not None and here is not None and (here == resolved
-                                                      or resolved in here.parents):
-        raise ConfigError(f"--out {text!r}: is the current folder or contains it; the result "
-                          "is replaced as a whole: run from another folder")
-    if not full.name or full.name in (".", ".."):
-        raise ConfigError(f"--out {text!r}: names no folder; give a folder name")
-    longest = len(_sibling(full, "tripfinger-lock").name.encode())
-    try:
-        limit = os.pathconf(_existing(full.parent), "PC_NAME_MAX")
-    except (OSError, ValueError):
-        limit = 255
-    if longest > limit:
-        raise ConfigError(f"--out {text!r}: the name is too long for its lock "
-                          f"'.NAME.tripfinger-lock' ({longest} bytes, at most {limit}); "
-                          "choose a shorter name")
-
-
-def _existing(path: Path) -> Path:
-    while not path.exists() and path != path.parent:
-        path = path.parent
-    return path
-
-
 def lock_path(out: Path) -> Path:
-    return _sibling(Path(out), "tripfinger-lock")
+    return sibling(Path(out), "tripfinger-lock")
 
 
 def stage_path(out: Path) -> Path:
-    return _sibling(Path(out), "tripfinger-new")
+    return sibling(Path(out), "tripfinger-new")
 
 
 def aside_path(out: Path) -> Path:
-    return _sibling(Path(out), "tripfinger-old")
+    return sibling(Path(out), "tripfinger-old")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -241,57 +175,6 @@ def _remove_own(folder: Path) -> None:
 
 # ---------------------------------------------------------------------------------------------
 # What may be replaced
-
-
-def marker(folder: Path) -> tuple[str, dict] | None:
-    """(format, marker data) of a folder tripfinger wrote, or None."""
-    for name, fmt in MARKERS.items():
-        p = Path(folder) / name
-        if p.is_file():
-            try:
-                data = textfile.read(p, textfile.RESULT_JSON)
-            except ConfigError:    # unreadable, too large, not JSON: not tripfinger's marker
-                continue
-            family = fmt.rsplit("/", 1)[0] + "/"   # any version of tripfinger's format
-            if isinstance(data, dict) and (str(data.get("format", "")).startswith(family) or (
-                    fmt == SWEEP_FORMAT and {"digest", "points", "runs"} <= set(data))):
-                return fmt, data
-    return None
-
-
-def foreign_entries(folder: Path, known: Iterable[str] = ()) -> list[str]:
-    """Entries of `folder` that tripfinger did not write (by its marker, or `known`)."""
-    folder = Path(folder)
-    owned = set(known)
-    m = marker(folder)
-    if m is not None:
-        fmt, data = m
-        owned |= KNOWN[fmt] | {str(n) for n in data.get("files", []) if isinstance(n, str)}
-        if fmt == SWEEP_FORMAT:
-            owned |= {p.name for f in FORMATS for p in folder.glob(f"map-*.{f}")}
-    return sorted(p.name for p in folder.iterdir() if p.name not in owned)
-
-
-def check_replaceable(out: str | Path, overwrite: bool, known: Iterable[str] = ()) -> None:
-    """Refuse (ConfigError, before anything is written) an --out that is a file, an existing
-    non-empty folder without `overwrite`, or a folder holding anything tripfinger did not
-    write (named in the message): --overwrite deletes only tripfinger's own results."""
-    out = Path(out)
-    check_out_path(out)
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"--out {str(out)!r}: is a file, not a folder")
-    if not out.is_dir() or not any(out.iterdir()):
-        return
-    if not overwrite:
-        raise ConfigError(f"--out {str(out)!r}: the result folder exists; use --overwrite to "
-                          "replace it or --out to choose another")
-    foreign = foreign_entries(out, known)
-    if foreign:
-        shown = ", ".join(foreign[:5]) + (f" and {len(foreign) - 5} more" if len(foreign) > 5
-                                          else "")
-        raise ConfigError(f"--out {str(out)!r}: holds files tripfinger did not write ({shown}); "
-                          "--overwrite replaces only tripfinger's results: move them or choose "
-                          "another --out")
 
 
 # ---------------------------------------------------------------------------------------------

@@ -1,7 +1,7 @@
 """A result folder: trajectory.h5, summary.json and the plots, written atomically; read back.
 One concept over ~400 lines: the folder's format, whose writer and reader belong together.
 
-`write(result, folder)` stores a `simulate.Result`; `load(folder)` returns a `simulate.Result`
+`write(result, folder)` stores a `Result` (tripfinger.run.result); `load(folder)` returns one
 again (the same class, with a real `Certificate`, plus `.folder`, `.summary` and `.attrs`),
 bit-for-bit what was written; every file read is checked first.
 
@@ -30,8 +30,9 @@ from ..base.version import __version__
 from ..plotting import plots as tf_plots
 from ..base.errors import ConfigError
 from ..base.phases import pause_point
-from .resultdir import (atomic_write, building, check_replaceable, locked, write_bytes_fully)
-from ..run.simulate import Result
+from .outfolder import check_replaceable
+from .resultdir import atomic_write, building, locked, write_bytes_fully
+from ..run.result import Result
 from ..config.state import R_from_quat
 from ..base.units import SUMMARY_UNITS, TIME_ATTRS, dataset_attrs
 from .reader import (FORMAT, READABLE_FORMATS, SUMMARY, TRAJECTORY, certificate_from_dict,  # noqa: F401

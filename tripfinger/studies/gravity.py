@@ -18,7 +18,8 @@ import numpy as np
 from ..plotting.figures import FigureOutput, legend_outside
 from ..config.params import Params, table1
 from ..storage.results import check_out_files
-from ..run.simulate import Result, simulate
+from ..run.result import Result
+from ..run.simulate import simulate
 
 GRAVITY = (0.0, 0.0, -9.81)
 GRAVITY_T = 10.0

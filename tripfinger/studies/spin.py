@@ -33,7 +33,8 @@ from ..compiled.model import Model, load
 from ..config.params import Params, from_dict, pack
 from ..config.schema import FINGERS_ALIAS, schema
 from ..run.settling import THRESHOLD
-from ..run.simulate import Result, simulate
+from ..run.result import Result
+from ..run.simulate import simulate
 from ..config.state import R_from_quat, mass_matrix, project_velocity, velocity_indices
 from ..storage.results import check_out_files as _check_out
 

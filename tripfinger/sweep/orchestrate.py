@@ -15,7 +15,8 @@ from typing import Any
 from ..base.errors import ConfigError, EnvironmentFailure, Interrupted
 from ..compiled.model import load
 from ..base.phases import pause_point
-from ..storage.resultdir import SWEEP_FORMAT, building, check_out_path, check_replaceable, locked
+from ..storage.outfolder import SWEEP_FORMAT, check_out_path, check_replaceable
+from ..storage.resultdir import building, locked
 from ..storage.results import atomic_write, atomic_write_text, check_writable, read_json, versions
 from .design import RETRIES
 from .maps import write_maps
