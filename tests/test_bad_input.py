@@ -418,7 +418,7 @@ def _two_finger_with_three_params(wd: Path) -> None:
 
 # --------------------------------------------------------------------------------------------
 # Model folders, hand files, analysis commands and output paths: the trust boundary
-# (tripfinger.compiled.trust, tripfinger.compiled.modelfiles, tripfinger.config.hand_values, resultdir.check_out_path)
+# (tripfinger.compiled.trust, tripfinger.compiled.modelfiles, tripfinger.config.hand_values, outfolder.check_out_path)
 
 ROOT = Path(__file__).resolve().parents[1]
 PAIR = ROOT / "generated" / "two_finger"     # a model folder exactly as derive writes it
@@ -544,8 +544,8 @@ TRUST = [
     ("model-c-edited", MSIM, ["model.c changed since it was trusted"],
      _model(edit=_append("model.c", b"\nint planted(void) { return 1; }\n"))),
     ("model-h-edited", MSIM, ["model.h changed"], _model(edit=_append("model.h", b"\n"))),
-    ("model-status-header-edited", MSIM, ["tf_status.h changed"],
-     _model(edit=_append("tf_status.h", b"#define X 1\n"))),
+    ("model-outputs-edited", MSIM, ["outputs.c changed"],
+     _model(edit=_append("outputs.c", b"\nint planted(void) { return 1; }\n"))),
     ("model-rhs-casadi-edited", MSIM, ["rhs.casadi changed"],
      _model(edit=_append("rhs.casadi", b" "))),
     ("model-defaults-edited", MSIM, ["table1.toml changed"],
@@ -554,7 +554,7 @@ TRUST = [
      _model(edit=_append("manifest.json", b"\n"))),
     ("model-c-missing", MSIM, ["model.c missing"],
      _model(edit=lambda m: (m / "model.c").unlink())),
-    ("model-c-and-record-edited", MSIM, ["model.c, model.h, outputs.c, outputs.h or tf_status.h",
+    ("model-c-and-record-edited", MSIM, ["model.c, model.h, outputs.c or outputs.h",
                                         "does not match the manifest"],
      _model(edit=lambda m: (_append("model.c", b"\n")(m), __import__("tripfinger.compiled.trust")
                             .compiled.trust.record(m, "trusted")))),
@@ -593,7 +593,7 @@ TRUST = [
     ("trust-not-a-model-folder", ["trust", "u"], ["'u'", "not a model folder"],
      _user_folder("u", "notes.txt")),
     ("trust-missing-folder", ["trust", "nowhere"], ["'nowhere'", "not a model folder"], None),
-    ("trust-inconsistent-folder", ["trust", "m"], ["model.c, model.h, outputs.c, outputs.h or tf_status.h",
+    ("trust-inconsistent-folder", ["trust", "m"], ["model.c, model.h, outputs.c or outputs.h",
                                                    "does not match the manifest"],
      _model(trusted=False, edit=_append("model.c", b"\n"))),
     ("trust-bad-name", ["trust", "m"], ["identifier"],
