@@ -1,6 +1,7 @@
 """The Coulomb contact model's CasADi functions (docs/model.md §15), beside the rolling ones.
 
-Same state (plus ∫ friction power per contact), same parameters, with the mode inputs of
+Same state (plus ∫ friction power per contact; on a smooth object the contact coordinates σ
+with the rolling model's contact equations), same parameters, with the mode inputs of
 derive/friction.py appended to the parameter vector. The KKT system keeps the rows of the
 sticking contacts only: with D = diag(stick per row),
 
@@ -33,6 +34,7 @@ from .sx import chol, chol_solve, quat_rate
 from .contact import edge_margins, face_bounds
 from .equations import Model
 from .friction import HOLD_SPEED, MODES, REST_FLOOR, coulomb_terms
+from .surface import POLE_MARGIN
 from . import hand as hd
 
 COULOMB_DIR = "coulomb"
@@ -67,8 +69,11 @@ class GeneratedCoulomb(Generated):
         u = ca.mtimes(self.A, self.v)
         alpha = cv(model.P["model.alpha"].scalar)
         self.quat_dot = quat_rate(self.quat, xs[sl["object.w"]], alpha)
-        config = ca.vertcat(xs[0:n_q], xs[sl["object.x"]], self.quat)
-        config_dot = ca.vertcat(self.qd, xs[sl["object.xd"]], self.quat_dot)
+        # a smooth object's contact coordinates σ move with the closest point whatever the
+        # mode (derive/surface.py: σ̇ reads the tip centres only), and A depends on them
+        sigma, self.sigma_dot = self.surface_coordinates()
+        config = ca.vertcat(xs[0:n_q], xs[sl["object.x"]], self.quat, sigma)
+        config_dot = ca.vertcat(self.qd, xs[sl["object.xd"]], self.quat_dot, self.sigma_dot)
         Adot_v = ca.jtimes(u, config, config_dot)
         self.stick = ca.vertcat(*[cv(cm.stick) for cm in T.inputs.contacts for _ in range(2)])
         self.phi = ca.vertcat(*[cv(ph) for ph in T.phi])
@@ -103,7 +108,7 @@ class GeneratedCoulomb(Generated):
         self.dissipation = cv(T.dissipation)
         self.friction_power = ca.vertcat(*[cv(pw) for pw in T.friction_power])
         self.xdot = ca.vertcat(self.qd, xs[sl["object.xd"]], self.quat_dot, self.vdot, *N_dot,
-                               self.dissipation, self.friction_power)
+                               self.dissipation, self.sigma_dot, self.friction_power)
         self.E = cv(T.E)
 
     def output_layout(self) -> tuple[Layout, ca.SX]:
@@ -181,6 +186,10 @@ class GeneratedCoulomb(Generated):
                       to=to)
             check(f"delta_r_{n}<r", n, "delta_r", "upper", "penetration_limit",
                   cv(sp.Matrix([c.r - c.delta_r])))
+            if isinstance(c.finger.face, hd.SurfaceFace):
+                check(f"pole_{n}", n, "v", "upper", "left_face",
+                      cv(sp.Matrix([sp.cos(c.coords[1]) - POLE_MARGIN])))
+                continue
             if isinstance(c.finger.face, hd.PolyFace):
                 for k, margin in enumerate(edge_margins(c, m.P)):
                     check(f"edge{k}_{n}>0", n, f"edge{k}", "upper", "left_face",

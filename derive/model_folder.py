@@ -1,6 +1,6 @@
 """A derived hand as a model folder: the C sources and headers of its functions, rhs.casadi,
 table1.toml (its default parameters) and manifest.json (layouts, checks, hashes, versions),
-for the rolling model and, on flat faces, the Coulomb model in coulomb/; `python -m derive`
+for the rolling model and the Coulomb model in coulomb/; `python -m derive`
 (`make derive`) writes one per shipped hand into generated/.
 """
 from __future__ import annotations
@@ -105,8 +105,6 @@ def generate(hand: hd.Hand, target: Path) -> dict:
     the same with Coulomb contact modes (docs/model.md §15) into target/coulomb."""
     model = build(hand)
     manifest = write_model(Generated(model), target)
-    if hand.curved:   # the Coulomb model is not derived for smooth surfaces (docs/model.md §16)
-        return manifest
     coulomb = GeneratedCoulomb(model)
     write_model(coulomb, target / COULOMB_DIR, coulomb.manifest_extra())
     return manifest

@@ -355,14 +355,6 @@ def test_examples_pass_their_certificate(name):
         assert np.abs(res.output(f"chart_residual_{f}")).max() < 1e-15
 
 
-def test_coulomb_refused_on_the_surface_model(capsys):
-    rc = cli.main(["simulate", "--config", str(EXAMPLES / "sphere.toml"), "--set",
-                   "contact.model=coulomb", "--set", "contact.mu_static=0.5", "--out",
-                   "nowhere"])
-    err = capsys.readouterr().err
-    assert rc == 2 and err.count("\n") == 1 and "rolling contacts only" in err
-
-
 def _drawn_on_the_sphere(res) -> None:
     """Every drawn vertex lies on the sphere (|p − x| = R to 1e-12 relative: the chart at
     rounding) at the trajectory's pose, and every mesh normal points outwards."""

@@ -243,10 +243,6 @@ def load(name: str | os.PathLike = "three_finger", contact: str = "rolling") -> 
     folder = model_dir(name)
     if contact == "coulomb":
         folder = folder / COULOMB_DIR
-        if not (folder / "manifest.json").is_file() and \
-                read_manifest(folder.parent).get("object") == "surface":
-            raise ConfigError(f"contact.model = \"coulomb\": the smooth-surface model "
-                              f"{str(name)!r} has rolling contacts only (docs/model.md §16)")
         if not (folder / "manifest.json").is_file():
             raise ConfigError(f"model {str(name)!r} has no Coulomb contact functions "
                               f"({COULOMB_DIR}/ is missing); re-derive it with `tripfinger derive`")
