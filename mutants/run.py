@@ -118,8 +118,11 @@ def _run(cmd: list[str], scratch: Path, timeout: float = 1800) -> subprocess.Com
 
 
 def _manifest_hashes(gen: Path) -> dict[str, str]:
-    return {d.name: json.loads((d / "manifest.json").read_text())["c_sources_sha256"]
-            for d in sorted(gen.iterdir()) if (d / "manifest.json").is_file()}
+    """c_sources_sha256 of every model folder, the Coulomb sub-folders included (a mutant of
+    the Coulomb code generation changes those only)."""
+    return {str(m.parent.relative_to(gen)): json.loads(m.read_text())["c_sources_sha256"]
+            for d in sorted(gen.iterdir())
+            for m in (d / "manifest.json", d / "coulomb" / "manifest.json") if m.is_file()}
 
 
 def _imports_from(scratch: Path) -> str | None:
