@@ -333,12 +333,14 @@ class Generated:
 
     def chart(self) -> ca.Function:
         """Per finger on a smooth surface: g, G = ∂g/∂σ and the start of the closest-point
-        iteration (derive/surface.py); the runtime solves g = 0 for the initial σ."""
+        iteration (derive/surface.py); the runtime solves g = 0 for the initial σ. The surface
+        point c(σ) and its outward unit normal n(σ) (object frame) place a grasp by IK."""
         outs = []
         for f, sc in zip(self.model.hand.fingers, self.model.surfaces):
             outs += [(f"g_{f.name}", self.cv(sc.g)), (f"G_{f.name}", self.cv(sc.G)),
                      (f"guess_{f.name}", self.cv(sc.guess)),
-                     (f"c_{f.name}", self.cv(sc.chart.c))]
+                     (f"c_{f.name}", self.cv(sc.chart.c)),
+                     (f"n_{f.name}", self.cv(sc.chart.normal))]
         return self._fn("chart", outs)
 
     def terms(self) -> ca.Function:

@@ -9,7 +9,11 @@ with the face's outward normal axis and sign s_j, its distance a from the centre
 tangential axes, all read from the manifest's fingers (the paper's index: +r_X, a = D_i, tangents
 Y, Z). On a polyhedral face (outward unit normal n, tangents t_u, t_v, plane offset c, the
 finger's face_* parameters) the same inversion reads x_0j = x + R (n (c + r_j − Δr_j) + u t_u
-+ v t_v). The fingers are redundant (4 or 5 joints for a 3-D target), so the joint angles
++ v t_v). On a smooth object (docs/model.md §16) the contact coordinates are the chart's
+σ = (u, v) and x_0j = x + R (c(σ) + (r_j − Δr_j) n(σ)), with the surface point c and its
+outward normal n from the model's generated `chart` function: the tip centre on the normal
+through c, so that c is its closest point (the surface is convex) and §16's Δr is Δr_j.
+The fingers are redundant (4 or 5 joints for a 3-D target), so the joint angles
 solve
 
     min |q_j − q_ref,j|²  subject to  x_0j(q_j) = target_j,
@@ -55,6 +59,7 @@ class Face:
     distance: str
     tangents: tuple[int, int]
     polyhedral: tuple[str, str] | None = None   # a polyhedral face: its tangents' names
+    surface: bool = False                        # a smooth object: coordinates σ = (u, v)
 
     @property
     def coord_names(self) -> tuple[str, str]:
@@ -79,8 +84,9 @@ def faces(model: Model) -> dict[str, Face]:
     out = {}
     for f in model.manifest["fingers"]:
         face = f["face"]
-        if face.get("kind") == "polyhedron":
-            out[f["name"]] = Face(f["name"], -1, 1.0, "", (0, 1), tuple(face["tangents"]))
+        if face.get("kind") in ("polyhedron", "surface"):
+            out[f["name"]] = Face(f["name"], -1, 1.0, "", (0, 1), tuple(face["tangents"]),
+                                  surface=face["kind"] == "surface")
             continue
         out[f["name"]] = Face(f["name"], "XYZ".index(face["normal"]), float(face["sign"]),
                               face["distance"], tuple("XYZ".index(a) for a in face["tangents"]))
@@ -102,6 +108,25 @@ def target_on(geometry: tuple[np.ndarray, np.ndarray, np.ndarray, float], x: np.
     n, t_u, t_v, c = geometry
     local = n * (c + r - delta_r) + coords[0] * t_u + coords[1] * t_v
     return np.asarray(x, float) + np.asarray(R, float) @ local
+
+
+def surface_target(model: Model, p: np.ndarray, finger: str, x: np.ndarray, R: np.ndarray,
+                   r: float, coords: np.ndarray, delta_r: float) -> np.ndarray:
+    """x_0j = x + R (c(σ) + (r − Δr) n(σ)) on a smooth object, σ = coords (module docstring)."""
+    xs = _template(model)
+    xs[model.state[f"{finger}.sigma"].slice] = coords
+    chart = model.function("chart").call({"x": xs, "p": p})
+    c, n = (np.asarray(chart[f"{k}_{finger}"]).ravel() for k in ("c", "n"))
+    return np.asarray(x, float) + np.asarray(R, float) @ (c + (r - delta_r) * n)
+
+
+def grasp_target(model: Model, p: np.ndarray, face: Face, params: ParamValues,
+                 g: dict[str, Any], f: Any) -> np.ndarray:
+    """Finger f's tip-centre target for the grasp g (parse_grasp's) on its face or surface."""
+    if face.surface:
+        return surface_target(model, p, f.name, g["x"], g["R"], f.r, g[f.name],
+                              g["delta_r"][f.name])
+    return target_on(face.geometry(params), g["x"], g["R"], f.r, g[f.name], g["delta_r"][f.name])
 
 
 def _pinv_step(J: np.ndarray, e: np.ndarray) -> np.ndarray:
@@ -299,8 +324,7 @@ def resolve_grasp(params: ParamValues, user: dict[str, Any]) -> ParamValues:
     model = load(params.model_name)
     p = pack(params, model.manifest)
     face = faces(model)
-    targets = {f.name: target_on(face[f.name].geometry(params), g["x"], g["R"], f.r,
-                                 g[f.name], g["delta_r"][f.name]) for f in params.hand}
+    targets = {f.name: grasp_target(model, p, face[f.name], params, g, f) for f in params.hand}
     q_ref = {f.name: np.array(f.q0) for f in params.hand}
     sol = solve(model, p, targets, q_ref)
     R = tuple(tuple(float(v) for v in row) for row in g["R"])

@@ -105,7 +105,7 @@ const casadi_int* chart_sparsity_out(casadi_int i);
 int chart_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int chart_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 #define chart_SZ_ARG 2
-#define chart_SZ_RES 12
+#define chart_SZ_RES 15
 #define chart_SZ_IW 0
 #define chart_SZ_W 0
 void model_casadi_version(int* major, int* minor, int* patch);
