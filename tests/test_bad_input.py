@@ -728,6 +728,7 @@ def _tree(folder: Path) -> dict[str, bytes | None]:
 def test_bad_input_is_one_clear_line(workdir, good, capsys, argv, words, setup):
     if setup is not None:
         setup(workdir, good)
+    capsys.readouterr()   # what the setup printed (a first compile's notes) is not the command's
     before = _tree(workdir)
     rc = cli.main(argv)
     out, err = capsys.readouterr()

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -25,6 +26,7 @@ from tripfinger.compiled.model import load
 from tripfinger.config.params import pack
 from tripfinger.config.state import velocity_indices
 
+ROOT = Path(__file__).resolve().parents[1]
 OMEGAS = spin.OMEGAS
 RATIO = OMEGAS[1] / OMEGAS[0]
 
@@ -238,6 +240,31 @@ def test_spin_model_option(tmp_path, capsys):
     assert P.model == "three_finger_polyhedron" and set(spin.PAIR) <= {f.name for f in P.hand}
     assert spin.base_params(2, "three_finger_polyhedron").fingers == 2
 
+
+
+def test_spin_on_a_model_folder_a_user_derived(settled, tmp_path, monkeypatch, capsys):
+    """`spin --model DIR` on a folder outside the package (here a copy of three_finger with
+    derive's trust record): the runs load that folder, from another working directory, and
+    give the shipped model's numbers (the same C); a folder edited since is refused with one
+    line before any run."""
+    import shutil
+    from tripfinger.compiled import trust
+    folder = tmp_path / "models" / "mine"
+    shutil.copytree(ROOT / "generated" / "three_finger", folder)
+    trust.record(folder, "derived")
+    monkeypatch.chdir(tmp_path)
+    P = spin.base_params(3, str(folder))
+    mine = spin.run_spin(P, settled[3], OMEGAS[0], t_end=0.05)
+    shipped = spin.run_spin(spin.base_params(3), settled[3], OMEGAS[0], t_end=0.05)
+    assert mine.result.model.dir == folder.resolve() and mine.status == "success"
+    assert mine.achieved_rate == shipped.achieved_rate
+    assert np.array_equal(mine.theta, shipped.theta)
+    (folder / "model.c").write_text((folder / "model.c").read_text() + "\n")
+    out = tmp_path / "spin"
+    assert cli.main(["spin", "--model", str(folder), "--out", str(out), "-q"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "model.c changed" in err[0], err
+    assert not out.exists()
 
 # ---------------------------------------------------------------- the docs' numbers
 
