@@ -69,9 +69,9 @@ def plateau(out: Output, res) -> None:
         out.set(f"tip_z_um_{f}", float((kin[f"J0_{f}"] @ qd)[2] * 1e6))
         omega = max(omega, float(np.linalg.norm(kin[f"JOmega_{f}"] @ qd)))
     out.set("omega_max_urad", omega * 1e6)
-    dE = {k: (float(np.ravel(res.output(k))[-1]) - float(np.ravel(res.output(k))[np.argmin(np.abs(t - 8.0))])) / (t[-1] - 8.0)
-          for k in ("phi", "P")}
-    out.set("phi_rate", dE["phi"])
+    phi = np.ravel(res.output("phi"))
+    k8 = int(np.argmin(np.abs(t - 8.0)))
+    out.set("phi_rate", float(phi[-1] - phi[k8]) / (t[-1] - t[k8]))
     out.set("dissipation", float(np.mean(np.ravel(res.output("dissipation"))[m])))
 
 
