@@ -145,3 +145,20 @@ def test_the_plateau_is_a_slow_mode_of_the_joint_dampers(sphere):
     m = res.t >= T_END - 2.0
     slope = np.polyfit(res.t[m], np.log(res.speed[m]), 1)[0]
     assert 0 < slope < 1e-4
+
+
+def test_docs_counts_are_this_analysis(sphere):
+    """docs/model.md §16's counts (docs/numbers/surface_stability.json, the 20 s run) are the
+    ones this analysis finds at 8 s: integers, so equal (between the two the plateau state
+    moves by ~5e-4 rad, |v| ≈ 4.5e-5 for 12 s, far from any change of rank)."""
+    import json
+    stored = json.loads((ROOT / "docs/numbers/surface_stability.json").read_text())["numbers"]
+    _, _, _, lin, at_eq = sphere
+    d = st.zero_count(lin, at_eq)
+    man = d["n_zero_predicted_terms"]["equilibrium_manifold"]
+    exact = int((np.abs(at_eq.modes.eigenvalues) < ROUNDING_ZERO).sum())
+    assert (stored["n_zero"], stored["n_zero_predicted"], stored["manifold"],
+            stored["static_rank"], stored["unknowns"], stored["n_exact_zero"],
+            stored["partners"]) == \
+        (d["n_zero"], d["n_zero_predicted"], man["value"], man["static_rank"],
+         man["unknowns"], exact, d["n_zero_predicted_terms"]["jordan_partners"]["value"])
