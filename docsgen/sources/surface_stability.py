@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parents[2]
 T_END = 20.0
 ROUNDING_ZERO = 1e-6   # s⁻¹, between the exact zeros (≤ 2e-9) and the slow mode (3.6e-5)
 COMMAND = ("tripfinger simulate --config examples/objects/sphere.toml --t-end 20 --out R && "
-           "tripfinger stability R")
+           "tripfinger stability R; the same for ellipsoid.toml and superellipsoid.toml at 10 s")
 
 
 def static_block(tan, J: np.ndarray) -> np.ndarray:
@@ -75,7 +75,23 @@ def plateau(out: Output, res) -> None:
     out.set("dissipation", float(np.mean(np.ravel(res.output("dissipation"))[m])))
 
 
+def others(out: Output) -> None:
+    """The ellipsoid (axisymmetric about its Z: one free turn) and the superellipsoid (none)
+    after 10 s: their counts, for comparison with the sphere's three free turns."""
+    for name in ("ellipsoid", "superellipsoid"):
+        P = tp.from_dict(tomllib.loads((ROOT / "examples/objects" / f"{name}.toml").read_text()))
+        res = simulate(P, t_end=10.0)
+        d = st.analyse(res.model, res.x[-1], res.p)
+        man = d["n_zero_predicted_terms"]["equilibrium_manifold"]
+        out.set(f"{name}_n_zero", d["n_zero"])
+        out.set(f"{name}_n_zero_predicted", d["n_zero_predicted"])
+        out.set(f"{name}_manifold", man["value"])
+        out.set(f"{name}_static_rank", man["static_rank"])
+        out.set(f"{name}_sv_kept", man["singular_values_at_gap"][0])
+
+
 def produce(out: Output) -> None:
+    others(out)
     P = tp.from_dict(tomllib.loads((ROOT / "examples/objects/sphere.toml").read_text()))
     res = simulate(P, t_end=T_END)
     model, p, x = res.model, res.p, res.x[-1]
