@@ -478,16 +478,76 @@ def test_animation_marks_slipping_and_separated_tips():
     assert rolling.modes is None
 
 
-def test_rolling_only_analyses_refuse_coulomb_runs():
-    """spin and tune analyse the rolling model only: a Coulomb configuration is refused with
-    one line, never silently analysed as rolling."""
-    from tripfinger.studies import spin
+def _spectrum(d):
+    lam = np.array([complex(re, im) for re, im in d["eigenvalues"]])
+    return lam[np.lexsort((lam.imag, lam.real))]
+
+
+def test_stability_of_a_stuck_coulomb_grasp_is_the_rolling_models(rolling_short, tmp_path):
+    """`stability` on a Coulomb run at a sample where every contact sticks linearises the
+    rolling model's equations (the Coulomb model's in stick mode:
+    test_all_stick_is_the_rolling_model) at the Coulomb state's rolling blocks. With μ_s above
+    every need the two runs are one motion to the integrator's tolerance (the states differ by
+    less than 100·rtol of their motion: test_friction_above_the_need_is_the_rolling_run), and
+    the Jacobian is smooth in the state, so the spectra agree to that order relative to the
+    largest |λ|; the zero count is the same."""
+    from tripfinger.analysis.stability import stability
+    from tripfinger.storage import results
+    need = max(float(rolling_short.output(f"mu_{f}").max()) for f in FINGERS)
+    res = simulate(coulomb_params(2 * need), T_SHORT)
+    results.write(res, tmp_path / "c", plots=False)
+    results.write(rolling_short, tmp_path / "r", plots=False)
+    dc, dr = stability(tmp_path / "c", write=False), stability(tmp_path / "r", write=False)
+    assert dc["contact"]["modes"] == {f: "stick" for f in FINGERS} and "contact" not in dr
+    a, b = _spectrum(dc), _spectrum(dr)
+    assert len(a) == len(b) and dc["n_zero"] == dr["n_zero"]
+    assert np.abs(a - b).max() < 100 * 1e-8 * np.abs(b).max()
+
+
+def test_stability_refuses_a_sample_where_a_contact_slips(tmp_path):
+    """μ_s = 0.5: Table I's fingers slip in the first milliseconds (the rolling run needs
+    23–44 there). At a sample where a finger slips there is no smooth linearisation in the
+    modes: one line naming the finger and its mode, nothing written."""
+    from tripfinger.analysis.stability import stability
+    from tripfinger.storage import results
+    res = simulate(coulomb_params(0.5), 0.02)
+    modes = np.array([res.output(f"mode_{f}") for f in FINGERS])
+    k = int(np.nonzero((modes == 1).any(axis=0))[0][0])
+    results.write(res, tmp_path / "c", plots=False)
+    finger = FINGERS[int(np.nonzero(modes[:, k] == 1)[0][0])]
+    with pytest.raises(ConfigError, match=f"{finger} slips") as err:
+        stability(tmp_path / "c", time=float(res.t[k]), write=False)
+    assert "\n" not in str(err.value) and not (tmp_path / "c" / "stability.json").exists()
+
+
+def test_tune_and_spin_take_a_stuck_coulomb_grasp():
+    """tune and spin with contact.model = "coulomb": σ is tuned on the stuck grasp's equations
+    (the rolling model's) and the tuned run is Coulomb's again; a spin starts from the settled
+    Coulomb state with the rolling rows' projection (A v = 0 there) and runs under Coulomb
+    friction with its certificate."""
     from tripfinger.analysis import tune
-    prm = coulomb_params(0.5)
-    with pytest.raises(ConfigError, match="rolling contact model only"):
-        spin.run_spin(prm, np.zeros(10), 1.0)
-    with pytest.raises(ConfigError, match="rolling contact model only"):
-        tune.evaluate(prm, {}, np.zeros(10))
+    from tripfinger.studies import spin
+    contact = {"contact.model": "coulomb", "contact.mu_static": 1.0}
+    base = tf_params.from_dict(overrides=contact)
+    t = tune.tune(base, {"control.f_d": (0.8, 1.2)}, t_settle=tune.T0 + 1.5, iterations=1)
+    assert t.base_run.params.contact.coulomb and t.tuned_run.params.contact.coulomb
+    assert t.tuned_run.status == "success" and t.path[0].rate > 0
+    assert t.path[-1].rate >= t.path[0].rate
+    P = spin.base_params(3, contact=contact)
+    x = spin.settled_state(P)
+    run = spin.run_spin(P, x, 0.5, t_end=0.2)
+    assert run.result.params.contact.coulomb and run.status == "success"
+    assert run.result.certificate.passed and run.achieved_rate > 0
+    rolling = load("three_finger")
+    coulomb = load("three_finger", "coulomb")
+    from tripfinger.run import stick
+    x0 = stick.rolling_state(coulomb, rolling, run.result.x[0])
+    p = tf_params.pack(P, rolling.manifest)
+    A = np.asarray(rolling.kinematics(x0, p)["A"])
+    v0 = x0[tf_state.velocity_indices(rolling)]
+    assert np.abs(A @ v0).max() < 1e-9 * np.abs(v0).max()
+    with pytest.raises(ConfigError, match="contact"):
+        spin.base_params(3, contact={"object.m": 0.1})
 
 
 @pytest.mark.parametrize("model_name", ["two_finger", "three_finger_polyhedron"])

@@ -18,7 +18,6 @@ import numpy as np
 import scipy.linalg as sl
 from matplotlib.figure import Figure
 
-from ..config.contact_options import rolling_only
 from . import equilibrium as eqm
 from ..storage import results
 from ..base.errors import ConfigError
@@ -28,6 +27,7 @@ from ..compiled.model import Model
 from ..plotting.figures import FigureOutput, legend_outside
 from ..plotting.plots import _figure
 from ..storage.resultdir import add_files, write_bytes_fully
+from ..run import stick
 from ..run.settling import THRESHOLD as SETTLED
 from ..config.state import R_from_quat
 
@@ -320,7 +320,6 @@ def stability(folder: str | Path, time: float | None = None, write: bool = True,
     add stability.json and the eigenvalues figure (in `figures`' format) to it."""
     folder = Path(folder)
     res = results.load(folder)
-    rolling_only(res.params.contact, "tripfinger stability")
     k = sample_index(res.t, time)
     model = res.model   # the model the folder was run with (a name or a derived model's folder)
     if res.x.shape[1] != model.nx:
@@ -329,12 +328,17 @@ def stability(folder: str | Path, time: float | None = None, write: bool = True,
     if not np.all(np.isfinite(res.x[k])):
         raise ConfigError(f"{str(folder)!r}: the state at t = {res.t[k]:.6g} s is not finite "
                           f"(the run's status: {res.status}); choose a finite sample with --time")
-    p = res.p
+    x, p = res.x[k], res.p
     data = {"model": model.name, "folder": str(folder), "time": float(res.t[k]),
             "speed_at_time": float(res.speed[k]),
             "at_rest": bool(res.speed[k] < SETTLED), "settled_threshold": SETTLED,
             "same_model_build": res.manifest_hash == model.hash}
-    data.update(analyse(model, res.x[k], p))
+    if res.params.contact.coulomb:   # every contact sticks here: the rolling model's equations
+        model, x, p, modes = stick.rolling_view(res.params, model, x, res.y[k], res.t[k],
+                                                "tripfinger stability")
+        data["contact"] = {"model": "coulomb", "modes": modes,
+                           "linearised": "every contact sticks: the rolling model's equations"}
+    data.update(analyse(model, x, p))
     data["creep"]["trend"] = creep_trend(res, k)
     if write:
         add_to_folder(folder, data, figures)
@@ -352,7 +356,8 @@ def summary_lines(d: dict[str, Any]) -> list[str]:
             f"  equilibrium: residual {e['residual_max_vdot']:.3g}, distance "
             + ", ".join(f"{k} {v:.3g}" for k, v in e["distance"].items()),
             f"  creep: |v| from zero modes {d['creep']['velocity_from_zero_modes']:.3g}, from "
-            f"decaying modes {d['creep']['velocity_from_decaying_modes']:.3g}"]
+            f"decaying modes {d['creep']['velocity_from_decaying_modes']:.3g}"] + (
+            [f"  contacts (coulomb): {d['contact']['linearised']}"] if "contact" in d else [])
 
 
 def not_at_rest(d: dict[str, Any]) -> str | None:

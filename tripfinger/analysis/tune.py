@@ -17,6 +17,11 @@ a trust-region step that maximises the linearised minimum over the slow modes (a
 linear programme) inside the user's bounds; a step is accepted when σ, re-linearised at
 its own equilibrium (Newton from the previous one), grows.
 
+With contact.model = "coulomb" σ is the stuck grasp's: at an equilibrium where every contact
+sticks the Coulomb model's equations are the rolling model's (tripfinger/run/stick.py), so θ is
+tuned on those, from the base run's last sample (refused unless every contact sticks there),
+and the tuned configuration is simulated with Coulomb contacts like the base.
+
 Settling-time model: after t₀ the slowest mode dominates |v|, so |v|(t) ≈ |v|(t₀)·e^{−σ(t−t₀)}
 and |v| < thr at t_s ≈ t₀ + ln(|v|(t₀)/thr)/σ, with t₀ = min(2 s, half the base run's
 settling time) and |v|(t₀) measured on the base run and assumed unchanged by θ (the early
@@ -33,7 +38,6 @@ import numpy as np
 import scipy.linalg as sl
 from scipy.optimize import linprog
 
-from ..config.contact_options import rolling_only
 from . import equilibrium as eqm
 from ..base.errors import ConfigError
 from .jacobians import derivatives
@@ -41,6 +45,7 @@ from .linearize import zero_tolerance
 from ..compiled.model import Model, load
 from ..config.params import Params, flatten, pack
 from ..run.settling import THRESHOLD
+from ..run import stick
 from ..run.settling import settling_time as settled_from
 from ..run.result import Result
 from ..run.simulate import simulate
@@ -146,9 +151,8 @@ def evaluate(base: Params, theta: dict[str, float], x_near: np.ndarray,
              with_gradient: bool = True) -> Point:
     """σ(θ) at the equilibrium near x_near, and the sensitivities of the slow modes."""
     params = with_theta(base, theta)
-    rolling_only(params.contact, "tripfinger tune")
-    model = load(params.model_name)
-    p = pack(params, model.manifest)
+    model = load(params.model_name)   # the rolling model: with Coulomb contacts, the stuck grasp's
+    p = pack(params, model.manifest)  # equations (tripfinger/run/stick.py)
     eq = eqm.find(model, derivatives(str(model.dir)), x_near, p)
     if not eq.converged:
         raise ConfigError(f"θ = {theta}: no equilibrium found near the settled state "
@@ -295,7 +299,11 @@ def tune(base: Params, bounds: dict[str, tuple[float, float]], t_settle: float =
         raise ConfigError(f"base run: {base_run.status}: {base_run.message}")
     t0 = tail_start(base_run)
     k0 = int(np.searchsorted(base_run.t, t0 - 1e-9))
-    path = optimise(base, bounds, base_run.x[-1], iterations=iterations)
+    x_settled = base_run.x[-1]
+    if base.contact.coulomb:   # σ of the stuck grasp; the tuned run below is Coulomb's again
+        x_settled = stick.rolling_view(base, base_run.model, x_settled, base_run.y[-1],
+                                       base_run.t[-1], "tripfinger tune")[1]
+    path = optimise(base, bounds, x_settled, iterations=iterations)
     tuned_run = simulate(path[-1].params, t_end=t_settle)
     return Tuning(list(bounds), bounds, path, base_run, tuned_run, t0,
                   float(base_run.speed[k0]))

@@ -14,7 +14,7 @@ from ..storage.results import check_out_files as _check_out
 from ..studies.gravity import GRAVITY_FILES, gravity_files, run_gravity
 from ..studies.spin import (FINGER_COUNTS, OMEGAS, SPIN_FILES, SpinRun, base_params,
                             run_spin_set, spin_files)
-from .arguments import common_options, figure_options
+from .arguments import common_options, figure_options, parse_set
 
 
 def _check_folder(out: Path, overwrite: bool) -> None:
@@ -31,8 +31,9 @@ def cmd_spin(args) -> int:
     figures = from_args(args)
     files = spin_files(figures) + gravity_files(figures)
     model = getattr(args, "model", None)
-    if model:
-        base_params(3, model)   # an unknown model or one without the pair: exit 2 now
+    contact = parse_set(args.set or [])
+    for fingers in FINGER_COUNTS:   # an unknown model, one without the pair, a bad --set: exit 2
+        base_params(fingers, model, contact)
     _check_folder(out, args.overwrite)
 
     quiet = getattr(args, "quiet", False)
@@ -53,7 +54,7 @@ def cmd_spin(args) -> int:
         _check_folder(out, args.overwrite)
         with building(out) as staged:
             table = run_spin_set(staged, overwrite=True, progress=progress, figures=figures,
-                                 model=model)
+                                 model=model, contact=contact)
             s = run_gravity(staged, overwrite=True, figures=figures)
             bar.update(1)
     bad = [r for r in table.runs if r.status != "success"]
@@ -85,4 +86,8 @@ def register(subparsers) -> None:
     p.add_argument("--model", metavar="NAME|DIR",
                    help="the hand to spin against the pair instead of three_finger (it must "
                         "have the pair's two fingers; the gravity run stays Table I's)")
+    p.add_argument("--set", metavar="KEY=VALUE", action="append",
+                   help="a contact setting for every spin run and its settled grasp, e.g. "
+                        "--set contact.model=coulomb --set contact.mu_static=1.0 (contact.* "
+                        "only; the gravity run stays Table I's)")
     p.set_defaults(func=cmd_spin)

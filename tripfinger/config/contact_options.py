@@ -135,11 +135,3 @@ def pack_modes(opts: ContactOptions, manifest: dict) -> np.ndarray:
         elif key == "slip_direction":
             out[i] = 1.0
     return out
-
-
-def rolling_only(contact: ContactOptions, what: str) -> None:
-    """Refuse a Coulomb-contact run where `what` (spin, tune, stability) handles the rolling
-    model only, instead of silently analysing the rolling model."""
-    if contact.coulomb:
-        raise ConfigError(f"{what} handles the rolling contact model only; "
-                          "contact.model = \"coulomb\" is not supported there yet")

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
-from ..config.contact_options import rolling_only
+from ..run import stick
 from ..base.errors import ConfigError, RunFailed
 from ..plotting.figures import FigureOutput
 from ..compiled.model import Model, load
@@ -66,13 +66,20 @@ class NotSettledError(RunFailed):
 PAIR = schema(FINGERS_ALIAS[2]).fingers
 
 
-def base_params(fingers: int, model: str | None = None) -> Params:
+def base_params(fingers: int, model: str | None = None,
+                contact: dict[str, Any] | None = None) -> Params:
     """Table I for three fingers; Table I's middle and thumb for two (docs/model.md §9).
     `model` (a shipped name or a model folder) replaces the three-finger side: its defaults,
-    and it must hold the pair's two fingers, whose tips define the opposition axis."""
+    and it must hold the pair's two fingers, whose tips define the opposition axis.
+    `contact`: contact.* values (e.g. contact.model = "coulomb"), the same for both hands."""
+    contact = dict(contact or {})
+    other = sorted(k for k in contact if not k.startswith("contact."))
+    if other:
+        raise ConfigError(f"--set {other[0]}: spin takes contact.* settings only (the same for "
+                          "both hands); the hands themselves are Table I's")
     if model is None or fingers == 2:
-        return from_dict({"fingers": fingers})
-    P = from_dict({"model": {"name": model}})
+        return from_dict({"fingers": fingers}, contact)
+    P = from_dict({"model": {"name": model}}, contact)
     missing = [f for f in PAIR if f not in {g.name for g in P.hand}]
     if missing:
         raise ConfigError(f"--model {model!r}: spin turns the object about the axis through the "
@@ -100,8 +107,13 @@ def settled_state(params: Params, t_end: float = SETTLE_T,
     if not speed < threshold:
         raise NotSettledError(f"settling run ({params.model_name}, {t_end:g} s) did not "
                               f"settle: |v| = {speed:.3g} >= {threshold:g}")
+    if params.contact.coulomb:   # the spin starts from a grasp whose contacts all stick
+        stick.require_all_stick(stick.modes_at(res.model, res.y[-1]), float(res.t[-1]),
+                                "tripfinger spin (the settled grasp)")
     x = res.x[-1].copy()
-    x[res.model.state["dissipated"].slice] = 0.0
+    for integral in ("dissipated", "friction_work"):   # counted from the spin run's start
+        if integral in res.model.state:
+            x[res.model.state[integral].slice] = 0.0
     return x
 
 
@@ -229,10 +241,15 @@ def run_spin(params: Params, x_settled: np.ndarray, omega0: float,
     """One spin experiment from a settled state (twist damping as in `params`)."""
     if not np.isfinite(omega0):
         raise ConfigError(f"omega0 = {omega0!r}: must be a finite number (rad/s)")
-    rolling_only(params.contact, "tripfinger spin")
-    model = load(params.model_name)
-    start = spin_start(model, params, x_settled, omega0)
-    res = simulate(params, t_end=t_end, x0=start.x)
+    model = load(params.model_name)   # the rolling model: spin_start projects onto A v = 0
+    if params.contact.coulomb:        # a stuck Coulomb grasp: the same rows (run/stick.py)
+        coulomb = load(params.model_name, "coulomb")
+        start = spin_start(model, params, stick.rolling_state(coulomb, model, x_settled), omega0)
+        x0 = stick.with_rolling_state(coulomb, model, x_settled, start.x)
+    else:
+        start = spin_start(model, params, x_settled, omega0)
+        x0 = start.x
+    res = simulate(params, t_end=t_end, x0=x0)
     rate, theta = spin_angle(res)
     damped = any(f.eta > 0 for f in params.hand)
     return SpinRun(fingers=params.fingers, twist_damping=damped, omega0=float(omega0),
@@ -242,13 +259,14 @@ def run_spin(params: Params, x_settled: np.ndarray, omega0: float,
 
 def spin_runs(settled: dict[int, np.ndarray] | None = None,
               omegas: tuple[float, ...] = OMEGAS,
-              progress=None, model: str | None = None) -> list[SpinRun]:
+              progress=None, model: str | None = None,
+              contact: dict[str, Any] | None = None) -> list[SpinRun]:
     """fingers {3, 2} × twist damping {on, off} × ω0; settled[fingers] reuses a settled state;
-    `model` replaces the three-finger side (base_params)."""
+    `model` replaces the three-finger side, `contact` sets both hands' contact (base_params)."""
     settled = dict(settled or {})
     runs = []
     for fingers in FINGER_COUNTS:
-        base = base_params(fingers, model)
+        base = base_params(fingers, model, contact)
         if fingers not in settled:
             settled[fingers] = settled_state(base)
         for damped in (True, False):
@@ -348,11 +366,12 @@ def write_spin(runs: list[SpinRun], out_dir: Path,
 
 def run_spin_set(out_dir: str | Path, *, overwrite: bool = False,
                  settled: dict[int, np.ndarray] | None = None, progress=None,
-                 figures: FigureOutput | None = None, model: str | None = None) -> SpinTable:
+                 figures: FigureOutput | None = None, model: str | None = None,
+                 contact: dict[str, Any] | None = None) -> SpinTable:
     """The eight spin runs; writes spin.csv, spin.md and spin.png (or the format of
     `figures`) into out_dir."""
     out_dir = Path(out_dir)
     figures = figures or FigureOutput()
     _check_out(out_dir, spin_files(figures), overwrite)
-    runs = spin_runs(settled, progress=progress, model=model)
+    runs = spin_runs(settled, progress=progress, model=model, contact=contact)
     return SpinTable(runs=runs, paths=write_spin(runs, out_dir, figures))
