@@ -556,6 +556,33 @@ def derive_row(tab: Table) -> None:
                 target="≤ 60 s", verdict=verdict(wall, 60.0)))
 
 
+def coulomb_row(tab: Table, reps: int, t_end: float) -> None:
+    """Table I under Coulomb contacts with μ_s above every coefficient the rolling run needs
+    (so nothing slips: the same motion), against the rolling run, timed alternately in this
+    process (median of `reps` each); the goal is a ratio ≤ 1.3."""
+    rolling = table1()
+    base = simulate(rolling, t_end=t_end)
+    need = max(float(base.output(f"mu_{f}").max()) for f in base.model.fingers)
+    coulomb = rolling.with_values(**{"contact.model": "coulomb", "contact.mu_static": 2 * need})
+    warm = simulate(coulomb, t_end=t_end)      # first use: the Coulomb library and its terms
+    walls = {"rolling": [], "coulomb": []}
+    for _ in range(reps):
+        for name, P in (("rolling", rolling), ("coulomb", coulomb)):
+            t0 = time.perf_counter()
+            r = simulate(P, t_end=t_end)
+            walls[name].append(time.perf_counter() - t0)
+    roll, coul = (statistics.median(walls[k]) for k in ("rolling", "coulomb"))
+    ratio = coul / roll
+    transitions = len(warm.contact["transitions"])
+    tab.add(Row(f"Table I {t_end:g} s, contact.model = \"coulomb\" (μ_s = {2 * need:.3g}, twice "
+                "the rolling run's largest need)", f"{coul:.3f} s", f"{roll:.3f} s (rolling)",
+                f"{ratio:.2f}× of rolling",
+                details=f"median of {reps} each, alternating; {transitions} transitions, "
+                        f"status {r.status}, {warm.stats['steps']:,} steps against rolling's "
+                        f"{base.stats['steps']:,}",
+                target="≤ 1.3× of rolling", verdict=verdict(ratio, 1.3)))
+
+
 def peak_rss_row(tab: Table) -> None:
     exe = Path(sys.executable).parent / "tripfinger"
     how = "`tripfinger simulate`"
@@ -635,6 +662,7 @@ def main(argv: list[str] | None = None) -> int:
                    summary.get((1e-8, first), {}).get("baseline_5s"), cl)
     batch_rows(tab, entries, default, n_batch, batch_t)
     simulate_batch_rows(tab, n_batch, batch_t)
+    coulomb_row(tab, reps, T_END if not quick else 1.0)
     first_use_row(tab)
     derive_row(tab)
     peak_rss_row(tab)
