@@ -118,8 +118,10 @@ def _run(cmd: list[str], scratch: Path, timeout: float = 1800) -> subprocess.Com
 
 
 def _manifest_hashes(gen: Path) -> dict[str, str]:
-    return {d.name: json.loads((d / "manifest.json").read_text())["c_sources_sha256"]
-            for d in sorted(gen.iterdir()) if (d / "manifest.json").is_file()}
+    """The C hash of every model folder under generated/, the Coulomb ones (<hand>/coulomb/)
+    included: a derive/ mutant may change only those."""
+    return {str(m.parent.relative_to(gen)): json.loads(m.read_text())["c_sources_sha256"]
+            for m in sorted(gen.rglob("manifest.json"))}
 
 
 def _imports_from(scratch: Path) -> str | None:
