@@ -118,11 +118,10 @@ def _run(cmd: list[str], scratch: Path, timeout: float = 1800) -> subprocess.Com
 
 
 def _manifest_hashes(gen: Path) -> dict[str, str]:
-    """c_sources_sha256 of every model folder, the Coulomb sub-folders included (a mutant of
-    the Coulomb code generation changes those only)."""
+    """The C hash of every model folder under generated/, the Coulomb ones (<hand>/coulomb/)
+    included: a derive/ mutant may change only those."""
     return {str(m.parent.relative_to(gen)): json.loads(m.read_text())["c_sources_sha256"]
-            for d in sorted(gen.iterdir())
-            for m in (d / "manifest.json", d / "coulomb" / "manifest.json") if m.is_file()}
+            for m in sorted(gen.rglob("manifest.json"))}
 
 
 def _imports_from(scratch: Path) -> str | None:
