@@ -16,7 +16,7 @@ import sympy as sp
 
 from .contact import Contact
 from .kinematics import FingerKinematics
-from .state import State, skew, time_derivative
+from .state import State, gradient, skew, time_derivative
 
 
 def rolling_rows(kin: FingerKinematics, contact: Contact, s: State) -> list[sp.Expr]:
@@ -35,4 +35,4 @@ def rolling_rows(kin: FingerKinematics, contact: Contact, s: State) -> list[sp.E
 
 def pfaffian(rows: list[sp.Expr], s: State) -> sp.Matrix:
     """A with A·v = rows (18): the Jacobian of the linear rows with respect to v."""
-    return sp.Matrix(rows).jacobian(s.v)
+    return sp.Matrix.vstack(*[gradient(row, s.v) for row in rows])

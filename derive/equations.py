@@ -20,7 +20,7 @@ from .controller import Control, control
 from .energy import Energies, energies
 from .kinematics import FingerKinematics, bias_forces, finger_kinematics
 from .parameters import Parameters, hand_parameters
-from .state import State, make_state, rotation_force
+from .state import State, gradient, make_state, rotation_force
 from .surface import surface_contact, surface_rows
 
 
@@ -78,8 +78,8 @@ def build(hand: hd.Hand) -> Model:
 
     damping = sp.zeros(len(v), 1)
     for c in contacts:
-        damping += c.xi * c.delta_r_dot * sp.Matrix([c.delta_r_dot]).jacobian(v).T
-        damping += 2 * c.eta * c.twist_rate * sp.Matrix([c.twist_rate]).jacobian(v).T
+        damping += c.xi * c.delta_r_dot * gradient(c.delta_r_dot, v).T
+        damping += 2 * c.eta * c.twist_rate * gradient(c.twist_rate, v).T
 
     potential_force = generalized_gradient(en.physical_potential, s)
     u = []

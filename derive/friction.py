@@ -39,7 +39,7 @@ import sympy as sp
 
 from .contact import Contact
 from .equations import Model, generalized_gradient
-from .state import State
+from .state import State, gradient
 
 MODES = ("stick", "slip", "separated")
 # Below HOLD_SPEED [m/s] of slip speed the friction direction is held (it switches to
@@ -147,8 +147,8 @@ def contact_force(c: Contact, s: State) -> sp.Matrix:
     as the rolling model's F carries them (with the minus sign): ∂P_j + ξ_jΔṙ ∂Δṙ + 2η_j τ ∂τ."""
     v = s.v
     out = generalized_gradient(c.P, s)
-    out += c.xi * c.delta_r_dot * sp.Matrix([c.delta_r_dot]).jacobian(v).T
-    out += 2 * c.eta * c.twist_rate * sp.Matrix([c.twist_rate]).jacobian(v).T
+    out += c.xi * c.delta_r_dot * gradient(c.delta_r_dot, v).T
+    out += 2 * c.eta * c.twist_rate * gradient(c.twist_rate, v).T
     return out
 
 

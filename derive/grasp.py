@@ -23,13 +23,13 @@ import sympy as sp
 
 from .contact import Contact
 from .kinematics import FingerKinematics
-from .state import State
+from .state import State, gradient
 
 
 def contact_rows(rolling: list[sp.Expr], contact: Contact, s: State) -> sp.Matrix:
     """B_j (4 × len(v)): the gradients in v of Δṙ_j, the two rolling rows and ω_j."""
     rates = [contact.delta_r_dot, *rolling, contact.twist_rate]
-    return sp.Matrix(rates).jacobian(s.v)
+    return sp.Matrix.vstack(*[gradient(rate, s.v) for rate in rates])
 
 
 def twist_moment(contact: Contact) -> sp.Expr:

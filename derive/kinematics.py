@@ -241,9 +241,10 @@ def bias_forces(H: sp.Matrix, q: sp.Matrix, qd: sp.Matrix) -> sp.Matrix:
 
     Equals {½Ḣ + S_j} q̇ of (26)–(28) with S_j skew-symmetric.
     """
-    Hqd = H * qd
-    Hdot_qd = Hqd.jacobian(q) * qd
-    grad = sp.Matrix([(qd.T * dH_k * qd)[0, 0] for dH_k in joint_derivatives(H, q)]) / 2
+    dH = joint_derivatives(H, q)
+    # ∂(H q̇)/∂q, column k = (∂H/∂q_k) q̇: the same sums as (H q̇).jacobian(q) forms
+    Hdot_qd = sp.Matrix.hstack(*[dH_k * qd for dH_k in dH]) * qd
+    grad = sp.Matrix([(qd.T * dH_k * qd)[0, 0] for dH_k in dH]) / 2
     return Hdot_qd - grad
 
 

@@ -13,6 +13,7 @@ R from a unit quaternion in the state (see codegen.py); the state layout is
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import sympy as sp
@@ -76,6 +77,18 @@ def make_state(hand: Hand) -> State:
 def skew(a) -> sp.Matrix:
     """[a×], the cross-product matrix (4)."""
     return sp.Matrix([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+
+
+def gradient(expr, v: sp.Matrix) -> sp.Matrix:
+    """∂expr/∂v as a 1 × len(v) row, entry i expr.diff(v_i) as Matrix.jacobian forms it.
+    Memoised: the rolling rows (A), the damping forces of both contact models and the grasp
+    rows differentiate the same contact rates, once per derivation."""
+    return sp.Matrix([_gradient(sp.sympify(expr), tuple(v))])
+
+
+@functools.lru_cache(maxsize=4096)
+def _gradient(expr: sp.Expr, v: tuple) -> tuple:
+    return tuple(expr.diff(x) for x in v)
 
 
 def time_derivative(expr, state: State):
