@@ -24,7 +24,7 @@ from scipy.spatial import ConvexHull
 from .camera import Camera
 from .figures import finger_colors
 from .solids import FACES, solid
-from ..run.modes import MODE_NAMES
+from ..run.modes import modes_at
 from ..run.result import Result
 from ..config.paramtypes import pack
 from ..config.shapes import Superellipsoid
@@ -133,9 +133,7 @@ def poses(res: Result, indices: list[int]) -> list[Pose]:
                         contact_normals(model, params, X[k], p, R),
                         {f: float(np.ravel(res.output(f"delta_r_{f}")[k])[0])
                          for f in model.fingers},
-                        None if res.contact is None else
-                        {f: MODE_NAMES[int(round(float(res.output(f"mode_{f}")[k])))]
-                         for f in model.fingers}))
+                        None if res.contact is None else modes_at(model, res.y[k])))
     return out
 
 

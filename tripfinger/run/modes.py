@@ -34,6 +34,14 @@ from ..config.paramtypes import ParamValues
 
 MODE_NAMES = ("stick", "slip", "separated")
 STICK, SLIP, SEPARATED = 0, 1, 2
+
+
+def modes_at(model: Model, y: np.ndarray) -> dict[str, str]:
+    """Each finger's contact mode ("stick", "slip", "separated") in one output sample y of a
+    Coulomb model (its `mode_<finger>` outputs)."""
+    return {f: MODE_NAMES[int(round(float(y[model.outputs[f"mode_{f}"].slice][0])))]
+            for f in model.fingers}
+
 # A run that switches CHATTER_COUNT times within CHATTER_WINDOW seconds stops as
 # "chattering": 32 switches in 10 µs is switching at over 3 MHz, far above the fastest motion
 # of the model (Jacobian eigenvalues ≈ 8500 rad/s, README-bench), so it is an accumulation of

@@ -15,14 +15,7 @@ import numpy as np
 from ..base.errors import ConfigError
 from ..compiled.model import Model, load
 from ..config.params import Params, pack
-from .modes import MODE_NAMES
-
-
-def modes_at(model: Model, y: np.ndarray) -> dict[str, str]:
-    """Each finger's contact mode ("stick", "slip", "separated") in a Coulomb model's output
-    sample y (its `mode_<finger>` outputs)."""
-    return {f: MODE_NAMES[int(round(float(y[model.outputs[f"mode_{f}"].slice][0])))]
-            for f in model.fingers}
+from .modes import modes_at
 
 
 def rolling_state(coulomb: Model, rolling: Model, x: np.ndarray) -> np.ndarray:

@@ -27,6 +27,7 @@ import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
 from ..run import stick
+from ..run.modes import modes_at
 from ..base.errors import ConfigError, RunFailed
 from ..plotting.figures import FigureOutput
 from ..compiled.model import Model, load
@@ -108,7 +109,7 @@ def settled_state(params: Params, t_end: float = SETTLE_T,
         raise NotSettledError(f"settling run ({params.model_name}, {t_end:g} s) did not "
                               f"settle: |v| = {speed:.3g} >= {threshold:g}")
     if params.contact.coulomb:   # the spin starts from a grasp whose contacts all stick
-        stick.require_all_stick(stick.modes_at(res.model, res.y[-1]), float(res.t[-1]),
+        stick.require_all_stick(modes_at(res.model, res.y[-1]), float(res.t[-1]),
                                 "tripfinger spin (the settled grasp)")
     x = res.x[-1].copy()
     for integral in ("dissipated", "friction_work"):   # counted from the spin run's start
