@@ -83,8 +83,9 @@ def find(model: Model, deriv: Derivatives, x_near: np.ndarray, p: np.ndarray,
         history.append(float(np.abs(vdot).max()))
         if history[-1] < tol or it == max_iter:
             break
-        tan = tangent_at(model, deriv, x, p)
-        Jr = tan.P @ deriv.jac_x(x, p) @ tan.T
+        jac = deriv.jac_x(x, p)   # x is at rest throughout: σ's slope reuses it
+        tan = tangent_at(model, deriv, x, p, jac)
+        Jr = tan.P @ jac @ tan.T
         rows, cols = tan.blocks["velocity"], tan.static
         K = Jr[rows][:, cols]
         step = np.linalg.lstsq(K, -(tan.P @ model.c_rhs(x, p))[rows], rcond=None)[0]

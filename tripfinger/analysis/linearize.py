@@ -89,15 +89,20 @@ def sigma_slope(model: Model, jac_at_rest: np.ndarray) -> np.ndarray | None:
     return S
 
 
-def tangent_at(model: Model, deriv, x: np.ndarray, p: np.ndarray) -> Tangent:
+def tangent_at(model: Model, deriv, x: np.ndarray, p: np.ndarray,
+               jac: np.ndarray | None = None) -> Tangent:
     """`tangent` at (x, p) with A from the model's kinematics and, for a smooth object, σ
-    slaved to the configuration (`sigma_slope`; `deriv` a jacobians.Derivatives)."""
+    slaved to the configuration (`sigma_slope`; `deriv` a jacobians.Derivatives). `jac`:
+    ∂f/∂x at (x, p) if the caller has it, reused when x is at rest (v = 0)."""
     A = model.kinematics(x, p)["A"]
     if sigma_indices(model).size == 0:
         return tangent(model, x, A)
-    rest = x.copy()
-    rest[velocity_indices(model)] = 0.0
-    return tangent(model, x, A, sigma_slope(model, deriv.jac_x(rest, p)))
+    iv = velocity_indices(model)
+    if jac is None or np.any(x[iv]):
+        rest = x.copy()
+        rest[iv] = 0.0
+        jac = deriv.jac_x(rest, p)
+    return tangent(model, x, A, sigma_slope(model, jac))
 
 
 def tangent(model: Model, x: np.ndarray, A: np.ndarray,

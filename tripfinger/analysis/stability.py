@@ -51,8 +51,9 @@ def linearise(model: Model, x: np.ndarray, p: np.ndarray,
               deriv: Derivatives | None = None) -> Linearisation:
     """J_r = P (∂f/∂x) T at (x, p) and its modes."""
     deriv = deriv or derivatives(str(model.dir))
-    tan = tangent_at(model, deriv, x, p)
-    J = tan.P @ deriv.jac_x(x, p) @ tan.T
+    jac = deriv.jac_x(x, p)
+    tan = tangent_at(model, deriv, x, p, jac)
+    J = tan.P @ jac @ tan.T
     return Linearisation(model, x, p, tan, J, modes(J))
 
 
