@@ -5,7 +5,9 @@ or never feels (docs/model.md §4, §5, §7):
 
 * velocities satisfy the rolling constraints A v = 0 (at v = 0 that subspace is invariant:
   the constraint is stabilised as d(Av)/dt = −α A v), so δv = N_A z_v with N_A an
-  orthonormal basis of null(A);
+  orthonormal basis of null(A); under Coulomb contact A has the rows of the sticking
+  contacts only (run/modes.holding_rows: a separated contact's rows are released, its
+  fingertip's relative velocity free);
 * the quaternion's norm is not a degree of freedom (R = R(quat/|quat|)); its direction
   decays at −2α by the norm-restoring term; a rotation δθ (object frame) enters as
   δquat = ½ quat ⊗ (0, δθ);
@@ -30,6 +32,7 @@ import scipy.linalg as sl
 
 from ..compiled.model import Model
 from ..config.state import velocity_indices
+from ..run.modes import holding_rows
 
 EPS = float(np.finfo(float).eps)
 
@@ -93,8 +96,9 @@ def tangent_at(model: Model, deriv, x: np.ndarray, p: np.ndarray,
                jac: np.ndarray | None = None) -> Tangent:
     """`tangent` at (x, p) with A from the model's kinematics and, for a smooth object, σ
     slaved to the configuration (`sigma_slope`; `deriv` a jacobians.Derivatives). `jac`:
-    ∂f/∂x at (x, p) if the caller has it, reused when x is at rest (v = 0)."""
-    A = model.kinematics(x, p)["A"]
+    ∂f/∂x at (x, p) if the caller has it, reused when x is at rest (v = 0). A has the rows
+    that hold at p (every row, or a Coulomb model's sticking contacts')."""
+    A = model.kinematics(x, p)["A"][holding_rows(model, p)]
     if sigma_indices(model).size == 0:
         return tangent(model, x, A)
     iv = velocity_indices(model)
@@ -145,7 +149,8 @@ def tangent(model: Model, x: np.ndarray, A: np.ndarray,
         row[sq] = to_theta[k]
         add("object", col, row, f"object.theta[{k}]")
     iv = velocity_indices(model)
-    NA = sl.null_space(A)
+    # no row holds (every contact released): every velocity is free
+    NA = sl.null_space(A) if A.shape[0] else np.eye(iv.size)
     for k in range(NA.shape[1]):
         col = np.zeros(nx)
         col[iv] = NA[:, k]

@@ -28,6 +28,7 @@ from ..plotting.figures import FigureOutput, legend_outside
 from ..plotting.plots import _figure
 from ..storage.resultdir import add_files, write_bytes_fully
 from ..run import stick
+from ..run.modes import modes_at
 from ..run.settling import THRESHOLD as SETTLED
 from ..config.state import R_from_quat
 
@@ -235,6 +236,11 @@ def analyse(model: Model, x: np.ndarray, p: np.ndarray) -> dict[str, Any]:
     out["equilibrium"]["eigenvalues_near_zero"] = [
         [float(z.real), float(z.imag)] for z in eq_lin.modes.eigenvalues
         if abs(z) < out["zero_tolerance"]]
+    if "mode_inputs" in model.manifest:   # Coulomb contact, in the sample's modes
+        held = stick.modes_hold(model, eq.x, p)
+        out["equilibrium"]["modes_hold"] = held
+        out["equilibrium"]["is_in_these_modes"] = bool(eq.converged and all(
+            h["holds"] for h in held.values()))
     out["creep"] = creep(lin, eq, out["zero_tolerance"])
     return out
 
@@ -317,6 +323,18 @@ def creep_trend(res: Any, k: int, window: float = TREND_WINDOW) -> dict[str, Any
     return out
 
 
+def coulomb_contact(res: Any, k: int) -> dict[str, Any]:
+    """stability.json's "contact" entry of a Coulomb run at sample k: the modes and which
+    equations are linearised (a slipping sample is refused by stick.refuse_slip)."""
+    modes = modes_at(res.model, res.y[k])
+    stick.refuse_slip(modes, float(res.t[k]), "tripfinger stability")
+    off = [f for f, m in modes.items() if m == "separated"]
+    how = ("every contact sticks: the rolling model's equations" if not off else
+           f"the Coulomb model in these modes: {', '.join(off)} separated (its rows released, "
+           "no force), the others sticking")
+    return {"model": "coulomb", "modes": modes, "all_stick": not off, "linearised": how}
+
+
 def stability(folder: str | Path, time: float | None = None, write: bool = True,
               figures: FigureOutput | None = None) -> dict[str, Any]:
     """Analyse a result folder at its last sample (or the one nearest `time`); with `write`,
@@ -336,11 +354,14 @@ def stability(folder: str | Path, time: float | None = None, write: bool = True,
             "speed_at_time": float(res.speed[k]),
             "at_rest": bool(res.speed[k] < SETTLED), "settled_threshold": SETTLED,
             "same_model_build": res.manifest_hash == model.hash}
-    if res.params.contact.coulomb:   # every contact sticks here: the rolling model's equations
-        model, x, p, modes = stick.rolling_view(res.params, model, x, res.y[k], res.t[k],
+    if res.params.contact.coulomb:
+        data["contact"] = coulomb_contact(res, k)
+        if data["contact"]["all_stick"]:   # the rolling model's equations
+            model, x, p, _ = stick.rolling_view(res.params, model, x, res.y[k], res.t[k],
                                                 "tripfinger stability")
-        data["contact"] = {"model": "coulomb", "modes": modes,
-                           "linearised": "every contact sticks: the rolling model's equations"}
+        else:
+            model, x, p, _ = stick.mode_view(res.params, model, x, res.y[k], res.t[k],
+                                             "tripfinger stability")
     data.update(analyse(model, x, p))
     data["creep"]["trend"] = creep_trend(res, k)
     if write:
@@ -360,7 +381,23 @@ def summary_lines(d: dict[str, Any]) -> list[str]:
             + ", ".join(f"{k} {v:.3g}" for k, v in e["distance"].items()),
             f"  creep: |v| from zero modes {d['creep']['velocity_from_zero_modes']:.3g}, from "
             f"decaying modes {d['creep']['velocity_from_decaying_modes']:.3g}"] + (
-            [f"  contacts (coulomb): {d['contact']['linearised']}"] if "contact" in d else [])
+            [f"  contacts (coulomb): {d['contact']['linearised']}"] if "contact" in d else []) + (
+            [f"  no equilibrium in these modes nearby: {mode_breaks(e['modes_hold'])}"]
+            if "is_in_these_modes" in e and not e["is_in_these_modes"] else [])
+
+
+def mode_breaks(held: dict[str, dict]) -> str:
+    """Which contacts' modes do not hold at the equilibrium found, in words."""
+    words = []
+    for f, h in held.items():
+        if h["holds"]:
+            continue
+        if h["mode"] == "separated":
+            words.append(f"{f} would penetrate (Δr = {h['delta_r_m']:.3g} m)")
+        elif h["mode"] == "stick":
+            words.append(f"{f} outside its cone (|λ| = {h['tangential_force_N']:.3g} N, "
+                         f"μ_s f = {h['mu_static'] * h['normal_force_N']:.3g} N)")
+    return "; ".join(words) or "Newton did not converge"
 
 
 def not_at_rest(d: dict[str, Any]) -> str | None:

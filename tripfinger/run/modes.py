@@ -42,6 +42,39 @@ def modes_at(model: Model, y: np.ndarray) -> dict[str, str]:
     return {f: MODE_NAMES[int(round(float(y[model.outputs[f"mode_{f}"].slice][0])))]
             for f in model.fingers}
 
+def mode_offsets(model: Model) -> dict[str, int]:
+    """Each finger's mode entry in a Coulomb model's parameter vector (manifest
+    "mode_inputs")."""
+    by = {e["name"]: e["offset"] for e in model.manifest["mode_inputs"]["layout"]}
+    return {f: by[f"{f}.mode"] for f in model.fingers}
+
+
+def with_modes(model: Model, p: np.ndarray, modes: dict[str, str]) -> np.ndarray:
+    """A copy of the parameter vector p with the named fingers' mode inputs set ("stick",
+    "slip", "separated")."""
+    out = np.array(p, dtype=float)
+    for f, i in mode_offsets(model).items():
+        if f in modes:
+            out[i] = float(MODE_NAMES.index(modes[f]))
+    return out
+
+
+def rows_of(model: Model, finger: str) -> list[int]:
+    """The rows of A (manifest "constraints") that belong to `finger`'s contact."""
+    return [k for k, lab in enumerate(model.manifest["constraints"]) if lab.endswith(f"_{finger}")]
+
+
+def holding_rows(model: Model, p: np.ndarray) -> np.ndarray:
+    """The rows of A that hold at parameters p: all of them for the rolling model; for a
+    Coulomb model those of the contacts whose mode input is stick (a slipping or separated
+    contact's rows are released, docs/model.md §15)."""
+    n = len(model.manifest["constraints"])
+    if "mode_inputs" not in model.manifest:
+        return np.arange(n)
+    stuck = [f for f, i in mode_offsets(model).items() if int(round(float(p[i]))) == STICK]
+    return np.array(sorted(k for f in stuck for k in rows_of(model, f)), dtype=int)
+
+
 # A run that switches CHATTER_COUNT times within CHATTER_WINDOW seconds stops as
 # "chattering": 32 switches in 10 µs is switching at over 3 MHz, far above the fastest motion
 # of the model (Jacobian eigenvalues ≈ 8500 rad/s, README-bench), so it is an accumulation of
@@ -159,8 +192,7 @@ class Switcher:
         return d / np.linalg.norm(d)
 
     def _row_index(self, f: str) -> list[int]:
-        labels = self.model.manifest["constraints"]
-        return [k for k, lab in enumerate(labels) if lab.endswith(f"_{f}")]
+        return rows_of(self.model, f)
 
     def _try_stick(self, t: float, x: np.ndarray, f: str, kind: str) -> bool:
         """Stick if the static cone holds the force then needed; else slip along it."""

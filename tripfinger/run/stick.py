@@ -5,8 +5,11 @@ rolling rows hold and λ is the static force (docs/model.md §15; tests/test_cou
 the two right-hand sides agree). The analyses that linearise or project a state (stability,
 tune, spin's start) therefore take an all-stick Coulomb sample to the rolling model: its
 state is the Coulomb state without the friction-work entries, its parameter vector the same
-parameters without the mode inputs. A sample where a contact slips or is separated has no
-such view and is refused with one line naming the finger.
+parameters without the mode inputs. A sample where a contact is separated is taken as it
+is, to the Coulomb model with its mode inputs set to the sample's modes (`mode_view`): there
+the separated contacts' rows are released and they exert nothing. A sample where a contact
+slips is refused with one line naming the finger: its friction force −μ_k f u/|u| has no
+derivative at u = 0, the rest every equilibrium of the analyses needs.
 """
 from __future__ import annotations
 
@@ -15,7 +18,7 @@ import numpy as np
 from ..base.errors import ConfigError
 from ..compiled.model import Model, load
 from ..config.params import Params, pack
-from .modes import modes_at
+from .modes import SEPARATED, SLIP, STICK, modes_at, mode_offsets, rows_of, with_modes
 
 
 def rolling_state(coulomb: Model, rolling: Model, x: np.ndarray) -> np.ndarray:
@@ -46,6 +49,57 @@ def require_all_stick(modes: dict[str, str], t: float, what: str) -> None:
                           "it analyses samples where every contact sticks (there the equations "
                           "are the rolling model's); choose another --time or a grasp that "
                           "holds")
+
+
+def refuse_slip(modes: dict[str, str], t: float, what: str) -> None:
+    """Refuse a sample where a contact slips (no smooth linearisation at rest)."""
+    slipping = [f for f, m in modes.items() if m == "slip"]
+    if slipping:
+        raise ConfigError(f"{what}: at t = {t:.6g} s {', '.join(f + ' slips' for f in slipping)}"
+                          "; the kinetic friction force "
+                          "−μ_k f u/|u| has no derivative at rest (u = 0), so a slipping sample "
+                          "is not linearised; choose another --time (a sample where the "
+                          "contacts stick or are separated)")
+
+
+def mode_view(params: Params, coulomb: Model, x: np.ndarray, y: np.ndarray, t: float,
+              what: str) -> tuple[Model, np.ndarray, np.ndarray, dict[str, str]]:
+    """(the Coulomb model, its state, its parameter vector with the sample's mode inputs,
+    the modes) of a Coulomb sample where no contact slips; ConfigError naming the finger
+    otherwise."""
+    modes = modes_at(coulomb, y)
+    refuse_slip(modes, t, what)
+    return coulomb, np.array(x, dtype=float), with_modes(coulomb, pack(params, coulomb.manifest),
+                                                          modes), modes
+
+
+def modes_hold(model: Model, x: np.ndarray, p: np.ndarray) -> dict[str, dict]:
+    """Whether each contact's mode input at p is consistent at state x (an equilibrium found
+    with the modes held): a sticking contact presses (f_j > 0) inside its static cone
+    (|λ_j| ≤ μ_s f_j), a separated one does not penetrate (Δr_j ≤ 0). Per finger: the mode,
+    `holds`, and the numbers it was judged by."""
+    y = model.outputs_of(x, p)
+
+    def get(name: str) -> float:
+        return float(y[model.outputs[name].slice][0])
+
+    by = {e["name"]: e["offset"] for e in model.manifest["mode_inputs"]["layout"]}
+    out: dict[str, dict] = {}
+    for f, i in mode_offsets(model).items():
+        mode = int(round(float(p[i])))
+        if mode == STICK:
+            lam = float(np.linalg.norm([get(f"lambda_{model.manifest['constraints'][k]}")
+                                        for k in rows_of(model, f)]))
+            f_n, mu = get(f"f_law_{f}"), float(p[by[f"{f}.mu_static"]])
+            out[f] = {"mode": "stick", "holds": bool(f_n > 0 and lam <= mu * f_n),
+                      "normal_force_N": f_n, "tangential_force_N": lam, "mu_static": mu}
+        elif mode == SEPARATED:
+            dr = get(f"delta_r_{f}")
+            out[f] = {"mode": "separated", "holds": bool(dr <= 0), "delta_r_m": dr}
+        else:
+            assert mode == SLIP
+            out[f] = {"mode": "slip", "holds": False}
+    return out
 
 
 def rolling_view(params: Params, coulomb: Model, x: np.ndarray, y: np.ndarray, t: float,
