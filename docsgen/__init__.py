@@ -11,5 +11,11 @@ docs/img/. In the markdown, a number taken from a source is written between mark
 marked number and block from the JSON; tests/test_docs_numbers.py fails when a marked number
 differs from the JSON it came from, when a key is missing, or when a decimal number outside
 the markers is neither marked nor declared an input (docs/numbers/literals.toml).
+
+Each source also declares `TOLERANCE` (docsgen/tolerance.py): how closely a fresh run must
+reproduce each of its numbers, with the reason; the record stores it beside the numbers and
+the tests of each area compare a fresh run with `docsgen.compare.assert_matches(source,
+fresh)`, which reads it from there. docs/dev/README.md shows every source's rules (the
+`<!--tolerances-->` region, rendered from the records).
 Not part of the installed package: a tool of the repository, like bench/ and mutants/.
 """

@@ -16,7 +16,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from . import sources
+from . import sources, tolerance
 from .markers import DocsError, load_numbers, render
 from .output import Output, write_record
 
@@ -43,19 +43,21 @@ def run_source(name: str, work: Path) -> None:
     missing = [f for f in out.figures if not (IMG / f).is_file()]
     if missing:
         raise DocsError(f"{name}: figures not written: {', '.join(missing)}")
-    write_record(NUMBERS / f"{name}.json", out.record(module.COMMAND))
+    write_record(NUMBERS / f"{name}.json", out.record(module.COMMAND, module.TOLERANCE.to_json()))
     print(f"docs: {name}: {len(out.numbers)} numbers, {len(out.figures)} figures "
           f"in {time.perf_counter() - t0:.0f} s", flush=True)
 
 
 def render_all(check: bool) -> list[Path]:
     """Rewrite (or, with check, only compare) every document; the ones that differ."""
-    numbers = {s: r["numbers"] for s, r in load_numbers(NUMBERS).items()}
+    records = load_numbers(NUMBERS)
+    numbers = {s: r["numbers"] for s, r in records.items()}
+    table = tolerance.markdown(records)
     stale = []
     for doc in documents():
         text = doc.read_text(encoding="utf-8")
         try:
-            new = render(text, numbers)
+            new = render(text, numbers, table)
         except DocsError as e:
             raise DocsError(f"{doc.relative_to(ROOT)}: {e}") from None
         if new != text:

@@ -14,7 +14,7 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from .markers import BLOCK, FENCE, INLINE_CODE, NUMBER
+from .markers import BLOCK, FENCE, INLINE_CODE, NUMBER, TOLERANCES
 
 DECIMAL = re.compile(r"(?<![\w.])(?:\d+\.\d+(?:e[−-]?\d+)?|\d+e[−-]?\d+)(?![\w]|\.\d)")
 COMMENT = re.compile(r"<!--.*?-->", re.S)
@@ -61,7 +61,7 @@ def unmarked(root: Path, config: dict) -> list[Unmarked]:
             continue
         text = doc.read_text(encoding="utf-8")
         scan = text
-        for pattern in (FENCE, BLOCK, NUMBER, COMMENT, INLINE_CODE, LINK_TARGET):
+        for pattern in (FENCE, BLOCK, TOLERANCES, NUMBER, COMMENT, INLINE_CODE, LINK_TARGET):
             scan = blank(scan, pattern)
         spans = section_spans(blank(text, FENCE))
         sections = spec.get("sections", {})

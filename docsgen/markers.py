@@ -17,6 +17,7 @@ from pathlib import Path
 NUMBER = re.compile(r"<!--n:(?P<key>[\w.\-]+)(?::(?P<fmt>[^>]*?))?-->(?P<text>.*?)<!--/n-->")
 BLOCK = re.compile(r"^<!--block:(?P<key>[\w.\-]+)-->\n(?P<text>.*?)^<!--/block-->$",
                    re.M | re.S)
+TOLERANCES = re.compile(r"^<!--tolerances-->\n(?P<text>.*?)^<!--/tolerances-->$", re.M | re.S)
 FENCE = re.compile(r"^```.*?^```[ \t]*$", re.M | re.S)
 INLINE_CODE = re.compile(r"`[^`\n]*`")
 DEFAULT_FORMAT = ".3g"
@@ -90,8 +91,10 @@ def lookup(numbers: dict[str, dict], key: str):
     return numbers[source][name]
 
 
-def render(text: str, numbers: dict[str, dict]) -> str:
-    """`text` with every marked number and block rewritten from `numbers`."""
+def render(text: str, numbers: dict[str, dict], tolerances: str | None = None) -> str:
+    """`text` with every marked number and block rewritten from `numbers`, and the region
+    `<!--tolerances-->`…`<!--/tolerances-->` with the markdown `tolerances` (the stored
+    tolerances of every source, docsgen/tolerance.py)."""
     code = in_code(text)
 
     def number(m: re.Match) -> str:
@@ -108,7 +111,10 @@ def render(text: str, numbers: dict[str, dict]) -> str:
             raise DocsError(f"block {m.group('key')} is not text")
         return f"<!--block:{m.group('key')}-->\n{fenced(value)}<!--/block-->"
 
-    return BLOCK.sub(block, NUMBER.sub(number, text))
+    text = BLOCK.sub(block, NUMBER.sub(number, text))
+    if tolerances is not None:
+        text = TOLERANCES.sub(lambda m: f"<!--tolerances-->\n{tolerances}<!--/tolerances-->", text)
+    return text
 
 
 def load_numbers(folder: Path) -> dict[str, dict]:

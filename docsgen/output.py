@@ -51,7 +51,8 @@ class Output:
         self.figures.append(name)
         return self.img / name
 
-    def record(self, command: str) -> dict:
+    def record(self, command: str, tolerance: dict) -> dict:
+        """The JSON record; `tolerance` is the source's Tolerances.to_json()."""
         return {
             "format": FORMAT,
             "source": self.source,
@@ -62,6 +63,7 @@ class Output:
                 "machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.processor() or platform.system()}",
             },
             "figures": sorted(self.figures),
+            "tolerance": tolerance,
             "numbers": dict(sorted(self.numbers.items())),
         }
 

@@ -385,9 +385,6 @@ def test_sweep_analyze_mu_bad_input(tmp_path, capsys):
 # differenced, which exceed the result by up to ~1e2 (k Δr against the preload's geometric
 # term), so another build's rounding (portable C, NumPy's baseline kernels) moves them by
 # ~1e-7 relative (measured: 2e-7 on Ko_min); 1e-6 leaves a factor 5.
-FINITE_DIFFERENCE_KEYS = ("t1_KA_", "t1_Ko_", "t1_Kq_", "t1_manifold_angle_")
-
-
 def test_docs_table1_numbers_are_what_analyze_gives(t1):
     """docs/README-analysis.md's Table I numbers (docs/numbers/analysis.json, written by
     docsgen/sources/analysis.py from `tripfinger analyze` on a 10 s run) against the session's
@@ -402,16 +399,6 @@ def test_docs_table1_numbers_are_what_analyze_gives(t1):
     d = analyse_sample(m, res.x[k], p, res.y[k], res.params, mu)
     d["squeeze"] = squeeze(m, res.y[k], d["internal_basis"], d["grasping_force"])
     fresh = final_numbers({"samples": [json.loads(results.dumps(d))]}, "t1")
-    # rounding-level: |G·internal| and the wrench mismatch (sums of O(1 N) terms, ~1e-16 N);
-    # the balancing part at rest is the creep's inertial force (~1e-8 N), bounded at 1e-6 N
-    bounds = {"t1_G_internal": 1e-12, "t1_wrench_mismatch": 1e-12, "t1_balancing_N": 1e-6}
-
-    def agrees(key, v, old):
-        if isinstance(v, str) or isinstance(old, str):
-            return v == old
-        if key in bounds:
-            return v < bounds[key] and old < bounds[key]
-        if key.startswith(FINITE_DIFFERENCE_KEYS):
-            return v == pytest.approx(old, rel=1e-6)
-        return v == pytest.approx(old, rel=1e-9, abs=1e-12)
-    compare.assert_matches("analysis", fresh, agrees)
+    # the tolerances stored with the numbers (docsgen/sources/analysis.py TOLERANCE): rel 1e-9,
+    # finite differences 1e-6, the rounding-level residuals only bounded
+    compare.assert_matches("analysis", fresh)

@@ -450,14 +450,14 @@ def test_sweep_over_friction_records_transitions_and_final_modes():
 def test_friction_study_numbers_are_current():
     """docs/README-friction.md's μ = 1 row against a fresh run (docs/numbers/friction.json,
     written by `python -m docsgen --only friction`): the same code and tolerances give the
-    same run, so text agrees exactly and numbers to 1e-6 (rounding across machines, far below
-    the digits the docs print)."""
+    same run, so text agrees exactly and numbers to the tolerance stored with them
+    (docsgen/sources/friction.py: 1e-6, rounding across machines, far below the digits shown)."""
     from docsgen import compare
     from docsgen.sources import friction
     res = simulate(tf_params.table1().with_values(**{"contact.model": "coulomb",
                                                       "contact.mu_static": 1.0}), friction.T_END)
     fresh = {k: v for k, v in friction.numbers({"mu1": res}).items() if k.startswith("mu1")}
-    compare.assert_matches("friction", fresh, compare.within(1e-6, residual_bound=1e-6))
+    compare.assert_matches("friction", fresh)
 
 
 def test_animation_marks_slipping_and_separated_tips():
@@ -603,5 +603,4 @@ def test_push_study_numbers_are_current():
     slow): the same code gives the same outcomes, so the counts agree exactly."""
     from docsgen import compare
     from docsgen.sources import push_friction
-    compare.assert_matches("push_friction", push_friction.numbers(push_friction.runs()),
-                           compare.within(0.0))
+    compare.assert_matches("push_friction", push_friction.numbers(push_friction.runs()))

@@ -9,7 +9,6 @@ differ), fed to the source's own from_result. Slow: the whole source, through th
 from __future__ import annotations
 
 import dataclasses
-import math
 import re
 from pathlib import Path
 
@@ -18,32 +17,13 @@ import pytest
 
 from docsgen.compare import assert_matches, record, stored
 
-# measurements of the tool (wall times, load, file size) and the printed text are not
-# results of the model; the text is compared in the slow test with its wall time masked
-MEASURED = ("summary", "load_average", "simulate_wall_s", "animate_wall_s", "wall_time_s",
-            "trajectory_MB")
-# Tolerances, from the same argument as tests/test_simulate.py's (runs at rtol 1e-8 apart
-# by their global error): regular values < 1e-8 relative, so 1e-6 = 100·rtol; the largest
-# index component of ΔD∞ at 5 s (7.8e-5, still decaying) 1e-3; the times when a component
-# comes within 5 % of its final value lie on the 1 ms output grid: one sample either way.
-SMALL = ("DD_vanishing_max_end",)
-GRID = ("DD_offsets_flat_from", "DD_f_flat_from")
-NOISE = ("balance_residual",)     # the integration error itself: its decade
-
-
-def agrees(name: str, got, want) -> bool:
-    if isinstance(want, int):
-        return got == want
-    if name in GRID:
-        return abs(got - want) <= 1.5e-3
-    if name in NOISE:
-        return want > 0 and got > 0 and abs(math.log10(got / want)) <= 1
-    return math.isclose(got, want, rel_tol=1e-3 if name in SMALL else 1e-6)
+# The tolerances (and which numbers are measurements of the tool, not compared) are stored
+# with the numbers: docsgen/sources/cli.py TOLERANCE, in cli.json. The printed text is
+# compared in the slow test with its wall time masked.
 
 
 def compare(measured: dict, skip=()) -> None:
-    assert_matches("cli", {k: v for k, v in measured.items()
-                           if k not in MEASURED and k not in skip}, agrees)
+    assert_matches("cli", {k: v for k, v in measured.items() if k not in skip})
 
 
 def test_cli_numbers_match_the_first_5_s_of_table1(table1_run):

@@ -9,14 +9,16 @@ of that source (e.g. tests/test_simulate.py re-measures Table I's numbers).
 """
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import pytest
 
-from docsgen import lint
+from docsgen import compare, lint, tolerance
 from docsgen.__main__ import documents
 from docsgen.markers import (DocsError, block_marks, fenced, format_number, load_numbers,
                              number_marks, render)
+from docsgen.tolerance import Rule, Tolerances, below, close, decade, exact, measured
 
 ROOT = Path(__file__).resolve().parents[1]
 NUMBERS = ROOT / "docs" / "numbers"
@@ -51,6 +53,17 @@ def test_every_marked_number_prints_its_stored_value(records):
             wrong.append(f"{rel}:{m.line}: {m.key} shows {m.text!r}, its output is {want!r}"
                          " (make docs, or python -m docsgen --render)")
     assert not wrong, "\n".join(wrong)
+
+
+def test_every_document_is_what_render_makes_of_it(records):
+    """`python -m docsgen --check`: every marked number, block and generated region (the
+    tolerances table) is current."""
+    numbers = {s: r["numbers"] for s, r in records.items()}
+    table = tolerance.markdown(records)
+    stale = [doc.relative_to(ROOT).as_posix() for doc in documents()
+             if render(doc.read_text(encoding="utf-8"), numbers, table)
+             != doc.read_text(encoding="utf-8")]
+    assert not stale, f"not current (python -m docsgen --render): {stale}"
 
 
 def test_every_stored_number_is_shown(records):
@@ -135,3 +148,89 @@ def test_lint_finds_unmarked_decimals_and_skips_code_marks_and_exempt_sections(t
         "Speed": {"exempt": True}, "After": {"literals": ["1.147"]}}}}}
     found = lint.unmarked(tmp_path, cfg)
     assert [(u.line, u.token) for u in found] == [(2, "1.147"), (10, "2.0e-3")]
+
+
+# --- the tolerances stored with the numbers -------------------------------------------------
+
+def test_every_record_stores_the_tolerance_its_source_declares(records):
+    """What the record says is what the source's code writes on its next run (TOLERANCE),
+    every rule says why, and no override pattern is dead (reaches no stored key)."""
+    import importlib
+    for s, r in records.items():
+        module = importlib.import_module(f"docsgen.sources.{s}")
+        assert r["tolerance"] == module.TOLERANCE.to_json(), (
+            f"{s}.json's tolerance is not docsgen/sources/{s}.py's TOLERANCE")
+        tol = Tolerances.from_json(r["tolerance"])
+        assert tol.unused_patterns(r["numbers"]) == [], s
+        for key, value in r["numbers"].items():
+            assert tol.rule(key, value).why.strip(), (s, key)
+
+
+def test_a_number_drifting_beyond_its_stored_tolerance_is_caught(records):
+    """Planted drifts: every reproduced number of every record moved just beyond its rule
+    fails the freshness check, and moved just inside it passes."""
+    for s, r in records.items():
+        tol = Tolerances.from_json(r["tolerance"])
+        for key, old in r["numbers"].items():
+            rule = tol.rule(key, old)
+            if not rule.reproduced:
+                continue
+            inside, beyond = drifted(rule, old)
+            assert rule.agrees(inside, old), (s, key, inside, old)
+            assert not rule.agrees(beyond, old), (s, key, beyond, old, rule.describe())
+    (s, key), old = next(((s, k), v) for s, r in records.items() for k, v in r["numbers"].items()
+                         if isinstance(v, float) and Tolerances.from_json(r["tolerance"])
+                         .rule(k, v).kind == "close")
+    _, beyond = drifted(compare.rule(s, key), old)
+    assert compare.mismatches(s, {key: old}) == []
+    (line,) = compare.mismatches(s, {key: beyond})
+    assert line.startswith(f"{key}: measured") and "tolerance: rel" in line
+    assert compare.mismatches(s, {"no_such_number": 1.0}) == [f"no_such_number: not in {s}.json"]
+
+
+def drifted(rule: Rule, old):
+    """A fresh value just inside and one just beyond `rule` around the stored `old`."""
+    if isinstance(old, str):
+        return old, old + " (changed)"
+    if rule.kind == "exact":
+        return old, old + 1 if isinstance(old, int) else math.nextafter(old, math.inf)
+    if rule.kind == "below":
+        return rule.bound * 0.5, rule.bound * 1.5
+    if rule.kind == "decade":
+        if old == 0:
+            return 0.0, 2 * rule.abs + 1.0
+        return old * 9.0, old * 11.0 + math.copysign(rule.abs, old) * 2
+    width = max(rule.rel * abs(old), rule.abs)
+    if isinstance(old, int) and width < 1:
+        return old, old + 1
+    return old + 0.5 * width, old + 1.5 * width if width else math.nextafter(old, math.inf)
+
+
+@pytest.mark.parametrize("rule, fresh, stored, ok", [
+    (close(1e-6, "r"), 1.0 + 0.9e-6, 1.0, True),
+    (close(1e-6, "r"), 1.0 + 1.1e-6, 1.0, False),
+    (close(0.0, "grid", abs=1e-3), 5.0009, 5.0, True),
+    (close(0.0, "grid", abs=1e-3), 5.0011, 5.0, False),
+    (exact("n"), 3, 3, True), (exact("n"), 4, 3, False),
+    (decade("d"), 9e-12, 1e-12, True), (decade("d"), 1.1e-10, 1e-11, False),
+    (decade("d"), -1e-12, 1e-12, False), (decade("d"), 0.0, 0.0, True),
+    (decade("d", floor=1e-15), 2e-16, 0.0, True), (decade("d", bound=1e-6), 2e-6, 1e-6, False),
+    (below(1e-12, "b"), 5e-13, 1e-16, True), (below(1e-12, "b"), 2e-12, 1e-16, False),
+    (close(1e-6, "r"), "passed", "passed", True), (close(1e-6, "r"), "FAILED", "passed", False),
+])
+def test_tolerance_rules(rule, fresh, stored, ok):
+    assert rule.agrees(fresh, stored) is ok
+    assert Rule.from_json(rule.to_json()) == rule
+
+
+def test_tolerance_overrides_first_match_wins_and_integers_default_exact():
+    tol = Tolerances(close(1e-6, "default"), {"a_settle *_settle": close(0.0, "grid", abs=1e-3),
+                                              "*": exact("the rest")})
+    assert tol.rule("x_settle", 1.0).abs == 1e-3 and tol.rule("y", 1.0).kind == "exact"
+    bare = Tolerances(close(1e-6, "default"))
+    assert bare.rule("steps", 8189).kind == "exact" and bare.rule("speed", 0.1).kind == "close"
+    assert tol.unused_patterns(["x_settle"]) == ["*"]
+    with pytest.raises(ValueError, match="why"):
+        close(1e-6, " ")
+    with pytest.raises(ValueError, match="not compared"):
+        measured("a wall time").agrees(1.0, 2.0)

@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import random_state, same_sample, static_finger_closure
-from docsgen.compare import stored
+from conftest import random_state, static_finger_closure
+from docsgen.compare import assert_matches, stored
 from docsgen.output import load_script
 from tripfinger.commands import cli
 from tripfinger.config import params as tp
@@ -159,20 +159,22 @@ def test_four_finger_sweep_has_a_column_per_finger(model4, tmp_path):
 # --- docs/hands.md's table against what the code computes now ----------------------------
 
 def _check_row(m: dict, hand: str) -> None:
-    """One hand's row of docs/hands.md against measure()'s numbers now. The runs are
-    deterministic (same C, same steps), so on the machine that wrote the JSON they agree bit
-    for bit; rel 1e-6 leaves room for another compiler's rounding carried through the
-    adaptive steps (1e-10 absolute over 5 s in the box check, docs/README-objects.md), far
-    below the digits shown. The settling time is a sample time (dt_out): equal unless the
-    crossing of the threshold lies within the state error of a grid point, so one sample."""
+    """One hand's row of docs/hands.md against measure()'s numbers now, by the tolerances
+    stored with them (docsgen/sources/hands.py TOLERANCE): the runs are deterministic (same
+    C, same steps), so on the machine that wrote the JSON they agree bit for bit; rel 1e-6
+    for another compiler's rounding carried through the adaptive steps; the settling time is
+    a sample time (dt_out), one sample either way."""
+    assert tp.table1().integrator.dt_out == 1e-3     # the grid the settle tolerance assumes
     want = stored("hands")
-    assert m["status"] == want[f"{hand}_status"]
-    assert ("passed" if m["certificate"] else "FAILED") == want[f"{hand}_certificate"]
-    assert same_sample(m["settle"], want[f"{hand}_settle"], tp.table1().integrator.dt_out)
-    assert m["speed_5s"] == pytest.approx(want[f"{hand}_speed_5s"], rel=1e-6)
-    for f, v in m["forces"].items():
-        assert v == pytest.approx(want[f"{hand}_f_{f}"], rel=1e-6), f
-    assert sum(m["forces"].values()) == pytest.approx(want[f"{hand}_f_sum"], rel=1e-6)
+    fresh = {f"{hand}_status": m["status"],
+             f"{hand}_certificate": "passed" if m["certificate"] else "FAILED",
+             f"{hand}_speed_5s": m["speed_5s"], f"{hand}_f_sum": sum(m["forces"].values()),
+             **{f"{hand}_f_{f}": v for f, v in m["forces"].items()}}
+    if m["settle"] is None or want.get(f"{hand}_settle") is None:
+        assert m["settle"] is None and want.get(f"{hand}_settle") is None
+    else:
+        fresh[f"{hand}_settle"] = m["settle"]
+    assert_matches("hands", fresh)
 
 
 def test_three_finger_row_of_the_comparison_is_what_table1_gives(table1_run):

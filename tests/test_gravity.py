@@ -8,10 +8,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from docsgen.compare import assert_matches, stored, within
+from docsgen.compare import assert_matches, stored
 from docsgen.sources import gravity as gravity_doc
 from tripfinger.studies import gravity
-from tripfinger.run.certificate import DRIFT_FACTOR
 from tripfinger.base.errors import ConfigError
 from tripfinger.config.params import pack
 
@@ -58,23 +57,14 @@ def test_gravity_potential_independent(grav):
         assert V == pytest.approx(r.output("V_g")[i], rel=1e-12)
 
 
-# A fresh run against docs/numbers/gravity.json. The runs are deterministic; another platform
-# may differ by rounding, which the integrator keeps at its local error (rtol 1e-8, atol 1e-10)
-# and the certificate lets grow to DRIFT_FACTOR = 100 times that: 1e-6 relative on any sample,
-# energy or time of an event. A sag is a difference of two object positions (|x| < 0.1 m), so
-# 1e-6 of 0.1 m = 1e-4 mm absolute; the free fall and its ratio follow the event time.
+# A fresh run against docs/numbers/gravity.json, by the tolerances stored there (declared with
+# their reasons in docsgen/sources/gravity.py, TOLERANCE): they assume the runs' defaults.
 RTOL, ATOL = 1e-8, 1e-10
-REL = DRIFT_FACTOR * RTOL
-SAG_ABS_MM = 1e3 * REL * 0.1
-
 
 
 def assert_matches_stored(fresh: dict) -> None:
-    """Every number of `fresh` against docs/numbers/gravity.json: text exactly, a certificate
-    residual in size (within a factor 10 and below the certificate's tolerance), everything
-    else to REL and the key's absolute floor."""
-    assert_matches("gravity", fresh, within(
-        REL, lambda k: SAG_ABS_MM if ("sag" in k or "sink" in k) else 0.0, residual_bound=1e-6))
+    """Every number of `fresh` against docs/numbers/gravity.json and its stored tolerances."""
+    assert_matches("gravity", fresh)
 
 
 def test_gravity_outcome_matches_the_docs(grav):

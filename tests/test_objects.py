@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import random_params, random_state, same_decade, same_sample
-from docsgen.compare import stored
+from conftest import random_params, random_state
+from docsgen.compare import assert_matches, stored
 from docsgen.output import load_script
 from tripfinger.commands import cli
 from tripfinger.config import face_params, ik, polyhedron
@@ -85,8 +85,9 @@ def test_box_rhs_equals_three_finger(poly, model3):
     # seed and states): pure rounding, equal bit for bit with the same compiled C. Another
     # build (no FMA contraction: TRIPFINGER_PORTABLE, another compiler) rounds each operation
     # differently, so only the decade of a rounding-level number reproduces (ROUNDING_DECADE;
-    # the doc shows its order of magnitude; the requirement is the 1e-12 above)
-    assert same_decade(worst, DOCS["box_rhs_rel"]), worst
+    # the doc shows its order of magnitude; the requirement is the 1e-12 above): its stored
+    # tolerance (docsgen/sources/objects.py TOLERANCE) is that decade
+    assert_matches("objects", {"box_rhs_rel": worst})
 
 
 def test_box_config_is_table1():
@@ -113,11 +114,10 @@ def test_box_5s_final_state_equals_table1():
     # (right-hand sides equal to 1e-14) take 8183 and 8189 steps on the machine that wrote the
     # JSON; the portable build (no FMA, baseline NumPy kernels) took 8176 and 8138, 0.6 % off.
     # A count scales as tol^(-1/8), so 2 % is what a factor 1.2 in the effective tolerance
-    # would give: room for rounding, far below a change of method or order (tens of %)
-    assert same_decade(diff, DOCS["box_state_abs"]), diff
-    for got, want in ((a.stats["steps"], DOCS["box_steps_table1"]),
-                      (b.stats["steps"], DOCS["box_steps"])):
-        assert abs(got - want) <= 0.02 * want, (got, want)
+    # would give: room for rounding, far below a change of method or order (tens of %); the
+    # tolerances are objects.json's (docsgen/sources/objects.py TOLERANCE)
+    assert_matches("objects", {"box_state_abs": diff, "box_steps_table1": a.stats["steps"],
+                               "box_steps": b.stats["steps"]})
 
 
 # --- generic physics on a polyhedral object -----------------------------------------------
@@ -525,16 +525,20 @@ def _check_row(r: dict, prefix: str) -> None:
     same steps: equal bit for bit on the machine that wrote the JSON; rel 1e-6 leaves room
     for another compiler's rounding carried through the adaptive steps (1.8e-10 absolute
     over 5 s in the box check), far below the digits shown. The net force / peak ratio is
-    rounding-level at the end (≤ 1e-8), so only its decade is compared, as in the box check."""
-    assert r["class"].replace("_", " ") == DOCS[f"{prefix}_class"]
-    assert ("passed" if r["certificate"] else "FAILED") == DOCS[f"{prefix}_certificate"]
-    # a sample time, or None both: one sample either way (conftest.same_sample)
-    assert same_sample(r["settle"], DOCS.get(f"{prefix}_settle"), tp.table1().integrator.dt_out)
-    for k in ("speed", "dF"):
-        assert r[k] == pytest.approx(DOCS[f"{prefix}_{k}"], rel=1e-6), k
-    for f, v in zip(("index", "middle", "thumb"), r["forces"]):
-        assert v == pytest.approx(DOCS[f"{prefix}_f_{f}"], rel=1e-6), f
-    assert same_decade(r["wrench"], DOCS[f"{prefix}_wrench"]), r["wrench"]
+    rounding-level at the end (≤ 1e-8), so only its decade is compared, as in the box check.
+    These are the tolerances stored in objects.json (docsgen/sources/objects.py TOLERANCE)."""
+    assert tp.table1().integrator.dt_out == 1e-3     # the grid the settle tolerance assumes
+    fresh = {f"{prefix}_class": r["class"].replace("_", " "),
+             f"{prefix}_certificate": "passed" if r["certificate"] else "FAILED",
+             f"{prefix}_speed": r["speed"], f"{prefix}_dF": r["dF"],
+             f"{prefix}_wrench": r["wrench"],
+             **{f"{prefix}_f_{f}": v for f, v in zip(("index", "middle", "thumb"), r["forces"])}}
+    # a sample time, or never both
+    if r["settle"] is None or DOCS.get(f"{prefix}_settle") is None:
+        assert r["settle"] is None and DOCS.get(f"{prefix}_settle") is None
+    else:
+        fresh[f"{prefix}_settle"] = r["settle"]
+    assert_matches("objects", fresh)
 
 
 @pytest.mark.slow
@@ -544,7 +548,7 @@ def test_examples_table_is_what_the_runs_give(name, prefix):
     ws = load_script(EXAMPLES / "wedge_sweep.py")
     r = ws.row(name, ws.config(name), ws.T_END)
     _check_row(r, prefix)
-    assert r["dN"] == pytest.approx(DOCS[f"{prefix}_dN"], rel=1e-6)
+    assert_matches("objects", {f"{prefix}_dN": r["dN"]})
 
 
 @pytest.mark.slow

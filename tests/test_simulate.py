@@ -1,7 +1,6 @@
 """The closed loop and its certificate: Table I, no slip, conservation, equilibrium."""
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
@@ -151,36 +150,8 @@ def test_delta_D_components(table1_run):
 
 # --- the README's Table I numbers (docs/numbers/table1.json, written by `make docs`) ---------
 
-# How far a re-run may move each number. The JSON comes from a run at the same defaults
-# (rtol 1e-8, atol 1e-10): bit-identical on one machine, elsewhere apart by at most the global
-# error of both. Measured against an rtol 1e-11 run (docsgen.sources.table1.from_run on both):
-# regular values (forces, angles, peaks, offsets, |v| at 1 s and 5 s) < 1e-8 relative, so
-# 1e-6 = 100·rtol; the small end values of decaying quantities (|v| at 10 s, Δf_i, Δλ_i, ΔN_i,
-# the static closure, dE/dt after 0) < 3e-5, so 1e-3; the net force/torque ratios at 10 s
-# (a 1e-9 remainder of O(1) terms) < 1e-2, so 0.1. The energy balance and |A v| residuals
-# measure the integration error itself (rtol 1e-11 gives 10–1000× smaller): only their
-# decade is compared. Integers are exact. The settling time is the first 1 ms output sample
-# after which |v| < 1e-3: equal unless the crossing lies within the state error of a grid
-# point, so one sample (1e-3 s). max dE/dt is the t = 0 sample's: every term of dE/dt (45)
-# carries a factor of v, which starts at exactly 0, and dE/dt < 0 after 0 (max_dE_dt_after_0,
-# compared above), so its value 0 and its time 0 are exact on any machine.
-GRID = ("t_settled",)
-NOISE = ("balance_residual", "max_constraint_residual", "balance_residual_dopri5",
-         "DD_change_10_20_of_peak")
-LOOSE = {"object_force_end_over_peak": 0.1, "object_torque_end_over_peak": 0.1}
-SMALL = ("speed_10s", "speed_20s", "Df_i_end", "Dl_Yi_end", "Dl_Zi_end", "DN_i_end",
-         "finger_eq_closure", "max_dE_dt_after_0")
-
-
-def _agrees(name: str, got, want) -> bool:
-    if isinstance(want, int) or name in ("max_dE_dt", "t_max_dE_dt"):
-        return got == want
-    if name in GRID:
-        return abs(got - want) <= 1e-3 + 1e-12
-    if name in NOISE:
-        return want > 0 and got > 0 and abs(math.log10(got / want)) <= 1
-    rel = LOOSE.get(name, 1e-3 if name in SMALL else 1e-6)
-    return math.isclose(got, want, rel_tol=rel)
+# How far a re-run may move each number is stored with the numbers: docsgen/sources/table1.py
+# declares it (TOLERANCE, with the reasons), table1.json carries it, assert_matches reads it.
 
 
 def test_readme_table1_numbers_match_the_run(table1_run, table1):
@@ -191,7 +162,7 @@ def test_readme_table1_numbers_match_the_run(table1_run, table1):
     out = Output("table1", Path("."), Path("."))
     source.from_run(out, table1_run, table1)
     assert len(out.numbers) > 90
-    assert_matches("table1", out.numbers, _agrees)
+    assert_matches("table1", out.numbers)
 
 
 @pytest.mark.slow
@@ -201,7 +172,7 @@ def test_readme_table1_numbers_from_all_its_runs(tmp_path):
     from docsgen.sources import table1 as source
     out = Output("table1", tmp_path, tmp_path)
     source.produce(out)
-    assert_matches("table1", out.numbers, _agrees)
+    assert_matches("table1", out.numbers)
     assert set(out.numbers) == set(stored("table1"))
 
 

@@ -9,18 +9,16 @@ numerics, and is justified where it is used.
 from __future__ import annotations
 
 import argparse
-import math
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from docsgen.compare import assert_matches, stored, within
+from docsgen.compare import assert_matches, stored
 from docsgen.sources import spin as spin_doc
 from tripfinger.commands import spin_command
 from tripfinger.commands import cli
 from tripfinger.studies import spin
-from tripfinger.run.certificate import DRIFT_FACTOR
 from tripfinger.base.errors import ConfigError
 from tripfinger.compiled.model import load
 from tripfinger.config.params import pack
@@ -268,41 +266,14 @@ def test_spin_on_a_model_folder_a_user_derived(settled, tmp_path, monkeypatch, c
 
 # ---------------------------------------------------------------- the docs' numbers
 
-# Tolerances of a fresh run against docs/numbers/spin.json. The runs are deterministic; what
-# may differ (another libm, BLAS or compiler) is rounding, which the integrator keeps at its
-# local error rtol·|x| + atol and the certificate lets grow to DRIFT_FACTOR times that. So:
-RTOL = 1e-8                               # the runs' rtol (checked below)
-ATOL = 1e-10                              # and atol
-REL = DRIFT_FACTOR * RTOL                 # 1e-6: any sample, and a product or quotient of a few
-DT = 1e-3                                 # the output grid
-THETA_ABS = spin.SPIN_T * DRIFT_FACTOR * ATOL + REL * 0.015   # θ: T·100·atol + 1e-6 of the peak
-ABS = {                                   # absolute floors, by the quantity a key names
-    "t_peak": DT, "t_stop": DT, "t_stop_max": DT,           # sample times: one sample
-    "efold_s": DT, "t_peak_ms_max": 1e3 * DT,
-    "final_rate": DRIFT_FACTOR * ATOL, "min_rate": DRIFT_FACTOR * ATOL,   # rates near 0
-    "speed": DRIFT_FACTOR * ATOL,
-    # |v| of the settled two-finger pair (1.5e-11): below the integrator's atol, so rounding
-    # alone; the same absolute floor as any speed near 0 (the portable build gave 1.6e-12)
-    "settled_speed_f2": DRIFT_FACTOR * ATOL,
-    "angle_5s": THETA_ABS, "max_turn_back": THETA_ABS,
-    # θ(5 s) / peak of three fingers: θ(5 s)'s error over the smallest peak (3.6e-3 rad), in %
-    "back_pct": 100 * THETA_ABS / 3.5e-3,
-    # 100 (a/b − 1) of two peaks (or of τ and its estimate), each within REL + THETA_ABS/peak
-    "larger_pct": 200 * (REL + THETA_ABS / 3.5e-3), "gap_pct": 200 * (REL + THETA_ABS / 3.5e-3),
-    "off_axis_deg": math.degrees(REL),    # the angle between two unit vectors near 0
-}
-
-
-
-def abs_tol(key: str) -> float:
-    return max((v for k, v in ABS.items() if key.endswith(k)), default=0.0)
+# A fresh run against docs/numbers/spin.json, by the tolerances stored there (declared with
+# their reasons in docsgen/sources/spin.py, TOLERANCE): they assume the runs' defaults below.
+RTOL, ATOL, DT = 1e-8, 1e-10, 1e-3        # the runs' rtol, atol and output grid (checked)
 
 
 def assert_matches_stored(fresh: dict) -> None:
-    """Every number of `fresh` against docs/numbers/spin.json: text exactly, a certificate
-    residual in size (within a factor 10 and below the certificate's tolerance), everything
-    else to REL and the key's absolute floor."""
-    assert_matches("spin", fresh, within(REL, abs_tol, residual_bound=1e-6))
+    """Every number of `fresh` against docs/numbers/spin.json and its stored tolerances."""
+    assert_matches("spin", fresh)
 
 
 def test_docs_numbers_match_a_fresh_run(settled, runs, undamped_pair):
@@ -326,8 +297,6 @@ def test_docs_polyhedron_numbers_match_a_fresh_run(settled, runs):
     poly = spin.spin_runs({2: settled[2]}, model=spin_doc.POLYHEDRON)
     fresh = spin_doc.polyhedron_numbers(poly, list(runs.values()))
     assert set(fresh) == {k for k in stored("spin") if k.startswith("poly_")}
-    old = stored("spin")
-    # the largest relative difference of the two models is itself rounding-sized: compare its
-    # size (it must stay far below the display precision of the angles), not its digits
-    assert fresh.pop("poly_max_rel_diff") <= 1e-4 and old["poly_max_rel_diff"] <= 1e-4
+    # the largest relative difference of the two models is itself rounding-sized: its stored
+    # tolerance compares its size (≤ 1e-4, far below the angles' display precision), not digits
     assert_matches_stored(fresh)

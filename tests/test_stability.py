@@ -150,45 +150,8 @@ def test_a_moving_sample_is_flagged(table1_run, table1_folder):
 
 # --- the docs' numbers (docs/numbers/stability.json, written by `make docs`) ----------------
 
-# How far a re-run may move each number. The JSON comes from runs at the same defaults (rtol
-# 1e-8, atol 1e-10): bit-identical on one machine, elsewhere apart by the integration error of
-# both, ~rtol relative in the state. Regular spectral quantities (decay rates, the fastest
-# mode, participations, the ln|v| fit, the ΔD∞ values and rates, |v| of the creep) move by
-# about that times the eigenvalues' condition (κ ≲ 10² here): 1e-5. Quantities that are a small
-# difference of the state from the manifold (the Newton distances, the velocity split, the
-# creep's rates of change and energy rates, the 4 s Jordan splitting) carry the creep's
-# atol/|v| ≈ 1e-10/3e-5: 1e-3. Accepted steps move by a few when rounding differs: 1e-3.
-# The fit's percentage error is a difference of two such rates (0.7 % of each): 1e-2.
-# Rounding-level numbers (eigenvalues counted as zero, the Newton residual after its last step,
-# the two-finger static residuals and angles, the creep's sideways object velocities) are
-# compared by decade. Counts are exact. The static Jacobian's smallest kept singular value and
-# the rank threshold (√eps·σ_max) are singular values of a matrix evaluated at the 10 s state:
-# by Weyl's inequality |δσ| ≤ ‖δK‖, so they move by no more than the Jacobian itself, ~rtol ×
-# its derivative's condition — the regular 1e-5, not equality (another machine's rounding
-# moved σ in the 13th digit).
-NOISE = ("zero_largest_sample", "zero_largest_equilibrium", "newton_residual",
-         "f2_settled_static_residual", "f2_spin_static_residual", "f2_settled_angle",
-         "f2_spin_angle", "f2_spin_end_speed", "creep_object_vxy_max", "creep_object_w_max")
-SMALL = ("eq_distance_joints", "eq_distance_object_position", "eq_distance_object_rotation",
-         "eq_distance_N_hat", "eq_distance_joints_20s", "eq_distance_joints_25s",
-         "creep_zero_modes_10s", "creep_decaying_modes_10s", "creep_decaying_modes_20s",
-         "creep_relative_change", "creep_relative_rate", "creep_phi_rate", "creep_P_rate",
-         "creep_V_N_rate", "creep_dissipation", "creep_K", "creep_distal_min",
-         "creep_distal_max", "creep_object_vz", "t4_largest_real", "t4_slowest_decay_rate",
-         "steps_10s", "mean_step", "mean_step_of_bound_pct",
-         "slowest_velocity_share_10s_pct", "Delta_f_index_value", "Delta_lambda_Y_index_value",
-         "Delta_lambda_Z_index_value", "Delta_N_index_value", "Delta_index_rate_min")
-LOOSE = {"fit_rate_error_pct": 1e-2}
-
-
-def agrees(name: str, got, want, noise=NOISE, small=SMALL) -> bool:
-    if isinstance(want, int) and name not in small:
-        return got == want
-    if name in noise:
-        return abs(got) < 1e-30 and abs(want) < 1e-30 or (
-            got * want > 0 and abs(np.log10(got / want)) <= 1)
-    rel = LOOSE.get(name, 1e-3 if name in small else 1e-5)
-    return got == pytest.approx(want, rel=rel, abs=0)
+# How far a re-run may move each number is stored with the numbers: docsgen/sources/stability.py
+# declares it (TOLERANCE, with the reasons), stability.json carries it.
 
 
 @pytest.mark.pin
@@ -202,7 +165,7 @@ def test_docs_spectrum_numbers_match_the_session_run(table1_run, table1_folder):
                          json.loads((table1_folder / "summary.json").read_text()), table1_run)
     source.from_sample_4s(out, st.stability(table1_folder, time=4.0, write=False))
     assert len(out.numbers) > 50
-    assert_matches("stability", out.numbers, agrees)
+    assert_matches("stability", out.numbers)
 
 
 @pytest.mark.slow
@@ -214,7 +177,7 @@ def test_docs_creep_and_manifold_numbers_from_their_runs(table1_run, tmp_path):
     out = Output("stability", tmp_path, tmp_path)
     source.creep(out, tmp_path)
     source.manifold_tables(out, table1_run)
-    assert_matches("stability", out.numbers, agrees)
+    assert_matches("stability", out.numbers)
 
 
 def test_two_fingers_rotation_about_the_opposition_axis_is_an_equilibrium_direction():

@@ -14,8 +14,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import same_sample
-from docsgen.compare import stored
+from docsgen.compare import assert_matches
 from tripfinger.commands import cli
 from tripfinger.config import ik, params
 from tripfinger import sweep
@@ -384,30 +383,13 @@ def test_docs_sweep_numbers_are_what_the_sweeps_give(name, tmp_path):
     number the README and docs/README-sweep.md show except the wall times. Counts, classes
     and texts exactly. Runs are deterministic (the same input gives the same row bit for
     bit, whichever worker runs it), but another machine's rounding moves a run's numbers by
-    its global error (< 1e-8 at rtol 1e-8, tests/test_simulate.py): sweep_agrees."""
+    its global error (< 1e-8 at rtol 1e-8, tests/test_simulate.py): the tolerances stored in
+    sweeps.json (docsgen/sources/sweeps.py TOLERANCE; wall times are not compared)."""
     from docsgen.output import Output
     from docsgen.sources import sweeps as source
     out = Output("sweeps", tmp_path / "img", tmp_path / "work")
     (tmp_path / "img").mkdir()
     out.work.mkdir()
     getattr(source, name)(out)
-    want = stored("sweeps")
     assert out.numbers
-    for k, v in out.numbers.items():
-        if k.endswith("_wall_s"):
-            continue
-        if isinstance(v, (str, int)) and not isinstance(v, float):
-            assert v == want[k], k
-        else:
-            assert sweep_agrees(k, v, want[k]), (k, v, want[k])
-
-
-def sweep_agrees(key: str, got: float, want: float) -> bool:
-    """Settling times are first samples of the 1 ms grid below the threshold: one sample
-    either way (conftest.same_sample). The spreads are rounded by sweep/stats.py to 4 decimals
-    (mm) or 5 (rad), so half a unit of that digit on top. Everything else: 100·rtol = 1e-6
-    relative, far above the runs' rtol-level differences, far below the digits shown."""
-    if "_settle_" in key or key.endswith("_settle"):
-        return same_sample(got, want, 1e-3)
-    rounding = 5e-5 if "spread" in key and key.endswith("_mm") else 5e-6 if "spread" in key else 0.0
-    return math.isclose(got, want, rel_tol=1e-6, abs_tol=rounding)
+    assert_matches("sweeps", out.numbers)

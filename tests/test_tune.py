@@ -40,35 +40,13 @@ def test_sensitivity_matches_differences_of_the_rate(table1_run):
         measured[f"sensitivity_rel_error_{key.replace('.', '_')}"] = abs(
             pt.gradient[key] / ((up - dn) / (2 * h)) - 1)
     # the agreement docs/README-stability.md shows (docsgen/sources/tune.py, the same state)
-    assert_matches("tune", measured, agrees)
+    assert_matches("tune", measured)
 
 
 # --- the docs' numbers (docs/numbers/tune.json, written by `make docs`) ---------------------
 
-# How far a re-run may move each number. The JSON's runs use the same defaults (rtol 1e-8):
-# bit-identical on one machine, elsewhere apart by ~rtol in the state. σ is an eigenvalue at
-# the Newton equilibrium (a smooth function of the end state), the predicted settling times
-# add ln|v|(t₀) of a regular sample, θ is the optimiser's end point (smooth in σ's data where
-# no bound is active): 1e-5. Measured settling times are the first sample of the 1 ms grid
-# below 1e-3: equal unless a crossing sits within the state error of a grid point, so one
-# sample (1e-3 s; t₀ of the pair is half of one, 5e-4 s); their factors and percentage
-# errors follow, 1e-3 and 0.1 points. The
-# sensitivities' agreement with differences (truncation and Newton's rounding): by decade.
-NOISE = ("sensitivity_rel_error_scale_C", "sensitivity_rel_error_control_f_d")
-
-
-def agrees(name: str, got, want) -> bool:
-    if name in NOISE:
-        return got > 0 and want > 0 and abs(np.log10(got / want)) <= 1
-    if name.endswith("_measured"):
-        return abs(got - want) <= 1e-3 + 1e-12
-    if name.endswith("t0"):
-        return abs(got - want) <= 5e-4 + 1e-12
-    if name.endswith("_measured_factor"):
-        return got == pytest.approx(want, rel=1e-3)
-    if name.endswith("_factor_error_pct"):
-        return abs(got - want) <= 0.1
-    return got == pytest.approx(want, rel=1e-5, abs=0)
+# How far a re-run may move each number is stored with the numbers: docsgen/sources/tune.py
+# declares it (TOLERANCE, with the reasons), tune.json carries it.
 
 
 def test_tuning_improves_a_detuned_grasp(detuned, tmp_path):
@@ -80,7 +58,7 @@ def test_tuning_improves_a_detuned_grasp(detuned, tmp_path):
     from docsgen.sources import tune as source
     out = Output("tune", tmp_path, tmp_path)
     source.put(out, "detuned", s)
-    assert_matches("tune", out.numbers, agrees)
+    assert_matches("tune", out.numbers)
     assert s["tuned"]["rate"] > 1.5 * s["base"]["rate"]
     assert s["base"]["measured_settling"] is not None and s["tuned"]["measured_settling"]
     assert s["measured_factor"] > 1.3
@@ -138,4 +116,4 @@ def test_docs_tune_numbers_from_their_runs(tmp_path):
     out = Output("tune", tmp_path / "img", tmp_path)
     (tmp_path / "img").mkdir()
     source.produce(out)
-    assert_matches("tune", out.numbers, agrees)
+    assert_matches("tune", out.numbers)

@@ -11,6 +11,7 @@ import numpy as np
 
 from docsgen.markers import DocsError
 from docsgen.output import Output, run_cli
+from docsgen import tolerance as tol
 
 ROOT = Path(__file__).resolve().parents[2]
 EVERY = 0.25          # s between the samples of ε along Table I
@@ -22,6 +23,19 @@ COMMAND = ("tripfinger simulate --t-end 10 --out R && tripfinger analyze R && tr
            f"{POSES_NUM} --out S")
 
 
+
+# How far a re-run may move each number (tests/test_analysis.py reads it from analysis.json):
+# the same run analysed again, deterministic numerics.
+TOLERANCE = tol.Tolerances(
+    default=tol.close(1e-9, "the same run analysed again: deterministic linear algebra",
+                      abs=1e-12),
+    overrides={
+        "t1_G_internal t1_wrench_mismatch": tol.below(
+            1e-12, "rounding-level: sums of O(1 N) terms, ~1e-16 N"),
+        "t1_balancing_N": tol.below(1e-6, "the creep's inertial force at rest (~1e-8 N)"),
+        "t1_KA_* t1_Ko_* t1_Kq_* t1_manifold_angle_*": tol.close(
+            1e-6, "finite differences: their truncation moves with the state's rounding"),
+    })
 def read(folder: Path) -> dict:
     return json.loads((folder / "analysis.json").read_text(encoding="utf-8"))
 

@@ -15,9 +15,25 @@ import time
 import numpy as np
 
 from docsgen.output import run_cli
+from docsgen import tolerance as tol
 
 COMMAND = "tripfinger simulate --overwrite; tripfinger animate results/table1"
 
+
+# How far a re-run may move each number (tests/test_docs_cli.py reads it from cli.json): runs
+# at rtol 1e-8 apart by their global error, regular values < 1e-8 relative.
+TOLERANCE = tol.Tolerances(
+    default=tol.close(1e-6, "regular values move < 1e-8 between runs at rtol 1e-8: 100·rtol"),
+    overrides={
+        "summary load_average simulate_wall_s animate_wall_s wall_time_s trajectory_MB":
+            tol.measured("wall times, load, file size and the printed text: the tool, not "
+                         "the model"),
+        "DD_vanishing_max_end": tol.close(
+            1e-3, "the largest index component of ΔD∞ at 5 s (7.8e-5), still decaying"),
+        "DD_offsets_flat_from DD_f_flat_from": tol.close(
+            0.0, "a time on the 1 ms output grid: one sample either way", abs=1.5e-3),
+        "balance_residual": tol.decade("the integration error itself: its decade"),
+    })
 FIGURES = {"fig5_poses.png": "cli-fig5-poses.png", "fig6_delta_D.png": "cli-fig6-delta-D.png",
            "fig7_velocity.png": "cli-fig7-velocity.png", "energy.png": "cli-energy.png",
            "contact_forces.png": "cli-contact-forces.png"}

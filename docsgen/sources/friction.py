@@ -18,10 +18,21 @@ from tripfinger.plotting.mode_plots import contact_modes
 from tripfinger.config.params import table1
 from tripfinger.run.settling import settling_time
 from tripfinger.run.simulate import simulate
+from docsgen import tolerance as tol
 
 COMMAND = ("tripfinger simulate --set contact.model=coulomb --set contact.mu_static=MU "
            "--t-end 10 for MU = 0.2, 0.3, 0.5, 1, 2, and the rolling run")
 
+
+# How far a re-run may move each number (tests/test_coulomb.py reads it from friction.json):
+# the same code and tolerances give the same run; rounding across machines 1e-6, far below
+# the digits the docs print.
+TOLERANCE = tol.Tolerances(
+    default=tol.close(1e-6, "rounding across machines at rtol 1e-8: 100·rtol"),
+    overrides={
+        "*residual*": tol.decade("a certificate residual (accumulated rounding): its size "
+                                 "reproduces, not its digits", floor=1e-15, bound=1e-6),
+    })
 MUS = (0.2, 0.3, 0.5, 1.0, 2.0)
 T_END = 10.0
 SETTLED = 1e-3          # |v| threshold of "settled" (docs/model.md §9)

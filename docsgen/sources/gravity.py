@@ -15,11 +15,28 @@ from tripfinger.studies import gravity
 from tripfinger.config.params import table1
 
 from docsgen.markers import DocsError
+from docsgen import tolerance as tol
+from tripfinger.run.certificate import DRIFT_FACTOR
 
 COMMAND = ("tripfinger.studies.gravity.run_gravity(WORK/spin) (the gravity run of tripfinger spin); "
            "tripfinger.studies.gravity.gravity_run with object.m = 0.005, control.f_d = 5, and "
            "gravity (0, 0, -g) for g = 0.01, 0.3, 1 m/s²")
 
+
+# How far a re-run may move each number (tests/test_gravity.py reads it from gravity.json). The
+# runs are deterministic; another platform may differ by rounding, which the integrator keeps
+# at its local error (rtol 1e-8, atol 1e-10) and the certificate lets grow to DRIFT_FACTOR =
+# 100 times that: 1e-6 relative on any sample, energy or time of an event.
+_REL = DRIFT_FACTOR * 1e-8
+TOLERANCE = tol.Tolerances(
+    default=tol.close(_REL, "rounding grown to DRIFT_FACTOR × the local error: 100·rtol"),
+    overrides={
+        "*residual*": tol.decade("a certificate residual (accumulated rounding): its size "
+                                 "reproduces, not its digits", floor=1e-15, bound=1e-6),
+        "*sag* *sink*": tol.close(_REL, "a difference of two object positions (|x| < 0.1 m): "
+                                  "1e-6 of 0.1 m = 1e-4 mm", abs=1e3 * _REL * 0.1),
+    },
+    integers=tol.close(_REL, "100·rtol (exact in practice)"))
 LIGHT_OBJECT_M = 0.005          # kg, ten times lighter than Table I's object
 STRONG_F_D = 5.0                # N, five times Table I's f_d
 SMALL_G = (0.01, 0.3, 1.0)      # m/s²

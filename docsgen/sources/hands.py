@@ -5,12 +5,24 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..output import Output, load_script
+from docsgen import tolerance as tol
 
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / "examples" / "hands" / "compare_four_finger.py"
 COMMAND = ".venv/bin/python examples/hands/compare_four_finger.py"
 
 
+
+# How far a re-run may move each number (tests/test_four_finger.py reads it from hands.json):
+# deterministic runs (same C, same steps); rel 1e-6 leaves room for another compiler's
+# rounding carried through the adaptive steps, far below the digits shown.
+TOLERANCE = tol.Tolerances(
+    default=tol.close(1e-6, "another compiler's rounding through the adaptive steps (1e-10 "
+                      "absolute over 5 s in the box check): 100·rtol"),
+    overrides={
+        "*_settle": tol.close(0.0, "a sample time (dt_out 1 ms): one sample either way",
+                              abs=1e-3 * (1 + 1e-9)),
+    })
 def produce(out: Output) -> None:
     cf = load_script(SCRIPT)
     four = cf.derive(out.work / "four_finger")

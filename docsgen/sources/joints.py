@@ -11,8 +11,14 @@ import numpy as np
 from derive.chain import _axis_np, _rpy_np, parse_chain, tip_pose
 
 from ..output import Output
+from docsgen import tolerance as tol
 
 COMMAND = ".venv/bin/python -m docsgen --only joints"
+
+# How far a re-run may move each number (docs/numbers/joints.json; no freshness test re-runs
+# this source today, so this is the rule `make docs` output is held to when one does).
+TOLERANCE = tol.Tolerances(
+    default=tol.close(1e-6, "runs at rtol 1e-8: another machine's rounding grows to 100·rtol"))
 # A finger with a turned root, a turned joint origin and an axis off the frame axes: every
 # part of the convention shows. Lengths in metres, as in a hand file.
 FINGER = """

@@ -9,11 +9,28 @@ from pathlib import Path
 import numpy as np
 
 from ..output import Output, load_script
+from docsgen import tolerance as tol
 
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / "examples" / "objects" / "wedge_sweep.py"
 COMMAND = (".venv/bin/python examples/objects/wedge_sweep.py && "
            ".venv/bin/python examples/objects/wedge_sweep.py --slow-mode")
+
+# How far a re-run may move each number (tests/test_objects.py reads it from objects.json):
+# same code, same steps, equal bit for bit on the machine that wrote the JSON; rel 1e-6 for
+# another compiler's rounding carried through the adaptive steps (1.8e-10 absolute over 5 s).
+TOLERANCE = tol.Tolerances(
+    default=tol.close(1e-6, "another compiler's rounding through the adaptive steps: 100·rtol"),
+    overrides={
+        "*_settle": tol.close(0.0, "a sample time (dt_out 1 ms): one sample either way",
+                              abs=1e-3 * (1 + 1e-9)),
+        "*_wrench box_rhs_rel box_state_abs examples_wrench_max": tol.decade(
+            "rounding-level (a net force ratio, the box's difference from its copy): another "
+            "build rounds each operation differently, only the decade reproduces"),
+        "box_steps box_steps_table1": tol.close(
+            0.02, "a step count: a near-threshold accept/reject flips with the last bits (the "
+            "portable build took 0.6 % fewer); 2 % is a factor 1.2 in tolerance"),
+    })
 EXAMPLES = {"box": "box", "wedge": "ex_wedge", "hexagonal_prism": "prism"}
 SLOW_ANGLE, SLOW_T_END = 30.0, 1500.0
 SLOW_SHOWN = (10.0, 100.0, 400.0, 700.0, 1500.0)   # s: the times the text quotes |v| at

@@ -12,11 +12,16 @@ from collections import Counter
 from tripfinger.config.params import from_dict
 from tripfinger.run.settling import settling_time
 from tripfinger.run.simulate import simulate
+from docsgen import tolerance as tol
 
 COMMAND = ("tripfinger simulate --set fingers=F --set object.xd0=[VX, 0, VZ] --t-end 10, "
            "VX, VZ in -1, -0.5, 0, 0.5, 1 m/s, F = 2, 3, rolling and --set "
            "contact.model=coulomb --set contact.mu_static=0.5 or 1")
 
+
+# tests/test_coulomb.py reads it from push_friction.json: the same code gives the same outcomes.
+TOLERANCE = tol.Tolerances(
+    default=tol.exact("counts and outcomes of deterministic runs"))
 SPEEDS = (-1.0, -0.5, 0.0, 0.5, 1.0)
 T_END = 10.0
 MODELS = {"rolling": {}, "mu05": {"contact.model": "coulomb", "contact.mu_static": 0.5},

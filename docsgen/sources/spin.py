@@ -20,11 +20,44 @@ from tripfinger.studies import spin
 from tripfinger.compiled.model import load
 from tripfinger.config.params import pack
 from tripfinger.config.state import R_from_quat, velocity_indices
+from docsgen import tolerance as tol
+from tripfinger.run.certificate import DRIFT_FACTOR
 
 COMMAND = ("tripfinger spin --out WORK/spin; tripfinger spin --model three_finger_polyhedron "
            "--out WORK/spin-poly (Python API: tripfinger.studies.spin.run_spin_set); and "
            "tripfinger.studies.spin.run_spin of the pair with eta = xi = C = 0")
 
+
+# How far a re-run may move each number (tests/test_spin.py reads it from spin.json). The runs
+# are deterministic; what may differ (another libm, BLAS or compiler) is rounding, which the
+# integrator keeps at its local error rtol·|x| + atol (1e-8, 1e-10) and the certificate lets
+# grow to DRIFT_FACTOR = 100 times that: REL = 1e-6 on any sample, and absolute floors where a
+# value may be near 0.
+_REL = DRIFT_FACTOR * 1e-8
+_THETA = spin.SPIN_T * DRIFT_FACTOR * 1e-10 + _REL * 0.015   # θ: T·100·atol + 1e-6 of the peak
+_PCT = 200 * (_REL + _THETA / 3.5e-3)      # 100 (a/b − 1) of two peaks, each within REL + θ/peak
+TOLERANCE = tol.Tolerances(
+    default=tol.close(_REL, "rounding grown to DRIFT_FACTOR × the local error: 100·rtol"),
+    overrides={
+        "*residual*": tol.decade("a certificate residual (accumulated rounding): its size "
+                                 "reproduces, not its digits", floor=1e-15, bound=1e-6),
+        "poly_max_rel_diff": tol.below(1e-4, "the two models' largest relative difference is "
+                                       "itself rounding-sized: only its size, far below the "
+                                       "angles' display precision"),
+        "*t_peak_ms_max": tol.close(_REL, "a sample time in ms: one sample", abs=1.0),
+        "*t_peak *t_stop *t_stop_max *efold_s": tol.close(
+            _REL, "a sample time: one 1 ms sample", abs=1e-3),
+        "*final_rate *min_rate *speed *settled_speed_f2": tol.close(
+            _REL, "a rate or speed near 0: 100·atol (the pair's settled |v| 1.5e-11 is "
+            "below atol, rounding alone)", abs=DRIFT_FACTOR * 1e-10),
+        "*angle_5s *max_turn_back": tol.close(_REL, "θ over T = 5 s: T·100·atol + 1e-6 of "
+                                              "the peak", abs=_THETA),
+        "*larger_pct *gap_pct": tol.close(_REL, "100 (a/b − 1) of two peaks, each within "
+                                          "REL + θ/peak", abs=_PCT),
+        "*off_axis_deg": tol.close(_REL, "the angle between two unit vectors near 0",
+                                   abs=math.degrees(_REL)),
+    },
+    integers=tol.close(_REL, "run counts: 100·rtol (exact in practice)"))
 POLYHEDRON = "three_finger_polyhedron"
 
 

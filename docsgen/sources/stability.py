@@ -15,6 +15,7 @@ import numpy as np
 
 from docsgen.markers import DocsError
 from docsgen.output import Output, load_script, run_cli
+from docsgen import tolerance as tol
 
 COMMAND = ("tripfinger simulate --t-end 10 --out R && tripfinger stability R && "
            "tripfinger stability R --time 4; tripfinger simulate --t-end 25 --out R25 && "
@@ -23,6 +24,36 @@ COMMAND = ("tripfinger simulate --t-end 10 --out R && tripfinger stability R && 
            "--set integrator.atol=1e-12 --out R14; python examples/stability_checks.py "
            "(ΔD∞ along the manifold, the opposition axis)")
 
+
+# How far a re-run may move each number (tests/test_stability.py reads it from
+# stability.json). The JSON comes from runs at the same defaults (rtol 1e-8, atol 1e-10):
+# bit-identical on one machine, elsewhere apart by ~rtol relative in the state. Regular
+# spectral quantities move by that times the eigenvalues' condition (κ ≲ 10² here). The static
+# Jacobian's smallest kept singular value and the rank threshold move by no more than the
+# Jacobian itself (Weyl: |δσ| ≤ ‖δK‖): the regular tolerance, not equality.
+TOLERANCE = tol.Tolerances(
+    default=tol.close(1e-5, "spectral quantities: ~rtol × the eigenvalues' condition (≲ 10²)"),
+    overrides={
+        "zero_largest_sample zero_largest_equilibrium newton_residual "
+        "f2_settled_static_residual f2_spin_static_residual f2_settled_angle f2_spin_angle "
+        "f2_spin_end_speed creep_object_vxy_max creep_object_w_max": tol.decade(
+            "rounding-level (zero eigenvalues, Newton's last residual, static residuals, "
+            "sideways creep): its decade", floor=1e-30),
+        "eq_distance_joints eq_distance_object_position eq_distance_object_rotation "
+        "eq_distance_N_hat eq_distance_joints_20s eq_distance_joints_25s "
+        "creep_zero_modes_10s creep_decaying_modes_10s creep_decaying_modes_20s "
+        "creep_relative_change creep_relative_rate creep_phi_rate creep_P_rate "
+        "creep_V_N_rate creep_dissipation creep_K creep_distal_min creep_distal_max "
+        "creep_object_vz t4_largest_real t4_slowest_decay_rate mean_step "
+        "mean_step_of_bound_pct slowest_velocity_share_10s_pct Delta_f_index_value "
+        "Delta_lambda_Y_index_value Delta_lambda_Z_index_value Delta_N_index_value "
+        "Delta_index_rate_min": tol.close(
+            1e-3, "a small difference of the state from the manifold: the creep's "
+            "atol/|v| ≈ 1e-10/3e-5"),
+        "steps_10s": tol.close(1e-3, "accepted steps move by a few when rounding differs"),
+        "fit_rate_error_pct": tol.close(
+            1e-2, "a difference of two rates (0.7 % of each), each to 1e-5"),
+    })
 ROOT = Path(__file__).resolve().parents[2]
 DOP853_BOUND = 6.19   # |hλ| on the ray Re/Im ≈ −0.045 (docs/README-bench.md), an input
 

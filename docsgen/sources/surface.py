@@ -14,6 +14,7 @@ from tripfinger.run.settling import settling_time
 from tripfinger.run.simulate import simulate
 
 from ..output import Output
+from docsgen import tolerance as tol
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = ("sphere", "ellipsoid", "superellipsoid", "box")
@@ -22,6 +23,11 @@ COMMAND = ("tripfinger simulate --config examples/objects/{sphere,ellipsoid,supe
            ".toml --t-end 10")
 
 
+
+# How far a re-run may move each number (docs/numbers/surface.json; no freshness test re-runs
+# this source today, so this is the rule `make docs` output is held to when one does).
+TOLERANCE = tol.Tolerances(
+    default=tol.close(1e-6, "runs at rtol 1e-8: another machine's rounding grows to 100·rtol"))
 def run_numbers(res) -> dict:
     """The numbers the docs show of one 10 s run."""
     fingers = res.model.fingers

@@ -12,6 +12,7 @@ from tripfinger.config import params as tp
 from tripfinger.run.simulate import simulate
 
 from ..output import Output
+from docsgen import tolerance as tol
 
 ROOT = Path(__file__).resolve().parents[2]
 T_EXAMPLE = 3.0
@@ -21,6 +22,11 @@ COMMAND = ("tripfinger simulate --config examples/objects/sphere_coulomb.toml --
            "[--set contact.model=coulomb --set contact.mu_static=2·need]")
 
 
+
+# How far a re-run may move each number (docs/numbers/surface_coulomb.json; no freshness test re-runs
+# this source today, so this is the rule `make docs` output is held to when one does).
+TOLERANCE = tol.Tolerances(
+    default=tol.close(1e-6, "runs at rtol 1e-8: another machine's rounding grows to 100·rtol"))
 def config(name: str) -> tp.Params:
     return tp.from_dict(tomllib.loads((ROOT / "examples/objects" / f"{name}.toml").read_text()))
 

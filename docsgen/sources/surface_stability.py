@@ -17,6 +17,7 @@ from tripfinger.config import params as tp
 from tripfinger.run.simulate import simulate
 
 from ..output import Output
+from docsgen import tolerance as tol
 
 ROOT = Path(__file__).resolve().parents[2]
 T_END = 20.0
@@ -25,6 +26,11 @@ COMMAND = ("tripfinger simulate --config examples/objects/sphere.toml --t-end 20
            "tripfinger stability R; the same for ellipsoid.toml and superellipsoid.toml at 10 s")
 
 
+
+# How far a re-run may move each number (docs/numbers/surface_stability.json; no freshness test re-runs
+# this source today, so this is the rule `make docs` output is held to when one does).
+TOLERANCE = tol.Tolerances(
+    default=tol.close(1e-6, "runs at rtol 1e-8: another machine's rounding grows to 100·rtol"))
 def static_block(tan, J: np.ndarray) -> np.ndarray:
     return J[tan.blocks["velocity"]][:, tan.static]
 

@@ -11,12 +11,29 @@ from pathlib import Path
 import numpy as np
 
 from ..output import Output, run_cli
+from docsgen import tolerance as tol
 
 ROOT = Path(__file__).resolve().parents[2]
 SWEEPS = ("push", "poses", "gains_size")
 COMMAND = "; ".join(f"tripfinger sweep --config examples/{s}.toml --out results/sweep-{s} "
                     "--workers 2" for s in SWEEPS) \
     + "; the follow-ups of docsgen/sources/sweeps.py"
+
+# How far a re-run may move each number (tests/test_sweep.py reads it from sweeps.json). Runs
+# are deterministic (the same input gives the same row bit for bit, whichever worker runs it),
+# but another machine's rounding moves a run's numbers by its global error (< 1e-8 at rtol 1e-8).
+TOLERANCE = tol.Tolerances(
+    default=tol.close(1e-6, "a run's global error < 1e-8 at rtol 1e-8: 100·rtol"),
+    overrides={
+        "*_wall_s": tol.measured("wall time of the sweep: the tool, not the model"),
+        "*_settle_* *_settle": tol.close(0.0, "a first sample of the 1 ms grid below the "
+                                         "threshold: one sample either way",
+                                         abs=1e-3 * (1 + 1e-9)),
+        "*spread*_mm": tol.close(1e-6, "rounded by sweep/stats.py to 4 decimals (mm): half a "
+                                 "unit of that digit", abs=5e-5),
+        "*spread*": tol.close(1e-6, "rounded by sweep/stats.py to 5 decimals (rad): half a "
+                              "unit of that digit", abs=5e-6),
+    })
 FOLLOW_T_END = 40.0   # s: how long the turned pose is followed
 FOLLOW_FROM = 10.0    # s: the window of the follow-up that is described
 STRETCH_TILT = 0.4    # rad about +X: the poses sweep's largest tilt

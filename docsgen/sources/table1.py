@@ -11,10 +11,34 @@ import json
 import math
 
 import numpy as np
+from docsgen import tolerance as tol
 
 COMMAND = ('python -c "from tripfinger import simulate, table1; simulate(table1(), t_end=10)" '
            "(also t_end=20, and t_end=10 with integrator.method = 'dopri5')")
 
+
+# How far a re-run may move each number (tests/test_simulate.py reads it from table1.json).
+# The JSON comes from a run at the same defaults (rtol 1e-8, atol 1e-10): bit-identical on one
+# machine, elsewhere apart by at most the global error of both. Measured against an rtol
+# 1e-11 run (from_run on both): regular values < 1e-8 relative, so 1e-6 = 100·rtol.
+TOLERANCE = tol.Tolerances(
+    default=tol.close(1e-6, "regular values (forces, angles, peaks, offsets, |v| at 1 s, 5 s) "
+                      "move < 1e-8 against an rtol 1e-11 run: 100·rtol"),
+    overrides={
+        "max_dE_dt t_max_dE_dt": tol.exact(
+            "the t = 0 sample's: every term of dE/dt (45) carries v, which starts at exactly 0"),
+        "t_settled": tol.close(0.0, "the first 1 ms output sample with |v| < 1e-3: one sample "
+                               "either way", abs=1e-3 + 1e-12),
+        "balance_residual max_constraint_residual balance_residual_dopri5 "
+        "DD_change_10_20_of_peak": tol.decade(
+            "the integration error itself (rtol 1e-11 gives 10–1000× smaller): its decade"),
+        "object_force_end_over_peak object_torque_end_over_peak": tol.close(
+            0.1, "net force/torque over peak at 10 s, a 1e-9 remainder of O(1) terms: < 1e-2 "
+            "against rtol 1e-11"),
+        "speed_10s speed_20s Df_i_end Dl_Yi_end Dl_Zi_end DN_i_end finger_eq_closure "
+        "max_dE_dt_after_0": tol.close(
+            1e-3, "small end values of decaying quantities: < 3e-5 against rtol 1e-11"),
+    })
 FINGERS = ("index", "middle", "thumb")
 SPEED_SETTLED = 1e-3       # README's threshold for "settled" (docs/model.md §9)
 

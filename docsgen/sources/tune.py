@@ -12,6 +12,7 @@ import numpy as np
 
 from docsgen.markers import DocsError
 from docsgen.output import Output, run_cli
+from docsgen import tolerance as tol
 
 COMMAND = ("tripfinger tune --param scale.C=0.25:4 --param scale.Gamma_N=0.25:4 --t-settle 15 "
            "--out T; tripfinger simulate --config T/tuned.toml --t-end 15 --out TR && "
@@ -20,6 +21,24 @@ COMMAND = ("tripfinger tune --param scale.C=0.25:4 --param scale.Gamma_N=0.25:4 
            "--param scale.C=0.25:4 --t-settle 10; tripfinger.analysis.tune.evaluate at θ ± 1e-4 "
            "(scale.C, control.f_d)")
 
+
+# How far a re-run may move each number (tests/test_tune.py reads it from tune.json). The runs
+# use the same defaults (rtol 1e-8): bit-identical on one machine, elsewhere apart by ~rtol in
+# the state.
+TOLERANCE = tol.Tolerances(
+    default=tol.close(1e-5, "σ at the Newton equilibrium, predicted settling times and θ are "
+                      "smooth in the end state: ~rtol × conditioning"),
+    overrides={
+        "sensitivity_rel_error_scale_C sensitivity_rel_error_control_f_d": tol.decade(
+            "the sensitivities' agreement with differences (truncation, Newton's rounding)"),
+        "*_measured": tol.close(0.0, "a measured settling time: the first 1 ms sample below "
+                                "1e-3, one sample either way", abs=1e-3 + 1e-12),
+        "*t0": tol.close(0.0, "t₀ of the pair: half a sample", abs=5e-4 + 1e-12),
+        "*_measured_factor": tol.close(1e-3, "a ratio of measured settling times (one sample "
+                                       "of ~1 s each)"),
+        "*_factor_error_pct": tol.close(0.0, "a percentage error of such a ratio: 0.1 points",
+                                        abs=0.1),
+    })
 DETUNE_C = 3.0      # the detuned grasp: Table I with every C tripled (an input)
 SENSITIVITY_STEP = 1e-4   # central-difference step in θ (tests/test_tune.py's analysis)
 
