@@ -10,7 +10,10 @@ docs/img/. In the markdown, a number taken from a source is written between mark
 `<!--block:KEY-->` and `<!--/block-->`. `make docs` runs the sources and rewrites every
 marked number and block from the JSON; tests/test_docs_numbers.py fails when a marked number
 differs from the JSON it came from, when a key is missing, or when a decimal number outside
-the markers is neither marked nor declared an input (docs/numbers/literals.toml).
+the markers is neither marked nor declared an input: in the markdown where it stands,
+`<!--inputs: 1e-8 1e-10 — why-->` (to the end of its section) or a passage
+`<!--measured: why-->…<!--/measured-->` (measurements of the tool, e.g. bench figures); per
+file in docs/numbers/literals.toml (docsgen/lint.py).
 
 Each source also declares `TOLERANCE` (docsgen/tolerance.py): how closely a fresh run must
 reproduce each of its numbers, with the reason; the record stores it beside the numbers and

@@ -87,10 +87,11 @@ def test_every_record_says_how_it_was_made(records):
 
 
 def test_no_unmarked_decimal_outside_the_declared_inputs():
-    found = lint.unmarked(ROOT, lint.load_config(NUMBERS / "literals.toml"))
-    assert not found, ("decimal numbers neither marked nor declared inputs in "
-                       "docs/numbers/literals.toml:\n" + "\n".join(
+    found, unused = lint.scan(ROOT, lint.load_config(NUMBERS / "literals.toml"))
+    assert not found, ("decimal numbers neither marked nor declared inputs (<!--inputs: ...-->"
+                       " in the markdown, or docs/numbers/literals.toml):\n" + "\n".join(
                            f"{u.file}:{u.line}: {u.token}   | {u.context}" for u in found))
+    assert not unused, "stale input declarations:\n" + "\n".join(unused)
 
 
 # --- the machinery itself -------------------------------------------------------------
@@ -138,16 +139,47 @@ def test_render_rewrites_marks_and_detects_a_planted_stale_number():
         render("<!--n:t.a-->1<!--/n-->", numbers)
 
 
-def test_lint_finds_unmarked_decimals_and_skips_code_marks_and_exempt_sections(tmp_path):
+def test_lint_finds_unmarked_decimals_and_skips_code_marks_and_declared_inputs(tmp_path):
+    """Planted: an undeclared literal (1.147 outside its declaration's section, 2.0e-3), a
+    declared token that occurs nowhere (4.5), a renamed heading (nothing keyed by it)."""
     (tmp_path / "docs").mkdir()
-    (tmp_path / "README.md").write_text(
+    doc = tmp_path / "README.md"
+    doc.write_text(
         "# T\nrate 1.147 s⁻¹, marked <!--n:s.a-->0.161<!--/n-->, `code 2.5`, input 1e-8,\n"
         "```\n3.25 in a fence\n```\nversion 3.8.2, §12, (45), DOP853, [l](https://example.org/v1.5)\n"
-        "## Speed\nbench 0.350 s\n## After\nlast 2.0e-3\n", encoding="utf-8")
-    cfg = {"files": {"README.md": {"literals": ["1e-8"], "sections": {
-        "Speed": {"exempt": True}, "After": {"literals": ["1.147"]}}}}}
-    found = lint.unmarked(tmp_path, cfg)
-    assert [(u.line, u.token) for u in found] == [(2, "1.147"), (10, "2.0e-3")]
+        "## Speed\n<!--measured: make bench, this machine-->bench 0.350 s<!--/measured-->\n"
+        "## After\n<!--inputs: 1.147 4.5 — an input of the run-->\nlast 2.0e-3, 1.147\n"
+        "### Sub\nstill 1.147\n## Next\nagain 1.147\n", encoding="utf-8")
+    cfg = {"files": {"README.md": {"literals": ["1e-8"]}}}
+    found, unused = lint.scan(tmp_path, cfg)
+    assert [(u.line, u.token) for u in found] == [(2, "1.147"), (11, "2.0e-3"), (15, "1.147")]
+    assert unused == ["README.md:10: declared 4.5 occurs nowhere in its section"]
+    doc.write_text(doc.read_text(encoding="utf-8").replace("## After", "## Renamed"),
+                   encoding="utf-8")
+    assert lint.scan(tmp_path, cfg) == (found, unused)
+    assert [(u.line, u.token) for u in lint.unmarked(tmp_path, {})][:2] == [(2, "1.147"),
+                                                                             (2, "1e-8")]
+
+
+@pytest.mark.parametrize("text, message", [
+    ("<!--inputs: 1e-8-->\n", "' — ' and why"),
+    ("<!--inputs:  — no numbers-->\n", "' — ' and why"),
+    ("<!--measured: a bench-->0.35 s\n", "not closed"),
+    ("<!--measured: -->0.35 s<!--/measured-->\n", "says why"),
+    ("<!--measured: a-->1.5<!--measured: b-->2.5<!--/measured-->\n", "do not nest"),
+])
+def test_lint_refuses_malformed_declarations(tmp_path, text, message):
+    (tmp_path / "docs").mkdir()
+    (tmp_path / "README.md").write_text("# T\n" + text, encoding="utf-8")
+    with pytest.raises(DocsError, match=message):
+        lint.scan(tmp_path, {})
+
+
+def test_lint_refuses_the_old_heading_keyed_sections(tmp_path):
+    (tmp_path / "docs").mkdir()
+    (tmp_path / "README.md").write_text("# T\n", encoding="utf-8")
+    with pytest.raises(DocsError, match="heading text"):
+        lint.scan(tmp_path, {"files": {"README.md": {"sections": {"T": {"exempt": True}}}}})
 
 
 # --- the tolerances stored with the numbers -------------------------------------------------
