@@ -43,7 +43,9 @@ def run_source(name: str, work: Path) -> None:
     missing = [f for f in out.figures if not (IMG / f).is_file()]
     if missing:
         raise DocsError(f"{name}: figures not written: {', '.join(missing)}")
-    write_record(NUMBERS / f"{name}.json", out.record(module.COMMAND, module.TOLERANCE.to_json()))
+    tables = {k: t.to_json() for k, t in getattr(module, "TABLES", {}).items()}
+    write_record(NUMBERS / f"{name}.json", out.record(module.COMMAND, module.TOLERANCE.to_json(),
+                                                      tables))
     print(f"docs: {name}: {len(out.numbers)} numbers, {len(out.figures)} figures "
           f"in {time.perf_counter() - t0:.0f} s", flush=True)
 
@@ -53,11 +55,12 @@ def render_all(check: bool) -> list[Path]:
     records = load_numbers(NUMBERS)
     numbers = {s: r["numbers"] for s, r in records.items()}
     table = tolerance.markdown(records)
+    layouts = {s: r.get("tables", {}) for s, r in records.items()}
     stale = []
     for doc in documents():
         text = doc.read_text(encoding="utf-8")
         try:
-            new = render(text, numbers, table)
+            new = render(text, numbers, table, layouts)
         except DocsError as e:
             raise DocsError(f"{doc.relative_to(ROOT)}: {e}") from None
         if new != text:

@@ -3,7 +3,9 @@ source (marked) or an input, definition or parameter declared where it is writte
 
 Only decimals (`0.161`, `1.9e-3`, `1e-8`) are checked: integers are too often equation,
 section, joint or finger numbers to tell apart. Skipped: fenced and inline code, markers,
-blocks and generated tables, HTML comments, link targets, and what is declared:
+blocks, the tolerances table and the numbers of generated tables (a generated table's own
+text, its labels and headers, is checked like prose), HTML comments, link targets, and what
+is declared:
 
 - in the markdown, `<!--inputs: 1e-8 1e-10 — the default rtol, atol-->`: the listed tokens
   are inputs from the declaration to the next heading of the same or a higher level than
@@ -23,7 +25,7 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from .markers import BLOCK, FENCE, INLINE_CODE, NUMBER, TOLERANCES, DocsError
+from .markers import BLOCK, FENCE, INLINE_CODE, NUMBER, TABLE, TOLERANCES, DocsError, table_text
 
 DECIMAL = re.compile(r"(?<![\w.])(?:\d+\.\d+(?:e[−-]?\d+)?|\d+e[−-]?\d+)(?![\w]|\.\d)")
 COMMENT = re.compile(r"<!--.*?-->", re.S)
@@ -105,9 +107,23 @@ def check_measured(rel: str, text: str) -> None:
             raise DocsError(f"{rel}:{line_of(text, m.start())}: a measured region says why")
 
 
-def scan(root: Path, config: dict) -> tuple[list[Unmarked], list[str]]:
+def table_literals(text: str, layouts: dict[str, dict]) -> str:
+    """`text` with each generated table's body replaced by the table's own text (its fields
+    left empty), line for line and padded to the same lengths so positions do not move."""
+    def one(m: re.Match) -> str:
+        old = m.group("text").split("\n")
+        new = table_text(m.group("key"), {}, layouts, blank=True).split("\n")
+        new = (new + [""] * len(old))[:len(old)]
+        body = "\n".join(n[:len(o)].ljust(len(o)) for n, o in zip(new, old))
+        return m.group(0)[:m.start("text") - m.start()] + body + m.group(0)[m.end("text") - m.start():]
+    return TABLE.sub(one, text)
+
+
+def scan(root: Path, config: dict, tables: dict[str, dict] | None = None
+         ) -> tuple[list[Unmarked], list[str]]:
     """(the decimals neither marked nor declared, the declared tokens that occur nowhere in
-    their declaration's range). `config["files"]`: per file `literals` and `exempt`."""
+    their declaration's range). `config["files"]`: per file `literals` and `exempt`;
+    `tables`: the stored table layouts, {source: {name: layout}}."""
     out, unused = [], []
     files = config.get("files", {})
     docs = [root / "README.md", *sorted((root / "docs").rglob("*.md"))]
@@ -122,7 +138,7 @@ def scan(root: Path, config: dict) -> tuple[list[Unmarked], list[str]]:
         text = doc.read_text(encoding="utf-8")
         check_measured(rel, text)
         decl = declarations(rel, text)
-        scan_text = text
+        scan_text = table_literals(text, tables or {})
         for pattern in (FENCE, BLOCK, TOLERANCES, MEASURED, NUMBER, COMMENT,
                         INLINE_CODE, LINK_TARGET):
             scan_text = blank(scan_text, pattern)
@@ -142,8 +158,8 @@ def scan(root: Path, config: dict) -> tuple[list[Unmarked], list[str]]:
     return out, unused
 
 
-def unmarked(root: Path, config: dict) -> list[Unmarked]:
-    return scan(root, config)[0]
+def unmarked(root: Path, config: dict, tables: dict[str, dict] | None = None) -> list[Unmarked]:
+    return scan(root, config, tables)[0]
 
 
 def load_config(path: Path) -> dict:

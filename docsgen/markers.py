@@ -4,7 +4,9 @@ A number: `<!--n:KEY-->TEXT<!--/n-->` or `<!--n:KEY:FORMAT-->TEXT<!--/n-->`. KEY
 `<source>.<name>`; FORMAT is a Python format spec (default `.3g`), printed the way the docs
 write numbers: a minus sign (−) rather than a hyphen, exponents without padding (1.9e-3,
 not 1.9e-03), and NaN/inf refused. A block: a line `<!--block:KEY-->`, a fenced code block,
-a line `<!--/block-->`; its text is the string stored under KEY.
+a line `<!--/block-->`; its text is the string stored under KEY. A table: a line
+`<!--table:KEY-->`, a markdown table, a line `<!--/table-->`; KEY names a table layout the
+source stored (its record's `tables`), filled from its numbers (docsgen/tables.py).
 """
 from __future__ import annotations
 
@@ -17,6 +19,7 @@ from pathlib import Path
 NUMBER = re.compile(r"<!--n:(?P<key>[\w.\-]+)(?::(?P<fmt>[^>]*?))?-->(?P<text>.*?)<!--/n-->")
 BLOCK = re.compile(r"^<!--block:(?P<key>[\w.\-]+)-->\n(?P<text>.*?)^<!--/block-->$",
                    re.M | re.S)
+TABLE = re.compile(r"^<!--table:(?P<key>[\w.\-]+)-->\n(?P<text>.*?)^<!--/table-->$", re.M | re.S)
 TOLERANCES = re.compile(r"^<!--tolerances-->\n(?P<text>.*?)^<!--/tolerances-->$", re.M | re.S)
 FENCE = re.compile(r"^```.*?^```[ \t]*$", re.M | re.S)
 INLINE_CODE = re.compile(r"`[^`\n]*`")
@@ -76,6 +79,11 @@ def block_marks(text: str) -> list[Mark]:
             for m in BLOCK.finditer(text)]
 
 
+def table_marks(text: str) -> list[Mark]:
+    return [Mark(m.group("key"), "", m.group("text"), text.count("\n", 0, m.start()) + 1)
+            for m in TABLE.finditer(text)]
+
+
 def fenced(text: str) -> str:
     """A stored block as the document shows it: a fenced code block."""
     return "```text\n" + text.rstrip("\n") + "\n```\n"
@@ -91,8 +99,10 @@ def lookup(numbers: dict[str, dict], key: str):
     return numbers[source][name]
 
 
-def render(text: str, numbers: dict[str, dict], tolerances: str | None = None) -> str:
-    """`text` with every marked number and block rewritten from `numbers`, and the region
+def render(text: str, numbers: dict[str, dict], tolerances: str | None = None,
+           tables: dict[str, dict] | None = None) -> str:
+    """`text` with every marked number, block and table rewritten from `numbers` (and the
+    table layouts `tables`: {source: {name: layout JSON}}), and the region
     `<!--tolerances-->`…`<!--/tolerances-->` with the markdown `tolerances` (the stored
     tolerances of every source, docsgen/tolerance.py)."""
     code = in_code(text)
@@ -111,20 +121,35 @@ def render(text: str, numbers: dict[str, dict], tolerances: str | None = None) -
             raise DocsError(f"block {m.group('key')} is not text")
         return f"<!--block:{m.group('key')}-->\n{fenced(value)}<!--/block-->"
 
-    text = BLOCK.sub(block, NUMBER.sub(number, text))
+    def table(m: re.Match) -> str:
+        return f"<!--table:{m.group('key')}-->\n{table_text(m.group('key'), numbers, tables)}<!--/table-->"
+
+    text = TABLE.sub(table, BLOCK.sub(block, NUMBER.sub(number, text)))
     if tolerances is not None:
         text = TOLERANCES.sub(lambda m: f"<!--tolerances-->\n{tolerances}<!--/tolerances-->", text)
     return text
 
 
+def table_text(key: str, numbers: dict[str, dict], tables: dict[str, dict] | None,
+               blank: bool = False) -> str:
+    """The markdown of the table KEY = `source.name` from its stored layout and numbers."""
+    from .tables import Table, markdown
+    source, _, name = key.partition(".")
+    layout = (tables or {}).get(source, {}).get(name)
+    if layout is None:
+        raise DocsError(f"{source}.json has no table {name!r}")
+    return markdown(Table.from_json(layout), numbers.get(source, {}), source, blank)
+
+
 def load_numbers(folder: Path) -> dict[str, dict]:
-    """{source: record} from every docs/numbers/<source>.json (its `numbers`, `figures`,
-    `command`, `generated`)."""
+    """{source: record} from every docs/numbers/<source>.json (its `numbers`, `tolerance`,
+    `tables` (optional), `figures`, `command`, `generated`)."""
     out = {}
     for path in sorted(folder.glob("*.json")):
         data = json.loads(path.read_text(encoding="utf-8"))
         if (data.get("source") != path.stem or not isinstance(data.get("numbers"), dict)
-                or not isinstance(data.get("figures"), list)):
+                or not isinstance(data.get("figures"), list)
+                or not isinstance(data.get("tables", {}), dict)):
             raise DocsError(f"{path}: not a docs numbers file (source, numbers, figures)")
         out[path.stem] = data
     return out

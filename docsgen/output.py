@@ -12,6 +12,7 @@ from pathlib import Path
 import tripfinger
 
 from .markers import DocsError
+from .tables import Table, shown_keys
 
 FORMAT = "tripfinger-docs-numbers/1"
 
@@ -51,9 +52,15 @@ class Output:
         self.figures.append(name)
         return self.img / name
 
-    def record(self, command: str, tolerance: dict) -> dict:
-        """The JSON record; `tolerance` is the source's Tolerances.to_json()."""
-        return {
+    def record(self, command: str, tolerance: dict, tables: dict | None = None) -> dict:
+        """The JSON record; `tolerance` is the source's Tolerances.to_json(), `tables` its
+        table layouts ({name: Table.to_json()}, docsgen/tables.py)."""
+        for name, layout in (tables or {}).items():
+            missing = [k for k, _ in shown_keys(Table.from_json(layout)) if k not in self.numbers]
+            if missing:
+                raise DocsError(f"{self.source}: table {name} shows numbers not measured: "
+                                + ", ".join(missing))
+        rec = {
             "format": FORMAT,
             "source": self.source,
             "command": command,
@@ -66,6 +73,9 @@ class Output:
             "tolerance": tolerance,
             "numbers": dict(sorted(self.numbers.items())),
         }
+        if tables:
+            rec["tables"] = tables
+        return rec
 
 
 def write_record(path: Path, record: dict) -> None:

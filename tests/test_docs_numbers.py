@@ -17,7 +17,8 @@ import pytest
 from docsgen import compare, lint, tolerance
 from docsgen.__main__ import documents
 from docsgen.markers import (DocsError, block_marks, fenced, format_number, load_numbers,
-                             number_marks, render)
+                             number_marks, render, table_marks)
+from docsgen.tables import Table, grid, shown_keys, stale_cells
 from docsgen.tolerance import Rule, Tolerances, below, close, decade, exact, measured
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -37,13 +38,31 @@ def all_marks():
             yield rel, "n", m
         for m in block_marks(text):
             yield rel, "block", m
+        for m in table_marks(text):
+            yield rel, "table", m
+
+
+def layout(records, key: str) -> Table | None:
+    source, _, name = key.partition(".")
+    found = records.get(source, {}).get("tables", {}).get(name)
+    return None if found is None else Table.from_json(found)
 
 
 def test_every_marked_number_prints_its_stored_value(records):
+    """Marked numbers, blocks and every cell of a generated table, against the JSON."""
     numbers = {s: r["numbers"] for s, r in records.items()}
     wrong = []
     for rel, kind, m in all_marks():
         source, _, name = m.key.partition(".")
+        if kind == "table":
+            t = layout(records, m.key)
+            if t is None:
+                wrong.append(f"{rel}:{m.line}: no table {name!r} in docs/numbers/{source}.json")
+                continue
+            wrong += [f"{rel}:{m.line + 1 + k}: table {m.key}, column {head!r}, shows {a!r}, "
+                      f"its output is {b!r} (make docs, or python -m docsgen --render)"
+                      for k, head, a, b in stale_cells(m.text, t, numbers[source], source)]
+            continue
         if name not in numbers.get(source, {}):
             wrong.append(f"{rel}:{m.line}: {m.key} is not in docs/numbers/{source}.json")
             continue
@@ -56,21 +75,46 @@ def test_every_marked_number_prints_its_stored_value(records):
 
 
 def test_every_document_is_what_render_makes_of_it(records):
-    """`python -m docsgen --check`: every marked number, block and generated region (the
-    tolerances table) is current."""
+    """`python -m docsgen --check`: every marked number, block, table and generated region
+    (the tolerances table) is current, to the byte."""
     numbers = {s: r["numbers"] for s, r in records.items()}
     table = tolerance.markdown(records)
+    layouts = {s: r.get("tables", {}) for s, r in records.items()}
     stale = [doc.relative_to(ROOT).as_posix() for doc in documents()
-             if render(doc.read_text(encoding="utf-8"), numbers, table)
+             if render(doc.read_text(encoding="utf-8"), numbers, table, layouts)
              != doc.read_text(encoding="utf-8")]
     assert not stale, f"not current (python -m docsgen --render): {stale}"
 
 
+def shown_keys_of(records) -> set[str]:
+    """Every `source.name` a document shows: in a marker, a block or a cell of a table."""
+    shown = set()
+    for _, kind, m in all_marks():
+        if kind != "table":
+            shown.add(m.key)
+        elif (t := layout(records, m.key)) is not None:
+            source = m.key.partition(".")[0]
+            shown |= {f"{source}.{k}" for k, _ in shown_keys(t)}
+    return shown
+
+
 def test_every_stored_number_is_shown(records):
-    shown = {m.key for _, _, m in all_marks()}
+    shown = shown_keys_of(records)
     unused = [f"{s}.{n}" for s, r in records.items() for n in r["numbers"]
               if f"{s}.{n}" not in shown]
     assert not unused, "stored in docs/numbers/ but shown nowhere: " + ", ".join(unused)
+
+
+def test_every_stored_table_is_shown_and_is_what_its_source_declares(records):
+    """A record's tables are its source's TABLES (what its code writes on the next run), and
+    each is shown somewhere."""
+    import importlib
+    shown = {m.key for _, kind, m in all_marks() if kind == "table"}
+    for s, r in records.items():
+        module = importlib.import_module(f"docsgen.sources.{s}")
+        declared = {k: t.to_json() for k, t in getattr(module, "TABLES", {}).items()}
+        assert r.get("tables", {}) == declared, f"{s}.json's tables are not {s}.py's TABLES"
+        assert {f"{s}.{k}" for k in declared} <= shown, s
 
 
 def test_every_figure_in_docs_img_is_written_by_a_source(records):
@@ -87,7 +131,8 @@ def test_every_record_says_how_it_was_made(records):
 
 
 def test_no_unmarked_decimal_outside_the_declared_inputs():
-    found, unused = lint.scan(ROOT, lint.load_config(NUMBERS / "literals.toml"))
+    layouts = {s: r.get("tables", {}) for s, r in load_numbers(NUMBERS).items()}
+    found, unused = lint.scan(ROOT, lint.load_config(NUMBERS / "literals.toml"), layouts)
     assert not found, ("decimal numbers neither marked nor declared inputs (<!--inputs: ...-->"
                        " in the markdown, or docs/numbers/literals.toml):\n" + "\n".join(
                            f"{u.file}:{u.line}: {u.token}   | {u.context}" for u in found))
@@ -261,8 +306,60 @@ def test_tolerance_overrides_first_match_wins_and_integers_default_exact():
     assert tol.rule("x_settle", 1.0).abs == 1e-3 and tol.rule("y", 1.0).kind == "exact"
     bare = Tolerances(close(1e-6, "default"))
     assert bare.rule("steps", 8189).kind == "exact" and bare.rule("speed", 0.1).kind == "close"
+    steps = Tolerances(close(1e-6, "default"), {"steps": close(1e-3, "a few steps")})
+    assert steps.rule("steps", 8189).rel == 1e-3       # an integer's own override wins
+    assert compare.rule("stability", "steps_10s").rel == 1e-3
     assert tol.unused_patterns(["x_settle"]) == ["*"]
     with pytest.raises(ValueError, match="why"):
         close(1e-6, " ")
     with pytest.raises(ValueError, match="not compared"):
         measured("a wall time").agrees(1.0, 2.0)
+
+
+# --- generated tables -----------------------------------------------------------------------
+
+NUMBERS_T = {"s": {"a_x": 0.16134, "b_x": -2.5, "a_ok": "yes", "b_ok": "no", "n": 7}}
+TABLE_T = Table(["case", "x [m]", "ok"],
+                [["{n:d} runs, R = 12.9 mm", "–", "{{braces}}"]]
+                + grid(["{%_x:.2f}", "{%_ok} (50 %)"], [("A", "a"), ("B", "b")]))
+SHOWN_T = ("| case | x [m] | ok |\n|---|---|---|\n| 7 runs, R = 12.9 mm | – | {braces} |\n"
+           "| A | 0.16 | yes (50 %) |\n| B | −2.50 | no (50 %) |\n")
+
+
+def test_a_table_renders_from_its_layout_and_a_planted_stale_cell_is_caught():
+    layouts = {"s": {"t": TABLE_T.to_json()}}
+    doc = "text\n<!--table:s.t-->\n| old |\n<!--/table-->\nmore\n"
+    new = render(doc, NUMBERS_T, tables=layouts)
+    assert new == f"text\n<!--table:s.t-->\n{SHOWN_T}<!--/table-->\nmore\n"
+    assert render(new, NUMBERS_T, tables=layouts) == new
+    (m,) = table_marks(new)
+    assert stale_cells(m.text, TABLE_T, NUMBERS_T["s"], "s") == []
+    planted = m.text.replace("| B | −2.50 |", "| B | −2.49 |")
+    assert stale_cells(planted, TABLE_T, NUMBERS_T["s"], "s") == [(4, "x [m]", "−2.49", "−2.50")]
+    dropped = m.text.replace("| A | 0.16 | yes (50 %) |\n", "")
+    assert [(k, a, b) for k, _, a, b in stale_cells(dropped, TABLE_T, NUMBERS_T["s"], "s")][:1] \
+        == [(3, "B", "A")]
+    assert shown_keys(TABLE_T) == [("n", "d"), ("a_x", ".2f"), ("a_ok", ".3g"), ("b_x", ".2f"),
+                                   ("b_ok", ".3g")]
+    with pytest.raises(DocsError, match="no number 'c_x'"):
+        render(doc, NUMBERS_T, tables={"s": {"t": Table(["x"], [["{c_x}"]]).to_json()}})
+    with pytest.raises(DocsError, match="no table 'u'"):
+        render(doc.replace("s.t", "s.u"), NUMBERS_T, tables=layouts)
+    with pytest.raises(DocsError, match="differ in length"):
+        Table(["a", "b"], [["1"]])
+    with pytest.raises(DocsError, match="unexpanded"):
+        Table(["a"], [["{%_x}"]])
+
+
+def test_lint_reads_a_generated_tables_own_text_not_its_numbers(tmp_path):
+    """The table's numbers come from the JSON; a decimal in its own text (a label) is prose:
+    undeclared it is caught, declared it passes."""
+    (tmp_path / "docs").mkdir()
+    doc = tmp_path / "README.md"
+    layouts = {"s": {"t": TABLE_T.to_json()}}
+    doc.write_text(f"# T\n<!--table:s.t-->\n{SHOWN_T}<!--/table-->\n", encoding="utf-8")
+    found, _ = lint.scan(tmp_path, {}, layouts)
+    assert [(u.line, u.token) for u in found] == [(5, "12.9")]
+    doc.write_text(f"# T\n<!--inputs: 12.9 — the radius of the example [mm]-->\n"
+                   f"<!--table:s.t-->\n{SHOWN_T}<!--/table-->\n", encoding="utf-8")
+    assert lint.scan(tmp_path, {}, layouts) == ([], [])

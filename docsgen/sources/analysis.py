@@ -12,6 +12,7 @@ import numpy as np
 from docsgen.markers import DocsError
 from docsgen.output import Output, run_cli
 from docsgen import tolerance as tol
+from docsgen.tables import Table, grid
 
 ROOT = Path(__file__).resolve().parents[2]
 EVERY = 0.25          # s between the samples of ε along Table I
@@ -179,3 +180,33 @@ def produce(out: Output) -> None:
     df = pd.read_parquet(S / "runs.parquet")
     sweep_map(out, df)
     out.update(sweep_numbers(df))
+
+
+# The tables the docs show whole (docsgen/tables.py): their layout here, their numbers
+# from the runs above; the record stores both and `make docs` fills them in.
+TABLES = {
+    "at_10s": Table(
+        ["quantity", "value"],
+        [["rank G, rank J_h",
+              "{t1_rank_G:d}, {t1_rank_Jh:d}"]]
+        + [["internal-force dimension 9 − rank G",
+              "{t1_internal_dim:d}"]]
+        + [["contact forces \\|c\\|, internal, balancing",
+              "{t1_contact_N:.4g} N, {t1_internal_N:.4g} N, {t1_balancing_N:.2g} N"]]
+        + [["grasping force Σ f_j",
+              "{t1_grasping_N:.4g} N"]]
+        + [["\\|G · internal\\| (rounding)",
+              "{t1_G_internal:.2g} N"]]
+        + [["\\|G c + twist − the run's net contact wrench\\|",
+              "{t1_wrench_mismatch:.2g}"]]
+        + [["force closure at μ = {mu:.2g}",
+              "{t1_closure}"]]
+        + [["μ the run's own forces need, max_j \\|λ_j\\|/f_j (finger)",
+              "{t1_mu_needed:.3g} ({t1_mu_needed_finger})"]]
+        + [["smallest μ for closure (exact cone at least)",
+              "{t1_mu_min:.3g} ({t1_mu_min_exact_lo:.3g})"]]
+        + [["ε_L1, ε_L∞ (ρ = {t1_rho_mm:.3g} mm)",
+              "{t1_eps_L1:.3g}, {t1_eps_Linf:.3g}"]]
+        + [["largest +Z force per unit normal force; with the largest normal force",
+              "{t1_up_per_unit:.3g}; {t1_up_N:.3g} N"]]),
+}

@@ -19,6 +19,7 @@ from tripfinger.config.params import table1
 from tripfinger.run.settling import settling_time
 from tripfinger.run.simulate import simulate
 from docsgen import tolerance as tol
+from docsgen.tables import Table, grid
 
 COMMAND = ("tripfinger simulate --set contact.model=coulomb --set contact.mu_static=MU "
            "--t-end 10 for MU = 0.2, 0.3, 0.5, 1, 2, and the rolling run")
@@ -107,3 +108,63 @@ def produce(out) -> None:
     out.update(numbers(rs))
     contact_modes(rs[key(0.5)]).savefig(out.figure("friction_modes_mu05.png"), dpi=110)
     slip_figure(rs).savefig(out.figure("friction_slip_time.png"), dpi=110)
+
+
+# The tables the docs show whole (docsgen/tables.py): their layout here, their numbers
+# from the runs above; the record stores both and `make docs` fills them in.
+TABLES = {
+    "outcomes": Table(
+        ["μ", "status", "settles (\\|v\\| < 10⁻³)", "settling time", "transitions", "friction work [µJ]", "certificate, balance residual"],
+        grid(["{%_status:s}",
+              "{%_settled:s}",
+              "{%_settling_s:s}",
+              "{%_transitions:d}",
+              "{%_friction_work_uJ:.3g}",
+              "{%_certificate:s}, {%_balance_residual:.2g}"],
+             [("0.2", "mu02"),
+              ("0.3", "mu03"),
+              ("0.5", "mu05"),
+              ("1", "mu1"),
+              ("2", "mu2")])
+        + [["∞ (rolling)",
+              "{rolling_status:s}",
+              "{rolling_settled:s}",
+              "{rolling_settling_s:s}",
+              "—",
+              "—",
+              "{rolling_certificate:s}"]]),
+    "slips": Table(
+        ["μ", "slips [ms]: index", "middle", "thumb", "slides [µm]: index", "middle", "thumb"],
+        grid(["{%_slip_ms_index:.3g}",
+              "{%_slip_ms_middle:.3g}",
+              "{%_slip_ms_thumb:.3g}",
+              "{%_slid_um_index:.3g}",
+              "{%_slid_um_middle:.3g}",
+              "{%_slid_um_thumb:.3g}"],
+             [("0.2", "mu02"),
+              ("0.3", "mu03"),
+              ("0.5", "mu05"),
+              ("1", "mu1"),
+              ("2", "mu2")])),
+    "early_slides": Table(
+        ["μ", "first 10 ms, slides [µm]: index", "middle", "thumb"],
+        grid(["{%_index:.3g}",
+              "{%_middle:.3g}",
+              "{%_thumb:.3g}"],
+             [("0.2", "mu02_early_slid_um"),
+              ("0.3", "mu03_early_slid_um"),
+              ("0.5", "mu05_early_slid_um"),
+              ("1", "mu1_early_slid_um"),
+              ("2", "mu2_early_slid_um")])),
+    "final_forces": Table(
+        ["μ", "final f [N]: index", "middle", "thumb"],
+        grid(["{%_index:.3g}",
+              "{%_middle:.3g}",
+              "{%_thumb:.3g}"],
+             [("0.2", "mu02_f"),
+              ("0.3", "mu03_f"),
+              ("0.5", "mu05_f"),
+              ("1", "mu1_f"),
+              ("2", "mu2_f"),
+              ("∞ (rolling)", "rolling_f")])),
+}

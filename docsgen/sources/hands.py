@@ -6,6 +6,7 @@ from pathlib import Path
 
 from ..output import Output, load_script
 from docsgen import tolerance as tol
+from docsgen.tables import Table, grid
 
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / "examples" / "hands" / "compare_four_finger.py"
@@ -44,3 +45,25 @@ def produce(out: Output) -> None:
     out.set("thumb_drop_pct", drop["thumb"])
     out.set("index_rise_pct", 100 * (f["forces"]["index"] / t["forces"]["index"] - 1))
     out.set("f_sum_rise_pct", 100 * (sum(f["forces"].values()) / sum(t["forces"].values()) - 1))
+
+
+# The tables the docs show whole (docsgen/tables.py): their layout here, their numbers
+# from the runs above; the record stores both and `make docs` fills them in.
+TABLES = {
+    "comparison": Table(
+        ["hand", "status", "settling (\\|v\\| < 1e-3)", "\\|v\\| at 5 s", "final f [N]", "Σf [N]", "certificate"],
+        [["three fingers (Table I)",
+              "{three_status}",
+              "{three_settle:.2f} s",
+              "{three_speed_5s:.2g}",
+              "index {three_f_index:.3f}, middle {three_f_middle:.3f}, thumb {three_f_thumb:.3f}",
+              "{three_f_sum:.3f}",
+              "{three_certificate}"]]
+        + [["four fingers (+ ring on −X)",
+              "{four_status}",
+              "{four_settle:.2f} s",
+              "{four_speed_5s:.2g}",
+              "index {four_f_index:.3f}, middle {four_f_middle:.3f}, thumb {four_f_thumb:.3f}, ring {four_f_ring:.3f}",
+              "{four_f_sum:.3f}",
+              "{four_certificate}"]]),
+}

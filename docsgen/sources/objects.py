@@ -10,6 +10,7 @@ import numpy as np
 
 from ..output import Output, load_script
 from docsgen import tolerance as tol
+from docsgen.tables import Table, grid
 
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / "examples" / "objects" / "wedge_sweep.py"
@@ -146,3 +147,78 @@ def produce(out: Output) -> None:
     out.set("slow_damping_share_pct", 100 * damping / s["dissipation"])
     out.set("slow_Omega_max", max(g["Omega"] for g in s["fingers"].values()))
     assert math.isfinite(s["settle"])
+
+
+# The tables the docs show whole (docsgen/tables.py): their layout here, their numbers
+# from the runs above; the record stores both and `make docs` fills them in.
+TABLES = {
+    "examples": Table(
+        ["case", "class", "settling [s]", "\\|v\\| at 10 s", "f at 10 s (index, middle, thumb) [N]", "max \\|Δf\\|, \\|Δλ\\| [N]", "max \\|ΔN\\| [m]", "net force / peak", "certificate"],
+        [["box",
+              "{box_class}",
+              "{box_settle:.2f}",
+              "{box_speed:.1e}",
+              "{box_f_index:.3f}, {box_f_middle:.3f}, {box_f_thumb:.3f}",
+              "{box_dF:.3g}",
+              "{box_dN:.3g}",
+              "{box_wrench:.1e}",
+              "{box_certificate}"]]
+        + [["wedge 20°",
+              "{ex_wedge_class}",
+              "– (≈ {slow_settle:.0f} s at 30°, below)",
+              "{ex_wedge_speed:.1e}",
+              "{ex_wedge_f_index:.3f}, {ex_wedge_f_middle:.3f}, {ex_wedge_f_thumb:.3f}",
+              "{ex_wedge_dF:.3g}",
+              "{ex_wedge_dN:.3g}",
+              "{ex_wedge_wrench:.1e}",
+              "{ex_wedge_certificate}"]]
+        + [["hexagonal prism",
+              "{prism_class}",
+              "{prism_settle:.2f}",
+              "{prism_speed:.1e}",
+              "{prism_f_index:.3f}, {prism_f_middle:.3f}, {prism_f_thumb:.3f}",
+              "{prism_dF:.3g}",
+              "{prism_dN:.3g}",
+              "{prism_wrench:.1e}",
+              "{prism_certificate}"]]),
+    "wedge_angles": Table(
+        ["angle", "class", "settling [s]", "\\|v\\| at 10 s", "f at 10 s (index, middle, thumb) [N]", "max \\|Δf\\|, \\|Δλ\\| [N]", "net force / peak", "certificate"],
+        [["{wedge_invalid_first:g}° … {wedge_invalid_last:g}° ({wedge_invalid_count:d} angles)",
+              "{wedge_invalid_class}",
+              "–",
+              "–",
+              "–",
+              "–",
+              "–",
+              "–"]]
+        + grid(["{%_class}",
+              "{%_settle:.2f}",
+              "{%_speed:.1e}",
+              "{%_f_index:.3f}, {%_f_middle:.3f}, {%_f_thumb:.3f}",
+              "{%_dF:.3g}",
+              "{%_wrench:.1e}",
+              "{%_certificate}"],
+             [("−20°", "wedge_m20"),
+              ("−15°", "wedge_m15"),
+              ("−10°", "wedge_m10"),
+              ("−5°", "wedge_m5"),
+              ("0° (box, uniform inertia)", "wedge_0"),
+              ("5°", "wedge_5"),
+              ("10°", "wedge_10"),
+              ("15°", "wedge_15")])
+        + grid(["{%_class}",
+              "–",
+              "{%_speed:.1e}",
+              "{%_f_index:.3f}, {%_f_middle:.3f}, {%_f_thumb:.3f}",
+              "{%_dF:.3g}",
+              "{%_wrench:.1e}",
+              "{%_certificate}"],
+             [("20°", "wedge_20"),
+              ("25°", "wedge_25"),
+              ("30°", "wedge_30"),
+              ("35°", "wedge_35"),
+              ("40°", "wedge_40"),
+              ("45°", "wedge_45"),
+              ("50°", "wedge_50"),
+              ("55°", "wedge_55")])),
+}

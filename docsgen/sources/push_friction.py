@@ -13,6 +13,7 @@ from tripfinger.config.params import from_dict
 from tripfinger.run.settling import settling_time
 from tripfinger.run.simulate import simulate
 from docsgen import tolerance as tol
+from docsgen.tables import Table, grid
 
 COMMAND = ("tripfinger simulate --set fingers=F --set object.xd0=[VX, 0, VZ] --t-end 10, "
            "VX, VZ in -1, -0.5, 0, 0.5, 1 m/s, F = 2, 3, rolling and --set "
@@ -58,3 +59,27 @@ def numbers(rs: dict) -> dict:
 
 def produce(out) -> None:
     out.update(numbers(runs()))
+
+
+# The tables the docs show whole (docsgen/tables.py): their layout here, their numbers
+# from the runs above; the record stores both and `make docs` fills them in.
+TABLES = {
+    "pushes": Table(
+        ["hand", "rolling", "Coulomb, μ = 0.5", "Coulomb, μ = 1"],
+        [["three fingers, holds",
+              "{f3_rolling_holds:d}",
+              "{f3_mu05_holds:d}",
+              "{f3_mu1_holds:d}"]]
+        + [["three fingers, the others",
+              "{f3_rolling_other:s}",
+              "{f3_mu05_other:s}",
+              "{f3_mu1_other:s}"]]
+        + [["two fingers, holds",
+              "{f2_rolling_holds:d}",
+              "{f2_mu05_holds:d}",
+              "{f2_mu1_holds:d}"]]
+        + [["two fingers, the others",
+              "{f2_rolling_other:s}",
+              "{f2_mu05_other:s}",
+              "{f2_mu1_other:s}"]]),
+}

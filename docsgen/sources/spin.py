@@ -21,6 +21,7 @@ from tripfinger.compiled.model import load
 from tripfinger.config.params import pack
 from tripfinger.config.state import R_from_quat, velocity_indices
 from docsgen import tolerance as tol
+from docsgen.tables import Table, grid
 from tripfinger.run.certificate import DRIFT_FACTOR
 
 COMMAND = ("tripfinger spin --out WORK/spin; tripfinger spin --model three_finger_polyhedron "
@@ -224,3 +225,126 @@ def produce(out) -> None:
     out.update(physics_numbers(table.runs, settled))
     out.update(undamped_numbers(undamped))
     out.update(polyhedron_numbers(poly.runs, table.runs))
+
+
+# The tables the docs show whole (docsgen/tables.py): their layout here, their numbers
+# from the runs above; the record stores both and `make docs` fills them in.
+TABLES = {
+    "in_brief": Table(
+        ["", "ω0 = 0.5 rad/s", "ω0 = 2 rad/s"],
+        [["3 fingers, peak angle (twist damping on / off)",
+              "{f3_on_peak_mrad_w05} / {f3_off_peak_mrad_w05} mrad",
+              "{f3_on_peak_mrad_w2} / {f3_off_peak_mrad_w2} mrad"]]
+        + [["2 fingers, twist damping on: permanent angle",
+              "{f2_on_angle_w05} rad",
+              "{f2_on_angle_w2} rad"]]
+        + [["2 fingers, twist damping off: angle at 5 s (still spinning)",
+              "{f2_off_angle_w05:.2f} rad",
+              "{f2_off_angle_w2:.2f} rad"]]),
+    "runs": Table(
+        ["fingers", "twist damping", "ω0", "achieved rate", "peak θ", "t_peak", "t_stop", "θ(5 s)", "final rate", "max turn-back", "status", "certificate", "balance residual"],
+        [["3",
+              "on",
+              "0.5",
+              "{f3_on_w05_achieved_rate:.4g}",
+              "{f3_on_w05_peak_angle:.4g}",
+              "{f3_on_w05_t_peak:.4g}",
+              "{f3_on_w05_t_stop:.4g}",
+              "{f3_on_w05_angle_5s:.4g}",
+              "{f3_on_w05_final_rate:.4g}",
+              "{f3_on_w05_max_turn_back:.4g}",
+              "{f3_on_w05_status}",
+              "{f3_on_w05_certificate}",
+              "{f3_on_w05_balance_residual:.4g}"]]
+        + [["3",
+              "on",
+              "2",
+              "{f3_on_w2_achieved_rate:.4g}",
+              "{f3_on_w2_peak_angle:.4g}",
+              "{f3_on_w2_t_peak:.4g}",
+              "{f3_on_w2_t_stop:.4g}",
+              "{f3_on_w2_angle_5s:.4g}",
+              "{f3_on_w2_final_rate:.4g}",
+              "{f3_on_w2_max_turn_back:.4g}",
+              "{f3_on_w2_status}",
+              "{f3_on_w2_certificate}",
+              "{f3_on_w2_balance_residual:.4g}"]]
+        + [["3",
+              "off",
+              "0.5",
+              "{f3_off_w05_achieved_rate:.4g}",
+              "{f3_off_w05_peak_angle:.4g}",
+              "{f3_off_w05_t_peak:.4g}",
+              "{f3_off_w05_t_stop:.4g}",
+              "{f3_off_w05_angle_5s:.4g}",
+              "{f3_off_w05_final_rate:.4g}",
+              "{f3_off_w05_max_turn_back:.4g}",
+              "{f3_off_w05_status}",
+              "{f3_off_w05_certificate}",
+              "{f3_off_w05_balance_residual:.4g}"]]
+        + [["3",
+              "off",
+              "2",
+              "{f3_off_w2_achieved_rate:.4g}",
+              "{f3_off_w2_peak_angle:.4g}",
+              "{f3_off_w2_t_peak:.4g}",
+              "{f3_off_w2_t_stop:.4g}",
+              "{f3_off_w2_angle_5s:.4g}",
+              "{f3_off_w2_final_rate:.4g}",
+              "{f3_off_w2_max_turn_back:.4g}",
+              "{f3_off_w2_status}",
+              "{f3_off_w2_certificate}",
+              "{f3_off_w2_balance_residual:.4g}"]]
+        + [["2",
+              "on",
+              "0.5",
+              "{f2_on_w05_achieved_rate:.4g}",
+              "{f2_on_w05_peak_angle:.4g}",
+              "{f2_on_w05_t_peak:.4g}",
+              "{f2_on_w05_t_stop:.4g}",
+              "{f2_on_w05_angle_5s:.4g}",
+              "{f2_on_w05_final_rate:.4g}",
+              "{f2_on_w05_max_turn_back:.4g}",
+              "{f2_on_w05_status}",
+              "{f2_on_w05_certificate}",
+              "{f2_on_w05_balance_residual:.4g}"]]
+        + [["2",
+              "on",
+              "2",
+              "{f2_on_w2_achieved_rate:.4g}",
+              "{f2_on_w2_peak_angle:.4g}",
+              "{f2_on_w2_t_peak:.4g}",
+              "{f2_on_w2_t_stop:.4g}",
+              "{f2_on_w2_angle_5s:.4g}",
+              "{f2_on_w2_final_rate:.4g}",
+              "{f2_on_w2_max_turn_back:.4g}",
+              "{f2_on_w2_status}",
+              "{f2_on_w2_certificate}",
+              "{f2_on_w2_balance_residual:.4g}"]]
+        + [["2",
+              "off",
+              "0.5",
+              "{f2_off_w05_achieved_rate:.4g}",
+              "{f2_off_w05_peak_angle:.4g}",
+              "{f2_off_w05_t_peak:.4g}",
+              "{f2_off_w05_t_stop:.4g}",
+              "{f2_off_w05_angle_5s:.4g}",
+              "{f2_off_w05_final_rate:.4g}",
+              "{f2_off_w05_max_turn_back:.4g}",
+              "{f2_off_w05_status}",
+              "{f2_off_w05_certificate}",
+              "{f2_off_w05_balance_residual:.4g}"]]
+        + [["2",
+              "off",
+              "2",
+              "{f2_off_w2_achieved_rate:.4g}",
+              "{f2_off_w2_peak_angle:.4g}",
+              "{f2_off_w2_t_peak:.4g}",
+              "{f2_off_w2_t_stop:.4g}",
+              "{f2_off_w2_angle_5s:.4g}",
+              "{f2_off_w2_final_rate:.4g}",
+              "{f2_off_w2_max_turn_back:.4g}",
+              "{f2_off_w2_status}",
+              "{f2_off_w2_certificate}",
+              "{f2_off_w2_balance_residual:.4g}"]]),
+}

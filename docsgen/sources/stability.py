@@ -16,6 +16,7 @@ import numpy as np
 from docsgen.markers import DocsError
 from docsgen.output import Output, load_script, run_cli
 from docsgen import tolerance as tol
+from docsgen.tables import Table, grid
 
 COMMAND = ("tripfinger simulate --t-end 10 --out R && tripfinger stability R && "
            "tripfinger stability R --time 4; tripfinger simulate --t-end 25 --out R25 && "
@@ -273,3 +274,64 @@ def manifold_tables(out: Output, res) -> None:
             sm2 = row["analysis"]["slowest_mode"]
             out.set("f2_slowest_mode", sm2["re"])
             out.set("f2_slowest_velocity_pct", pct(sm2["participation"]["velocity"]))
+
+
+# The tables the docs show whole (docsgen/tables.py): their layout here, their numbers
+# from the runs above; the record stores both and `make docs` fills them in.
+TABLES = {
+    "in_brief": Table(
+        ["quantity", "measured"],
+        [["slowest decay rate",
+              "{slowest_decay_rate:.4g} s⁻¹; the ln\\|v\\| fit over 2–6 s gives {fit_rate:.4g} s⁻¹ ({fit_rate_error_pct:+.1f} %)"]]
+        + [["zero eigenvalues",
+              "{n_zero:d} = an equilibrium manifold of dimension {manifold_dimension:d} ({manifold_unknowns:d} unknowns, static rank {static_rank:d}) + {jordan_partners:d} Jordan partner"]]
+        + [["fastest mode",
+              "{fastest_re:.4g} ± {fastest_im:.4g}i s⁻¹: DOP853's step bound {dop853_step_bound:.1e} s; the run's mean step is {mean_step:.1e} s"]]
+        + [["Newton equilibrium",
+              "residual {newton_residual:.2g}, {eq_distance_joints:.2g} rad from the sample"]]
+        + [["the creep (\\|v\\| = {creep_speed_12s:.3g} at 12 s, {creep_speed_25s:.3g} at 25 s)",
+              "a constant-speed drift along the manifold (the Jordan block), driven by the controller's virtual-spring potential ({creep_phi_rate:.2g} W); not integration error, not a slow approach"]]),
+    "predictions": Table(
+        ["quantity", "measured"],
+        [["eigenvalues",
+              "{n_eigenvalues:d}: {n_zero:d} zero, {n_real_negative:d} real negative ({real_eigenvalue_1:.4g}, {real_eigenvalue_2:#.3g}, {real_eigenvalue_3:#.3g}, {real_eigenvalue_4:#.3g}, {real_eigenvalue_5:#.3g} s⁻¹), {n_complex_pairs:d} complex pairs"]]
+        + [["slowest decay rate",
+              "**{slowest_decay_rate:.4g} s⁻¹**; the least-squares fit of ln\\|v\\| over 2–6 s gives {fit_rate:.4g} s⁻¹ (**{fit_rate_error_pct:+.2f} %**)"]]
+        + [["slowest mode",
+              "real, participation: joints {slowest_q_pct:.0f} %, object {slowest_object_pct:.0f} %, velocity {slowest_velocity_participation_pct:.1f} %: an overdamped position mode (the rate is about stiffness / damping, which is why smaller C makes it faster, see below); it carries {slowest_velocity_share_10s_pct:.0f} % of the velocity at 10 s and {t4_slowest_velocity_share_pct:.0f} % at 4 s"]]
+        + [["fastest mode",
+              "{fastest_re:.4g} ± {fastest_im:.4g}i s⁻¹, velocity {fastest_velocity_pct:.0f} %, N̂ {fastest_N_hat_pct:.0f} %"]]
+        + [["zero eigenvalues",
+              "{n_zero:d} (largest {zero_largest_sample:.3g} s⁻¹ at the sample, {zero_largest_equilibrium:.2g} at the equilibrium), predicted {n_zero_predicted:d} = {manifold_dimension:d} + {jordan_partners:d}"]]
+        + [["equilibrium manifold",
+              "{manifold_unknowns:d} unknowns at v = 0, static Jacobian of rank {static_rank:d} (its smallest singular value {static_sv_smallest_kept:.2g}, the threshold {static_rank_threshold:.2g}): dimension **{manifold_dimension:d}**"]]
+        + [["Jordan partner",
+              "**{jordan_partners:d}**: a velocity that no mode damps, see the creep"]]),
+    "delta_d_manifold": Table(
+        ["ΔD∞ component", "value at the equilibrium", "rate along the manifold"],
+        [["Δλ_X middle, Δλ_X thumb",
+              "{Delta_lambda_X_middle_value:.3g}, {Delta_lambda_X_thumb_value:.3g}",
+              "{Delta_lambda_X_middle_rate:.3g}, {Delta_lambda_X_thumb_rate:.3g}"]]
+        + [["ΔN middle, ΔN thumb",
+              "{Delta_N_middle_value:.3g}, {Delta_N_thumb_value:.3g}",
+              "{Delta_N_middle_rate:.2f}, {Delta_N_thumb_rate:.2f}"]]
+        + grid(["{%_middle_value:.2e}, {%_thumb_value:.2e}",
+              "{%_middle_rate:.2g}, {%_thumb_rate:.2g}"],
+             [("Δf middle, Δf thumb", "Delta_f"),
+              ("Δλ_Z middle, Δλ_Z thumb", "Delta_lambda_Z")])
+        + [["Δf index, Δλ_Y index, Δλ_Z index, ΔN index",
+              "{Delta_f_index_value:.2g}, {Delta_lambda_Y_index_value:.2g}, {Delta_lambda_Z_index_value:.2g}, {Delta_N_index_value:.2g}",
+              "{Delta_index_rate_min:.2g} … {Delta_index_rate_max:.1g}"]]),
+    "opposition_axis": Table(
+        ["state", "zero eigenvalues (predicted)", "static residual of that turn", "angle to the manifold"],
+        grid(["{%_n_zero:d} ({%_n_zero_predicted:d})",
+              "{%_static_residual:.1e}",
+              "{%_angle:.2g} rad"],
+             [("2 fingers, settled", "f2_settled"),
+              ("2 fingers, end of the spin", "f2_spin")])
+        + grid(["{%_n_zero:d} ({%_n_zero_predicted:d})",
+              "{%_static_residual:.1e}",
+              "{%_angle:.2f} rad"],
+             [("3 fingers, settled", "f3_settled"),
+              ("3 fingers, end of the spin", "f3_spin")])),
+}

@@ -15,6 +15,7 @@ from tripfinger.run.simulate import simulate
 
 from ..output import Output
 from docsgen import tolerance as tol
+from docsgen.tables import Table, grid
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = ("sphere", "ellipsoid", "superellipsoid", "box")
@@ -52,3 +53,47 @@ def produce(out: Output) -> None:
         for k, v in run_numbers(res).items():
             if v is not None:
                 out.set(f"{name}_{k}", v)
+
+
+# The tables the docs show whole (docsgen/tables.py): their layout here, their numbers
+# from the runs above; the record stores both and `make docs` fills them in.
+TABLES = {
+    "examples": Table(
+        ["case", "status", "certificate", "balance residual", "settling [s]", "\\|v\\| at 10 s", "f at 10 s (index, middle, thumb) [N]", "μ needed at 10 s", "max \\|g\\| [m²]"],
+        [["sphere, R = 12.9 mm",
+              "{sphere_status}",
+              "{sphere_certificate}",
+              "{sphere_balance:.1e}",
+              "{sphere_settle:.2f}",
+              "{sphere_speed:.1e}",
+              "{sphere_f_index:.3f}, {sphere_f_middle:.3f}, {sphere_f_thumb:.3f}",
+              "{sphere_mu_index:.2f}, {sphere_mu_middle:.2f}, {sphere_mu_thumb:.2f}",
+              "{sphere_residual:.1e}"]]
+        + [["ellipsoid 1 : 1 : 1.5",
+              "{ellipsoid_status}",
+              "{ellipsoid_certificate}",
+              "{ellipsoid_balance:.1e}",
+              "{ellipsoid_settle:.2f}",
+              "{ellipsoid_speed:.1e}",
+              "{ellipsoid_f_index:.3f}, {ellipsoid_f_middle:.3f}, {ellipsoid_f_thumb:.3f}",
+              "{ellipsoid_mu_index:.2f}, {ellipsoid_mu_middle:.2f}, {ellipsoid_mu_thumb:.2f}",
+              "{ellipsoid_residual:.1e}"]]
+        + [["superellipsoid, exponents 0.5",
+              "{superellipsoid_status}",
+              "{superellipsoid_certificate}",
+              "{superellipsoid_balance:.1e}",
+              "{superellipsoid_settle:.2f}",
+              "{superellipsoid_speed:.1e}",
+              "{superellipsoid_f_index:.3f}, {superellipsoid_f_middle:.3f}, {superellipsoid_f_thumb:.3f}",
+              "{superellipsoid_mu_index:.2f}, {superellipsoid_mu_middle:.2f}, {superellipsoid_mu_thumb:.2f}",
+              "{superellipsoid_residual:.1e}"]]
+        + [["box (polyhedral model)",
+              "{box_status}",
+              "{box_certificate}",
+              "{box_balance:.1e}",
+              "{box_settle:.2f}",
+              "{box_speed:.1e}",
+              "{box_f_index:.3f}, {box_f_middle:.3f}, {box_f_thumb:.3f}",
+              "{box_mu_index:.2f}, {box_mu_middle:.2f}, {box_mu_thumb:.2f}",
+              "–"]]),
+}

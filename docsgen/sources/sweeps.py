@@ -12,6 +12,7 @@ import numpy as np
 
 from ..output import Output, run_cli
 from docsgen import tolerance as tol
+from docsgen.tables import Table, grid
 
 ROOT = Path(__file__).resolve().parents[2]
 SWEEPS = ("push", "poses", "gains_size")
@@ -283,3 +284,46 @@ def produce(out: Output) -> None:
     gains_size(out)
     stiff(out)
     unreachable(out)
+
+
+# The tables the docs show whole (docsgen/tables.py): their layout here, their numbers
+# from the runs above; the record stores both and `make docs` fills them in.
+TABLES = {
+    "in_brief": Table(
+        ["push sweep", "2 fingers", "3 fingers"],
+        [["converged",
+              "{push_2f_converged:d} / {push_2f_runs:d}",
+              "{push_3f_converged:d} / {push_3f_runs:d}"]]
+        + [["median settling time",
+              "{push_2f_settle_median:.2f} s",
+              "{push_3f_settle_median:.2f} s"]]
+        + [["spread of final object centres",
+              "{push_2f_spread_X_mm:.3g} × {push_2f_spread_Y_mm:.1g} × {push_2f_spread_Z_mm:.2g} mm",
+              "{push_3f_spread_X_mm:.2g} × {push_3f_spread_Y_mm:.2g} × {push_3f_spread_Z_mm:.2g} mm"]]),
+    "push": Table(
+        ["", "converged", "contact lost (finger)", "still moving at 10 s", "settling time (median, range)"],
+        [["two fingers",
+              "{push_2f_converged:d} / {push_2f_runs:d} ({push_2f_converged_pct:.0f} %)",
+              "{push_2f_contact_lost:d} (middle {push_2f_lost_middle:d}, thumb {push_2f_lost_thumb:d})",
+              "{push_2f_not_settled:d}",
+              "{push_2f_settle_median:.2f} s ({push_2f_settle_min:.2f}–{push_2f_settle_max:.2f} s)"]]
+        + [["three fingers",
+              "{push_3f_converged:d} / {push_3f_runs:d} ({push_3f_converged_pct:.0f} %)",
+              "{push_3f_contact_lost:d} (index {push_3f_lost_index:d}, middle {push_3f_lost_middle:d})",
+              "{push_3f_not_settled:d}",
+              "{push_3f_settle_median:.2f} s ({push_3f_settle_min:.2f}–{push_3f_settle_max:.2f} s)"]]),
+    "poses": Table(
+        ["", "converged", "still moving at 10 s", "settling time (median, range)"],
+        grid(["{%_converged:d} / {%_runs:d} ({%_converged_pct:.0f} %)",
+              "{%_not_settled:d}",
+              "{%_settle_median:.2f} s ({%_settle_min:.2f}–{%_settle_max:.2f} s)"],
+             [("two fingers", "poses_2f"),
+              ("three fingers", "poses_3f")])),
+    "gains_size": Table(
+        ["", "converged", "still moving at 10 s", "settling time (median, range)"],
+        grid(["{%_converged:d} / {%_runs:d} ({%_converged_pct:.0f} %)",
+              "{%_not_settled:d}",
+              "{%_settle_median:.2f} s ({%_settle_min:.2f}–{%_settle_max:.2f} s)"],
+             [("two fingers", "gains_size_2f"),
+              ("three fingers", "gains_size_3f")])),
+}

@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 from docsgen import tolerance as tol
+from docsgen.tables import Table, grid
 
 COMMAND = ('python -c "from tripfinger import simulate, table1; simulate(table1(), t_end=10)" '
            "(also t_end=20, and t_end=10 with integrator.method = 'dopri5')")
@@ -219,3 +220,99 @@ def from_other_runs(out, r, r20, r5) -> None:
     out.set("balance_residual_dopri5", r5.certificate.balance_residual)
     worst = max(c.balance_residual, r5.certificate.balance_residual)
     out.set("balance_orders_below", math.floor(math.log10(c.balance_tolerance / worst)))
+
+
+# The tables the docs show whole (docsgen/tables.py): their layout here, their numbers
+# from the runs above; the record stores both and `make docs` fills them in.
+TABLES = {
+    "shows": Table(
+        ["quantity", "measured"],
+        [["status",
+              "`success`"]]
+        + [["\\|v\\| at 1 s, 5 s, 10 s",
+              "{speed_1s}, {speed_5s:.2e} ({speed_5s_pct_of_1s:.2g} % of 1 s), {speed_10s:.2g}"]]
+        + [["\\|v\\| falls below 1e-3",
+              "at {t_settled} s; after 10 s a creep of {speed_10s} remains ({speed_20s} at 20 s: a property of the model, docs/model.md §9)"]]
+        + [["final normal forces f_i, f_m, f_t",
+              "{f_index_end}, {f_middle_end}, {f_thumb_end} N"]]
+        + [["final penetrations Δr_i, Δr_m, Δr_t",
+              "{dr_index_end_mm}, {dr_middle_end_mm}, {dr_thumb_end_mm} mm (r = 10 mm)"]]
+        + [["energy balance residual \\|E − E(0) + ∫dissipation\\| / E(0)",
+              "{balance_residual:.2g} (DOP853; {balance_residual_dopri5:.2g} with DOPRI5)"]]
+        + [["max dE/dt",
+              "{max_dE_dt:.3g} (at t = {t_max_dE_dt:.3g}; negative afterwards, at most {max_dE_dt_after_0:.2g} W)"]]
+        + [["max \\|A v\\| (rolling-constraint residual)",
+              "{max_constraint_residual:.2g} m/s"]]
+        + [["net force / torque on the object at 10 s",
+              "{object_force_end_over_peak:.2g} / {object_torque_end_over_peak:.2g} of their peaks"]]
+        + [["static finger equations of docs/model.md §8 at 10 s",
+              "close to ≤ {finger_eq_closure:.2g} of their largest term"]]),
+    "delta_d": Table(
+        ["component", "peak", "at 10 s", "vanishes?"],
+        [["Δf_i",
+              "{Df_i_peak:.3g}",
+              "{Df_i_end:.1e}",
+              "yes"]]
+        + [["Δf_m, Δf_t",
+              "{Df_m_peak:.2f}, {Df_t_peak:.2f}",
+              "{Df_m_end:.1e}, {Df_t_end:.1e}",
+              "almost ({Df_m_end_pct:.1g}, {Df_t_end_pct:.1g} % of peak), settles"]]
+        + [["Δλ_Yi, Δλ_Zi",
+              "{Dl_Yi_peak:.3g}, {Dl_Zi_peak:.3g}",
+              "{Dl_Yi_end:.1e}, {Dl_Zi_end:.1e}",
+              "yes"]]
+        + [["Δλ_Xm, Δλ_Xt",
+              "{Dl_Xm_peak:.2f}, {Dl_Xt_peak:.2f}",
+              "{Dl_Xm_end:.3g}, {Dl_Xt_end:+.3g}",
+              "**no**"]]
+        + [["Δλ_Zm, Δλ_Zt",
+              "{Dl_Zm_peak:.2f}, {Dl_Zt_peak:.2f}",
+              "{Dl_Zm_end:.3g}, {Dl_Zt_end:+.3g}",
+              "no ({Dl_Zm_end_pct:.1g}, {Dl_Zt_end_pct:.1g} % of peak)"]]
+        + [["ΔN_i (largest joint)",
+              "{DN_i_peak:.3g}",
+              "{DN_i_end:.0e}",
+              "yes"]]
+        + [["ΔN_m (joint 1); ΔN_t (joints 1, 2)",
+              "{DN_m1_peak:.2f}; {DN_t1_peak:.2f}, {DN_t2_peak:.2f}",
+              "{DN_m1_end:.2g}; {DN_t1_end:.1g}, {DN_t2_end:.2g}",
+              "**no**"]]),
+    "rim_friction": Table(
+        ["", "index", "middle", "thumb"],
+        [["rim angle at t = 0, 1 s, 10 s",
+              "{rim_index_0:.1f}°, {rim_index_1s:.1f}°, {rim_index_10s:.1f}°",
+              "{rim_middle_0:.1f}°, {rim_middle_1s:.1f}°, {rim_middle_10s:.1f}°",
+              "{rim_thumb_0:.1f}°, {rim_thumb_1s:.1f}°, {rim_thumb_10s:.1f}°"]]
+        + [["μ needed at t = 0, 1 s, 10 s",
+              "{mu_index_0:.2g}, {mu_index_1s:.2f}, {mu_index_10s:.2f}",
+              "{mu_middle_0:.2g}, {mu_middle_1s:.2f}, {mu_middle_10s:.2f}",
+              "{mu_thumb_0:.2g}, {mu_thumb_1s:.2f}, {mu_thumb_10s:.2f}"]]),
+    "rim_angles": Table(
+        ["t", "index", "middle", "thumb"],
+        [["0",
+              "{rim_index_0:.1f}°",
+              "{rim_middle_0:.1f}°",
+              "{rim_thumb_0:.1f}°"]]
+        + [["1 s",
+              "{rim_index_1s:.1f}°",
+              "{rim_middle_1s:.1f}°",
+              "{rim_thumb_1s:.1f}°"]]
+        + [["10 s",
+              "{rim_index_10s:.1f}°",
+              "{rim_middle_10s:.1f}°",
+              "{rim_thumb_10s:.1f}°"]]),
+    "friction_needed": Table(
+        ["t", "index", "middle", "thumb"],
+        [["0 (f_j = {f0_min:.2g}–{f0_max:.2g} N)",
+              "{mu_index_0:.2g}",
+              "{mu_middle_0:.2g}",
+              "{mu_thumb_0:.2g}"]]
+        + [["1 s",
+              "{mu_index_1s:.2f}",
+              "{mu_middle_1s:.2f}",
+              "{mu_thumb_1s:.2f}"]]
+        + [["10 s",
+              "{mu_index_10s:.2f}",
+              "{mu_middle_10s:.2f}",
+              "{mu_thumb_10s:.2f}"]]),
+}

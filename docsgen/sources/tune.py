@@ -13,6 +13,7 @@ import numpy as np
 from docsgen.markers import DocsError
 from docsgen.output import Output, run_cli
 from docsgen import tolerance as tol
+from docsgen.tables import Table, grid
 
 COMMAND = ("tripfinger tune --param scale.C=0.25:4 --param scale.Gamma_N=0.25:4 --t-settle 15 "
            "--out T; tripfinger simulate --config T/tuned.toml --t-end 15 --out TR && "
@@ -138,3 +139,29 @@ def produce(out: Output) -> None:
         fd = (up - dn) / (2 * h)
         out.set(f"sensitivity_rel_error_{key.replace('.', '_')}",
                 abs(pt.gradient[key] / fd - 1))
+
+
+# The tables the docs show whole (docsgen/tables.py): their layout here, their numbers
+# from the runs above; the record stores both and `make docs` fills them in.
+TABLES = {
+    "tuned": Table(
+        ["", "scale.C", "scale.Gamma_N", "σ [1/s]", "t_s predicted", "t_s measured"],
+        [["Table I",
+              "1",
+              "1",
+              "{table1_base_rate:.4g}",
+              "{table1_base_predicted:.3g} s",
+              "{table1_base_measured:.3g} s"]]
+        + [["tuned",
+              "{table1_tuned_scale_C:.3g}",
+              "{table1_tuned_scale_Gamma_N:.3g} (bound)",
+              "{table1_tuned_rate:.4g}",
+              "{table1_tuned_predicted:.3g} s",
+              "{table1_tuned_measured:.3g} s"]]
+        + [["factor",
+              "",
+              "",
+              "",
+              "**{table1_predicted_factor:.3g}**",
+              "**{table1_measured_factor:.3g}** ({table1_factor_error_pct:+.1f} %)"]]),
+}
