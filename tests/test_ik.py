@@ -6,7 +6,7 @@ import pytest
 from scipy.optimize import minimize
 from scipy.spatial.transform import Rotation
 
-from docsgen.compare import stored
+from docsgen.compare import assert_matches
 from tripfinger.config import ik, params
 from tripfinger.base.errors import ConfigError, InitialStateError, UnreachableGraspError
 from tripfinger.compiled.model import load
@@ -142,7 +142,7 @@ def test_unreachable_names_finger_and_residual():
                                        "grasp.R": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]})
     assert "\n" not in str(e.value)
     # the example message docs/README-sweep.md shows (docsgen/sources/sweeps.py, this grasp)
-    assert str(e.value) == stored("sweeps")["unreachable_message"]
+    assert_matches("sweeps", {"unreachable_message": str(e.value)})
 
 
 def test_off_face_and_bad_penetration_are_initial_state_errors():
@@ -212,5 +212,5 @@ def test_nearly_stretched_finger_is_reached():
     reach = float(np.linalg.norm(kin["x0_middle"].ravel() - root))
     assert reach > 0.95 * sum(P.finger("middle").l)   # nearly straight
     # docs/README-sweep.md's "stretches the middle finger to … mm" (docsgen/sources/sweeps.py,
-    # this tilt): the same IK, deterministic; its tip is on its target to ik.TOL_X
-    assert reach * 1e3 == pytest.approx(stored("sweeps")["stretch_mm"], abs=1e-9)
+    # this tilt): the same IK, deterministic, to its stored tolerance (sweeps.json: 1e-9 mm)
+    assert_matches("sweeps", {"stretch_mm": reach * 1e3})

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from docsgen.compare import stored
+from docsgen.compare import assert_matches
 from conftest import random_state
 from tripfinger.commands import cli
 from tripfinger.run import limits
@@ -82,10 +82,9 @@ def test_rim_warns_by_default_at_the_first_crossing(warned, model3, table1):
     after, _ = independent(model3, warned.x[i], p)
     assert before["middle"] < math.pi / 2 < after["middle"]
     assert warned.t[i - 1] < w["t"] <= warned.t[i]
-    # README and docs/model.md §12 show this time from docs/numbers/table1.json (make docs):
-    # the same crossing of the same run (identical up to T_SHORT; across machines the
-    # rtol-1e-8 runs differ by < 1e-11 here, measured against rtol 1e-11), so 1e-9 relative
-    assert w["t"] == pytest.approx(stored("table1")["rim_cross_t"], rel=1e-9)
+    # README and docs/model.md §12 show this time from docs/numbers/table1.json (make docs),
+    # to its stored tolerance (1e-9 relative: docsgen/sources/table1.py TOLERANCE)
+    assert_matches("table1", {"rim_cross_t": w["t"]})
 
 
 def test_rim_stop_ends_the_run_there(warned):

@@ -8,12 +8,11 @@ face normal from R, λ and f from the outputs) and compared with that file.
 """
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
 
-from docsgen.compare import stored
+from docsgen.compare import assert_matches, stored
 from tripfinger.config import params as tp
 from tripfinger.config.state import R_from_quat
 
@@ -45,15 +44,17 @@ def test_rim_angle_and_friction_as_documented(table1_run, model3, table1):
     one machine; elsewhere the runs differ by at most their global error, which at these
     samples is below 1e-9 relative (measured against rtol 1e-11). 1e-6 = 100·rtol relative
     bounds that with room, far below the printed digits (0.1°, 0.01). The arccos formula
-    here and the run's atan2 output agree to rounding at these angles (20°–105°)."""
+    here and the run's atan2 output agree to rounding at these angles (20°–105°). These are
+    table1.json's stored tolerances (docsgen/sources/table1.py TOLERANCE)."""
     want = stored("table1")
+    fresh = {}
     for t, tag in TIMES:
         i = int(np.searchsorted(table1_run.t, t - 1e-9))
         assert abs(table1_run.t[i] - t) < 1e-12
         angles, mus = rim_and_friction(table1_run, model3, table1, i)
         for f, a, mu in zip(FINGERS, angles, mus):
-            assert math.isclose(a, want[f"rim_{f}_{tag}"], rel_tol=1e-6), (t, f, a)
-            assert math.isclose(mu, want[f"mu_{f}_{tag}"], rel_tol=1e-6), (t, f, mu)
+            fresh[f"rim_{f}_{tag}"], fresh[f"mu_{f}_{tag}"] = a, mu
+    assert_matches("table1", fresh)
     # what §12 says in words: the middle tip is past the rim from 1 s on, the others are not
     for tag in ("1s", "10s"):
         assert want[f"rim_middle_{tag}"] > 90

@@ -26,6 +26,8 @@ COMMAND = "; ".join(f"tripfinger sweep --config examples/{s}.toml --out results/
 TOLERANCE = tol.Tolerances(
     default=tol.close(1e-6, "a run's global error < 1e-8 at rtol 1e-8: 100·rtol"),
     overrides={
+        "stretch_mm": tol.close(0.0, "the same IK, deterministic: its tip on its target to "
+                                "ik.TOL_X (1e-13 m)", abs=1e-9),
         "*_wall_s": tol.measured("wall time of the sweep: the tool, not the model"),
         "*_settle_* *_settle": tol.close(0.0, "a first sample of the 1 ms grid below the "
                                          "threshold: one sample either way",

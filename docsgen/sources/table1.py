@@ -28,6 +28,8 @@ TOLERANCE = tol.Tolerances(
     overrides={
         "max_dE_dt t_max_dE_dt": tol.exact(
             "the t = 0 sample's: every term of dE/dt (45) carries v, which starts at exactly 0"),
+        "rim_cross_t": tol.close(1e-9, "the same crossing of the same run: across machines the "
+                                 "rtol 1e-8 runs differ by < 1e-11 here (against rtol 1e-11)"),
         "t_settled": tol.close(0.0, "the first 1 ms output sample with |v| < 1e-3: one sample "
                                "either way", abs=1e-3 + 1e-12),
         "balance_residual max_constraint_residual balance_residual_dopri5 "
