@@ -5,7 +5,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-$(shell sha256sum pyproject.toml | cut -c1-12)
 
-.PHONY: simulate test test-slow derive equations docs docs-check check-generated bench bench-versus venv clean mutants
+.PHONY: simulate test test-slow derive equations docs docs-check check-generated bench bench-versus bench-hand venv clean mutants
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -47,6 +47,11 @@ bench: $(STAMP)
 # Side by side with another commit (make bench-versus REV=9dc4346): Table I 5 s and c_rhs.
 bench-versus: $(STAMP)
 	$(BIN)/python bench/versus.py --rev $(REV)
+
+# A derived hand against the shipped model it describes (make bench-hand
+# HAND=examples/hands/three_finger_format2.toml): Table I 5 s and the rhs in a C loop.
+bench-hand: $(STAMP)
+	$(BIN)/python bench/hand_versus.py --hand $(HAND)
 
 clean:
 	rm -rf $(VENV) build *.egg-info results
