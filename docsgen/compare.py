@@ -6,8 +6,6 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any
-
 from .tolerance import Rule, Tolerances
 
 NUMBERS = Path(__file__).resolve().parents[1] / "docs" / "numbers"
@@ -54,8 +52,3 @@ def assert_matches(source: str, fresh: dict) -> None:
     wrong = mismatches(source, fresh)
     assert not wrong, (f"fresh numbers differ from docs/numbers/{source}.json:\n"
                        + "\n".join(wrong) + f"\n(make docs, or python -m docsgen --only {source})")
-
-
-def agrees(source: str, key: str, fresh: Any) -> bool:
-    """One fresh number against the stored `key` of `source`, by its stored tolerance."""
-    return not mismatches(source, {key: fresh})

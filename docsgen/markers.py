@@ -5,7 +5,7 @@ A number: `<!--n:KEY-->TEXT<!--/n-->` or `<!--n:KEY:FORMAT-->TEXT<!--/n-->`. KEY
 write numbers: a minus sign (−) rather than a hyphen, exponents without padding (1.9e-3,
 not 1.9e-03), and NaN/inf refused. A block: a line `<!--block:KEY-->`, a fenced code block,
 a line `<!--/block-->`; its text is the string stored under KEY. A table: a line
-`<!--table:KEY-->`, a markdown table, a line `<!--/table-->`; KEY names a table layout the
+`<!--table:KEY-->`, a markdown table, a blank line, a line `<!--/table-->`; KEY names a table layout the
 source stored (its record's `tables`), filled from its numbers (docsgen/tables.py).
 """
 from __future__ import annotations
@@ -122,11 +122,15 @@ def render(text: str, numbers: dict[str, dict], tolerances: str | None = None,
         return f"<!--block:{m.group('key')}-->\n{fenced(value)}<!--/block-->"
 
     def table(m: re.Match) -> str:
-        return f"<!--table:{m.group('key')}-->\n{table_text(m.group('key'), numbers, tables)}<!--/table-->"
+        # a blank line before the closing marker: on GitHub a line right after a table
+        # row is another row of it
+        return (f"<!--table:{m.group('key')}-->\n{table_text(m.group('key'), numbers, tables)}"
+                "\n<!--/table-->")
 
     text = TABLE.sub(table, BLOCK.sub(block, NUMBER.sub(number, text)))
     if tolerances is not None:
-        text = TOLERANCES.sub(lambda m: f"<!--tolerances-->\n{tolerances}<!--/tolerances-->", text)
+        text = TOLERANCES.sub(lambda m: f"<!--tolerances-->\n{tolerances}\n<!--/tolerances-->",
+                              text)
     return text
 
 

@@ -6,13 +6,15 @@ it from there and docs/dev/ can say how close each number is guaranteed.
 A source declares a `Tolerances`: a `default` rule for its numbers, an `integers` rule for
 its integer numbers (counts: exact unless said otherwise), and `overrides`, an ordered
 {pattern: rule} where a pattern is a key name or an fnmatch glob (`*_residual`), or several
-of them separated by spaces; the first matching pattern wins over both defaults. Every rule carries a one-line reason (`why`).
+of them separated by spaces; the first matching pattern wins over both defaults. Every rule
+carries a one-line reason (`why`).
 Text always agrees only exactly. The rules:
 
     close(rel, abs)       |fresh − stored| ≤ max(rel·|stored|, abs)
     exact()               fresh == stored
     decade(floor, bound)  the same order of magnitude: same sign and each within a factor 10
-                          of the other (+ floor; both below floor, or both 0, also agree), both ≤ bound
+                          of the other (+ floor; both below floor, or both 0, also agree),
+                          both ≤ bound
     below(bound)          only the size: both |fresh| and |stored| ≤ bound
     measured()            not reproduced: a measurement of the tool (a wall time, a load),
                           which the freshness checks skip and the docs say is one

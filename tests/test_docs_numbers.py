@@ -330,7 +330,7 @@ def test_a_table_renders_from_its_layout_and_a_planted_stale_cell_is_caught():
     layouts = {"s": {"t": TABLE_T.to_json()}}
     doc = "text\n<!--table:s.t-->\n| old |\n<!--/table-->\nmore\n"
     new = render(doc, NUMBERS_T, tables=layouts)
-    assert new == f"text\n<!--table:s.t-->\n{SHOWN_T}<!--/table-->\nmore\n"
+    assert new == f"text\n<!--table:s.t-->\n{SHOWN_T}\n<!--/table-->\nmore\n"
     assert render(new, NUMBERS_T, tables=layouts) == new
     (m,) = table_marks(new)
     assert stale_cells(m.text, TABLE_T, NUMBERS_T["s"], "s") == []
@@ -357,9 +357,9 @@ def test_lint_reads_a_generated_tables_own_text_not_its_numbers(tmp_path):
     (tmp_path / "docs").mkdir()
     doc = tmp_path / "README.md"
     layouts = {"s": {"t": TABLE_T.to_json()}}
-    doc.write_text(f"# T\n<!--table:s.t-->\n{SHOWN_T}<!--/table-->\n", encoding="utf-8")
+    doc.write_text(f"# T\n<!--table:s.t-->\n{SHOWN_T}\n<!--/table-->\n", encoding="utf-8")
     found, _ = lint.scan(tmp_path, {}, layouts)
     assert [(u.line, u.token) for u in found] == [(5, "12.9")]
     doc.write_text(f"# T\n<!--inputs: 12.9 — the radius of the example [mm]-->\n"
-                   f"<!--table:s.t-->\n{SHOWN_T}<!--/table-->\n", encoding="utf-8")
+                   f"<!--table:s.t-->\n{SHOWN_T}\n<!--/table-->\n", encoding="utf-8")
     assert lint.scan(tmp_path, {}, layouts) == ([], [])

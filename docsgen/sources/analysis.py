@@ -12,7 +12,7 @@ import numpy as np
 from docsgen.markers import DocsError
 from docsgen.output import Output, run_cli
 from docsgen import tolerance as tol
-from docsgen.tables import Table, grid
+from docsgen.tables import Table
 
 ROOT = Path(__file__).resolve().parents[2]
 EVERY = 0.25          # s between the samples of ε along Table I

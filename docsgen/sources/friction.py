@@ -114,7 +114,8 @@ def produce(out) -> None:
 # from the runs above; the record stores both and `make docs` fills them in.
 TABLES = {
     "outcomes": Table(
-        ["μ", "status", "settles (\\|v\\| < 10⁻³)", "settling time", "transitions", "friction work [µJ]", "certificate, balance residual"],
+        ["μ", "status", "settles (\\|v\\| < 10⁻³)", "settling time", "transitions",
+         "friction work [µJ]", "certificate, balance residual"],
         grid(["{%_status:s}",
               "{%_settled:s}",
               "{%_settling_s:s}",

@@ -6,7 +6,7 @@ from pathlib import Path
 
 from ..output import Output, load_script
 from docsgen import tolerance as tol
-from docsgen.tables import Table, grid
+from docsgen.tables import Table
 
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / "examples" / "hands" / "compare_four_finger.py"
@@ -51,7 +51,8 @@ def produce(out: Output) -> None:
 # from the runs above; the record stores both and `make docs` fills them in.
 TABLES = {
     "comparison": Table(
-        ["hand", "status", "settling (\\|v\\| < 1e-3)", "\\|v\\| at 5 s", "final f [N]", "Σf [N]", "certificate"],
+        ["hand", "status", "settling (\\|v\\| < 1e-3)", "\\|v\\| at 5 s", "final f [N]",
+         "Σf [N]", "certificate"],
         [["three fingers (Table I)",
               "{three_status}",
               "{three_settle:.2f} s",

@@ -153,7 +153,9 @@ def produce(out: Output) -> None:
 # from the runs above; the record stores both and `make docs` fills them in.
 TABLES = {
     "examples": Table(
-        ["case", "class", "settling [s]", "\\|v\\| at 10 s", "f at 10 s (index, middle, thumb) [N]", "max \\|Δf\\|, \\|Δλ\\| [N]", "max \\|ΔN\\| [m]", "net force / peak", "certificate"],
+        ["case", "class", "settling [s]", "\\|v\\| at 10 s",
+         "f at 10 s (index, middle, thumb) [N]", "max \\|Δf\\|, \\|Δλ\\| [N]",
+         "max \\|ΔN\\| [m]", "net force / peak", "certificate"],
         [["box",
               "{box_class}",
               "{box_settle:.2f}",
@@ -182,7 +184,9 @@ TABLES = {
               "{prism_wrench:.1e}",
               "{prism_certificate}"]]),
     "wedge_angles": Table(
-        ["angle", "class", "settling [s]", "\\|v\\| at 10 s", "f at 10 s (index, middle, thumb) [N]", "max \\|Δf\\|, \\|Δλ\\| [N]", "net force / peak", "certificate"],
+        ["angle", "class", "settling [s]", "\\|v\\| at 10 s",
+         "f at 10 s (index, middle, thumb) [N]", "max \\|Δf\\|, \\|Δλ\\| [N]",
+         "net force / peak", "certificate"],
         [["{wedge_invalid_first:g}° … {wedge_invalid_last:g}° ({wedge_invalid_count:d} angles)",
               "{wedge_invalid_class}",
               "–",

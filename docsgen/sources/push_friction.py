@@ -13,7 +13,7 @@ from tripfinger.config.params import from_dict
 from tripfinger.run.settling import settling_time
 from tripfinger.run.simulate import simulate
 from docsgen import tolerance as tol
-from docsgen.tables import Table, grid
+from docsgen.tables import Table
 
 COMMAND = ("tripfinger simulate --set fingers=F --set object.xd0=[VX, 0, VZ] --t-end 10, "
            "VX, VZ in -1, -0.5, 0, 0.5, 1 m/s, F = 2, 3, rolling and --set "

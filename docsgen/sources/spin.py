@@ -21,7 +21,7 @@ from tripfinger.compiled.model import load
 from tripfinger.config.params import pack
 from tripfinger.config.state import R_from_quat, velocity_indices
 from docsgen import tolerance as tol
-from docsgen.tables import Table, grid
+from docsgen.tables import Table
 from tripfinger.run.certificate import DRIFT_FACTOR
 
 COMMAND = ("tripfinger spin --out WORK/spin; tripfinger spin --model three_finger_polyhedron "
@@ -242,7 +242,8 @@ TABLES = {
               "{f2_off_angle_w05:.2f} rad",
               "{f2_off_angle_w2:.2f} rad"]]),
     "runs": Table(
-        ["fingers", "twist damping", "ω0", "achieved rate", "peak θ", "t_peak", "t_stop", "θ(5 s)", "final rate", "max turn-back", "status", "certificate", "balance residual"],
+        ["fingers", "twist damping", "ω0", "achieved rate", "peak θ", "t_peak", "t_stop",
+         "θ(5 s)", "final rate", "max turn-back", "status", "certificate", "balance residual"],
         [["3",
               "on",
               "0.5",

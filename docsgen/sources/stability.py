@@ -323,7 +323,8 @@ TABLES = {
               "{Delta_f_index_value:.2g}, {Delta_lambda_Y_index_value:.2g}, {Delta_lambda_Z_index_value:.2g}, {Delta_N_index_value:.2g}",
               "{Delta_index_rate_min:.2g} … {Delta_index_rate_max:.1g}"]]),
     "opposition_axis": Table(
-        ["state", "zero eigenvalues (predicted)", "static residual of that turn", "angle to the manifold"],
+        ["state", "zero eigenvalues (predicted)", "static residual of that turn",
+         "angle to the manifold"],
         grid(["{%_n_zero:d} ({%_n_zero_predicted:d})",
               "{%_static_residual:.1e}",
               "{%_angle:.2g} rad"],

@@ -15,7 +15,7 @@ from tripfinger.run.simulate import simulate
 
 from ..output import Output
 from docsgen import tolerance as tol
-from docsgen.tables import Table, grid
+from docsgen.tables import Table
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = ("sphere", "ellipsoid", "superellipsoid", "box")
@@ -59,7 +59,9 @@ def produce(out: Output) -> None:
 # from the runs above; the record stores both and `make docs` fills them in.
 TABLES = {
     "examples": Table(
-        ["case", "status", "certificate", "balance residual", "settling [s]", "\\|v\\| at 10 s", "f at 10 s (index, middle, thumb) [N]", "μ needed at 10 s", "max \\|g\\| [m²]"],
+        ["case", "status", "certificate", "balance residual", "settling [s]",
+         "\\|v\\| at 10 s", "f at 10 s (index, middle, thumb) [N]", "μ needed at 10 s",
+         "max \\|g\\| [m²]"],
         [["sphere, R = 12.9 mm",
               "{sphere_status}",
               "{sphere_certificate}",

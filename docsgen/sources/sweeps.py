@@ -303,7 +303,8 @@ TABLES = {
               "{push_2f_spread_X_mm:.3g} × {push_2f_spread_Y_mm:.1g} × {push_2f_spread_Z_mm:.2g} mm",
               "{push_3f_spread_X_mm:.2g} × {push_3f_spread_Y_mm:.2g} × {push_3f_spread_Z_mm:.2g} mm"]]),
     "push": Table(
-        ["", "converged", "contact lost (finger)", "still moving at 10 s", "settling time (median, range)"],
+        ["", "converged", "contact lost (finger)", "still moving at 10 s",
+         "settling time (median, range)"],
         [["two fingers",
               "{push_2f_converged:d} / {push_2f_runs:d} ({push_2f_converged_pct:.0f} %)",
               "{push_2f_contact_lost:d} (middle {push_2f_lost_middle:d}, thumb {push_2f_lost_thumb:d})",

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 from docsgen import tolerance as tol
-from docsgen.tables import Table, grid
+from docsgen.tables import Table
 
 COMMAND = ('python -c "from tripfinger import simulate, table1; simulate(table1(), t_end=10)" '
            "(also t_end=20, and t_end=10 with integrator.method = 'dopri5')")

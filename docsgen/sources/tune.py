@@ -13,7 +13,7 @@ import numpy as np
 from docsgen.markers import DocsError
 from docsgen.output import Output, run_cli
 from docsgen import tolerance as tol
-from docsgen.tables import Table, grid
+from docsgen.tables import Table
 
 COMMAND = ("tripfinger tune --param scale.C=0.25:4 --param scale.Gamma_N=0.25:4 --t-settle 15 "
            "--out T; tripfinger simulate --config T/tuned.toml --t-end 15 --out TR && "
