@@ -177,11 +177,14 @@ def markdown(records: dict[str, dict]) -> str:
     for source, rec in sorted(records.items()):
         tol = Tolerances.from_json(rec["tolerance"])
         keys = rec["numbers"]
+        if not keys:
+            continue
         ints = any(isinstance(v, int) and not isinstance(v, bool) for v in keys.values())
         entries = [(" ".join(f"`{g}`" for g in p.split()), r) for p, r in tol.overrides.items()]
-        entries.append(("every other number", tol.default))
+        other = "every other" if tol.overrides else "every"
+        entries.append((f"{other} {'non-integer' if ints else 'number'}", tol.default))
         if ints:
-            entries.append(("every other integer", tol.integers))
+            entries.append((f"{other} integer", tol.integers))
         for what, r in entries:
             why = r.why.replace("|", "\\|")
             rows.append(f"| {source} | {what} | {r.describe()} | {why} |")
