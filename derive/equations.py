@@ -18,7 +18,7 @@ from .constraints import pfaffian, rolling_rows
 from .contact import Contact, finger_contact
 from .controller import Control, control
 from .energy import Energies, energies
-from .kinematics import FingerKinematics, bias_forces, finger_kinematics
+from .kinematics import FingerKinematics, finger_kinematics, newton_euler_bias
 from .parameters import Parameters, hand_parameters
 from .state import State, gradient, make_state, rotation_force
 from .surface import surface_contact, surface_rows
@@ -70,7 +70,7 @@ def build(hand: hd.Hand) -> Model:
     bias = []
     for kin in kins:
         fs = s.fingers[kin.finger.name]
-        bias.extend(list(bias_forces(kin.H, fs.q, fs.qd)))
+        bias.extend(list(newton_euler_bias(kin, fs.qd)))
     I_obj = P["object.I"].matrix()
     bias.extend([0, 0, 0])
     bias.extend(list(s.w.cross(I_obj * s.w)))

@@ -13,7 +13,7 @@ from __future__ import annotations
 import functools
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import sympy as sp
 
@@ -152,6 +152,18 @@ def symbolic_chain(finger: Finger, P: Parameters) -> SymChain:
 
 
 @dataclass
+class Body:
+    """A link with mass, for the Newton–Euler bias forces: the last joint that moves it, its
+    mass, world centre of mass, world rotation and inertia about the centre (link frame)."""
+
+    last: int
+    mass: sp.Expr
+    com: sp.Matrix
+    R: sp.Matrix
+    inertia: sp.Matrix
+
+
+@dataclass
 class FingerKinematics:
     """Everything the derivation needs about one finger, as SymPy expressions."""
 
@@ -165,6 +177,8 @@ class FingerKinematics:
     J_Omega: sp.Matrix               # world angular velocity of the last link per q̇_j
     H: sp.Matrix                     # inertia matrix H_j
     dome: sp.Matrix                  # dome axis in the last link's frame
+    origins: list[sp.Matrix] = field(default_factory=list)   # world origin of each joint
+    bodies: list[Body] = field(default_factory=list)         # the links that have mass
 
 
 def _moved(p: sp.Matrix, R: sp.Matrix, t: sp.Matrix) -> sp.Matrix:
@@ -188,7 +202,7 @@ def finger_kinematics(finger: Finger, q: sp.Matrix, P: Parameters) -> FingerKine
         before.append(prefix[-1] if j.R is None else prefix[-1] * j.R)
         prefix.append(before[-1] * r)
 
-    frames, joints, mass_centres, masses = [], [], [], []
+    frames, joints, mass_centres, masses, origins, bodies = [], [], [], [], [], []
     origin = ch.root
     H = sp.zeros(n, n)
     first = 0
@@ -196,6 +210,7 @@ def finger_kinematics(finger: Finger, q: sp.Matrix, P: Parameters) -> FingerKine
         for i in range(first, first + len(link.joints)):
             if flat[i][0].t is not None:
                 origin = _moved(origin, prefix[i], flat[i][0].t)
+            origins.append(origin)
             if i == first:
                 joints.append(origin)
         last = first + len(link.joints) - 1
@@ -207,6 +222,7 @@ def finger_kinematics(finger: Finger, q: sp.Matrix, P: Parameters) -> FingerKine
         c = _moved(origin, R_link, link.com)
         mass_centres.append(c)
         masses.append(link.mass)
+        bodies.append(Body(last, link.mass, c, R_link, link.inertia))
         J_v = c.jacobian(q)
         # Link-frame angular velocity: column j = (rotations after j up to this link)ᵀ axis_j.
         J_w = sp.zeros(3, n)
@@ -222,7 +238,7 @@ def finger_kinematics(finger: Finger, q: sp.Matrix, P: Parameters) -> FingerKine
     for j in range(n):
         J_Omega[:, j] = before[j] * flat[j][0].axis
     return FingerKinematics(finger, frames, joints, mass_centres, masses, x_0, J_0, J_Omega, H,
-                            ch.dome)
+                            ch.dome, origins, bodies)
 
 
 def joint_derivatives(H: sp.Matrix, q: sp.Matrix) -> tuple[sp.Matrix, ...]:
@@ -246,6 +262,56 @@ def bias_forces(H: sp.Matrix, q: sp.Matrix, qd: sp.Matrix) -> sp.Matrix:
     Hdot_qd = sp.Matrix.hstack(*[dH_k * qd for dH_k in dH]) * qd
     grad = sp.Matrix([(qd.T * dH_k * qd)[0, 0] for dH_k in dH]) / 2
     return Hdot_qd - grad
+
+
+def newton_euler_bias(kin: FingerKinematics, qd: sp.Matrix) -> sp.Matrix:
+    """The same velocity terms as `bias_forces`, Ḣ q̇ − ½ ∂(q̇ᵀ H q̇)/∂q = {½Ḣ + S_j} q̇ of
+    (26)–(28), by the recursive Newton–Euler equations at q̈ = 0 (no gravity), in O(n)
+    products instead of the n derivatives ∂H/∂q_k:
+
+    forward, joint i with world axis z_i at world origin o_i (the body after it):
+        ω_i = ω_{i−1} + z_i q̇_i,   α_i = α_{i−1} + (ω_{i−1} × z_i) q̇_i,
+        a(o_i) = a(o_{i−1}) + α_{i−1} × (o_i − o_{i−1}) + ω_{i−1} × (ω_{i−1} × (o_i − o_{i−1}))
+        a body's centre c: a_c = a(o_i) + α_i × (c − o_i) + ω_i × (ω_i × (c − o_i))
+        its force f = m a_c, its moment about c  n = R (I α_L + ω_L × I ω_L), (·)_L = Rᵀ(·)
+    backward, the force F_i and the moment N_i about o_i of every body after joint i:
+        F_i = F_{i+1} + Σ f,   N_i = N_{i+1} + (o_{i+1} − o_i) × F_{i+1} + Σ (n + (c − o_i) × f)
+        τ_i = z_iᵀ N_i.
+    The finger's root is fixed. tests/test_chain.py checks it equals bias_forces; the Pinocchio
+    test checks both against Pinocchio's RNEA."""
+    n = len(qd)
+    z = [kin.J_Omega[:, i] for i in range(n)]
+    o = kin.origins
+    zero = sp.zeros(3, 1)
+    w, alpha, acc = zero, zero, zero          # of the body before joint i, at o_{i−1}
+    ws, alphas, accs = [], [], []
+    for i in range(n):
+        r = o[i] - o[i - 1] if i else zero
+        if i:
+            acc = acc + alpha.cross(r) + w.cross(w.cross(r))
+        alpha = alpha + w.cross(z[i]) * qd[i]
+        w = w + z[i] * qd[i]
+        ws.append(w)
+        alphas.append(alpha)
+        accs.append(acc)
+    forces: list[list[tuple[sp.Matrix, sp.Matrix]]] = [[] for _ in range(n)]
+    for b in kin.bodies:
+        i = b.last
+        rc = b.com - o[i]
+        a_c = accs[i] + alphas[i].cross(rc) + ws[i].cross(ws[i].cross(rc))
+        w_L, alpha_L = b.R.T * ws[i], b.R.T * alphas[i]
+        moment = b.R * (b.inertia * alpha_L + w_L.cross(b.inertia * w_L))
+        f = b.mass * a_c
+        forces[i].append((f, moment + rc.cross(f)))
+    tau = [sp.Integer(0)] * n
+    F, N = zero, zero
+    for i in range(n - 1, -1, -1):
+        if i < n - 1:
+            N = N + (o[i + 1] - o[i]).cross(F)
+        for f, m in forces[i]:
+            F, N = F + f, N + m
+        tau[i] = (z[i].T * N)[0, 0]
+    return sp.Matrix(tau)
 
 
 def christoffel_coriolis(H: sp.Matrix, q: sp.Matrix, qd: sp.Matrix) -> sp.Matrix:

@@ -1,6 +1,7 @@
 """The derived finger dynamics against Pinocchio (the `pin` package) on the URDF that
 `tripfinger hand export --urdf` writes: mass matrix H_j, bias forces (Coriolis and
-centrifugal, Ḣq̇ − ½∂(q̇ᵀHq̇)/∂q), gravity torques ∂V_g/∂q, fingertip centres x_0j and their
+centrifugal: Ḣq̇ − ½∂(q̇ᵀHq̇)/∂q from the Lagrangian and the Newton–Euler recursion the
+generated code uses), gravity torques ∂V_g/∂q, fingertip centres x_0j and their
 Jacobians J_0j, J_Ωj, at random states.
 
 - the shipped models: the compiled library (kinematics and terms functions), its parameter
@@ -31,7 +32,7 @@ sys.path.insert(0, str(ROOT))
 
 from derive import hand as hd  # noqa: E402
 from derive.chain import Chain, Joint, Link  # noqa: E402
-from derive.kinematics import bias_forces, finger_kinematics  # noqa: E402
+from derive.kinematics import bias_forces, finger_kinematics, newton_euler_bias  # noqa: E402
 from derive.parameters import hand_parameters  # noqa: E402
 from derive.handfile import finger_chain  # noqa: E402
 from derive.urdf import hand_urdf, tip_link  # noqa: E402
@@ -94,7 +95,8 @@ def _derived(finger, P, values):
     V_g = -sum(((m * g.T * c)[0, 0] for m, c in zip(kin.masses, kin.mass_centres)),
                sp.Integer(0))
     grav = sp.Matrix([V_g]).jacobian(q).T
-    exprs = [kin.H, bias_forces(kin.H, q, qd), grav, kin.x_0, kin.J_0, kin.J_Omega]
+    exprs = [kin.H, bias_forces(kin.H, q, qd), grav, kin.x_0, kin.J_0, kin.J_Omega,
+             newton_euler_bias(kin, qd)]
     syms = list(q) + list(qd) + list(g) + list(values)
     f = sp.lambdify(syms, exprs, modules="numpy", cse=True)
     return lambda qv, qdv: [np.array(v, float) for v in f(*qv, *qdv, *G, *values.values())]
@@ -125,10 +127,12 @@ def _check_symbolic(hand, rng, n_states=3):
             mine = derived[f.name](q[sl[f.name]], v[sl[f.name]])
             theirs = _pin_finger(model, data, f.name, q, v, sl[f.name])
             floors = _floors(theirs[0], v[sl[f.name]])
-            for what, a, b in zip(("H", "bias", "gravity", "x_0", "J_0", "J_Omega"),
-                                  mine, theirs):
+            # the bias twice: from the Lagrangian (Ḣq̇ − ½∂(q̇ᵀHq̇)/∂q) and by Newton–Euler
+            # (what the generated code uses)
+            for what, a, b in zip(("H", "bias", "gravity", "x_0", "J_0", "J_Omega",
+                                   "Newton-Euler bias"), mine, theirs + (theirs[1],)):
                 _close(a.reshape(np.shape(b)), b, f"{hand.name}.{f.name} {what}",
-                       floors.get(what, 1e-300))
+                       floors.get(what.split()[-1], 1e-300))
 
 
 # ---------------------------------------------------------------- random hands

@@ -35,7 +35,13 @@ from ..base.errors import CacheError, CompileError
 from .cachedir import cache_dir
 
 # -pthread: tf_integrate_batch runs on POSIX threads.
-BASE_CFLAGS = ("-O2", "-fPIC", "-shared", "-fno-fast-math", "-pthread")
+# -fno-semantic-interposition: CasADi's C defines its helpers (casadi_sq, called for every
+# square: 276 times in three_finger's rhs) as global functions; in a -fPIC library gcc must
+# otherwise assume another library could replace them and calls each through the PLT
+# instead of inlining x*x. -fno-plt: libm's sin and cos through the GOT, not a PLT stub.
+# Together the rhs 2.31 → 2.09 µs in a C loop (the fastest of 7 under load; `make bench`).
+BASE_CFLAGS = ("-O2", "-fPIC", "-shared", "-fno-fast-math", "-fno-semantic-interposition",
+               "-fno-plt", "-pthread")
 
 
 # x86-64-v3 (AVX2, FMA) where this CPU has it: the right-hand side 3.2 → 2.3 µs (`make bench`).
