@@ -35,12 +35,13 @@ class HandError(ValueError):
 
 
 FORMAT1_KEYS = ("joints", "link_axis")
-ROBOT_KEYS = ("urdf",)     # a format-2 hand's chains from a robot description
+ROBOT_KEYS = ("urdf", "mjcf")     # a format-2 hand's chains from a robot description
 IMPORT_KEYS = ("tip_link", "base_link")
 
 
 class HandEnvironmentError(RuntimeError):
-    """What reading the hand needs is not installed (Pinocchio for URDF/MJCF; exit 3)."""
+    """What reading the hand needs is not installed (Pinocchio for URDF, MuJoCo for MJCF;
+    exit 3)."""
 
 
 @dataclass(frozen=True)
@@ -199,9 +200,9 @@ def _numbers(where: str, v: Any, n: int | None = None) -> tuple[float, ...]:
 
 
 def _imported(where: str, t: dict, robot: tuple[str, Path]) -> Chain:
-    """A finger's chain from the hand's URDF or MJCF file (derive/importer.py), named by its
-    tip link (and base link)."""
-    from . import importer
+    """A finger's chain from the hand's URDF file (derive/importer.py) or MJCF file
+    (derive/mjcf_import.py), named by its tip link (and base link): an MJCF body."""
+    from . import importer, mjcf_import
     kind, path = robot
     extra = [k for k in ("joint", "tip", "root", "root_rpy") if k in t]
     if extra:
@@ -213,11 +214,13 @@ def _imported(where: str, t: dict, robot: tuple[str, Path]) -> Chain:
         raise HandError(f"{where}.base_link = {base!r}: expected a link name")
     dome = _numbers(f"{where}.dome", t["dome"], 3) if "dome" in t else None
     try:
+        if kind == "mjcf":
+            return mjcf_import.import_chain(str(path), tip, base, dome, where)  # type: ignore
         return importer.import_chain(str(path), kind, tip, base, dome, where)  # type: ignore
     except importer.ImportError_ as exc:
         raise HandError(f"{where}: {exc}" if not str(exc).startswith(where) else str(exc)) \
             from None
-    except importer.NeedsPinocchio as exc:
+    except importer.MissingReader as exc:
         raise HandEnvironmentError(str(exc)) from None
 
 
@@ -306,17 +309,14 @@ def _read(text: str, where: str, folder: Path | None, depth: int = 0) -> tuple[d
 
 
 def _robot(where: str, data: dict, folder: Path | None, fmt: int) -> tuple[str, Path] | None:
-    """The hand's URDF file (`urdf = "..."`, a path relative to the hand file). MJCF is
-    refused: Pinocchio 4.1's MJCF reader drops the pos of a body without a joint."""
-    if "mjcf" in data:
-        raise HandError(f"{where}: mjcf: MJCF import is not supported (convert the hand to "
-                        "URDF)")
+    """The hand's URDF or MJCF file (`urdf = "..."` or `mjcf = "..."`, a path relative to
+    the hand file)."""
     given = [k for k in ROBOT_KEYS if k in data]
     if not given:
         return None
     if fmt != 2 or len(given) > 1 or not isinstance(data[given[0]], str):
         raise HandError(f"{where}: {given[0]} = {data[given[0]]!r}: a format-2 hand file names "
-                        "one URDF file (a path relative to the hand file)")
+                        "one URDF or MJCF file (a path relative to the hand file)")
     return given[0], (folder or Path(".")) / data[given[0]]
 
 

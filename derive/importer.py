@@ -1,13 +1,13 @@
-"""A finger's chain from a URDF or MJCF file, read by Pinocchio (the optional `hands` extra).
+"""A finger's chain from a URDF file, read by Pinocchio (the optional `hands` extra).
 
-Pinocchio parses both formats, resolves every frame and merges the links of fixed joints
+Pinocchio parses the file, resolves every frame and merges the links of fixed joints
 into their parent (their inertias added), which is what a hand file needs: for a finger named
 by its tip link (and, where the tree has more than one way down, its base link), the revolute
 joints from the base to the tip, each joint's placement in its parent's frame, its axis, and
 the inertia of the body it moves (mass, centre of mass and inertia about it, in the joint's
 frame). The tip link's origin is the tip-sphere centre. Joints above the base link are held at
 zero in the finger's root pose. A prismatic joint, a URDF continuous joint or any other kind
-is refused with one line naming it (an MJCF hinge, unlimited or not, is revolute).
+is refused with one line naming it. MJCF is read by MuJoCo's compiler (derive/mjcf_import.py).
 """
 from __future__ import annotations
 
@@ -20,15 +20,17 @@ from .chain import MAX_JOINTS, Chain, Joint, Link
 
 REVOLUTE = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0),
             "JointModelRZ": (0.0, 0.0, 1.0)}
-UNBOUNDED = {"JointModelRUBX": (1.0, 0.0, 0.0), "JointModelRUBY": (0.0, 1.0, 0.0),
-             "JointModelRUBZ": (0.0, 0.0, 1.0)}
 
 
 class ImportError_(ValueError):
     """A robot description that cannot give the finger asked for (one line)."""
 
 
-class NeedsPinocchio(RuntimeError):
+class MissingReader(RuntimeError):
+    """The library that reads a robot description is not installed (exit 3)."""
+
+
+class NeedsPinocchio(MissingReader):
     """Pinocchio (`pip install 'tripfinger[hands]'`) is not installed."""
 
 
@@ -36,19 +38,19 @@ def _pin():
     try:
         import pinocchio
     except ModuleNotFoundError:
-        raise NeedsPinocchio("reading URDF or MJCF needs Pinocchio, which is not installed: "
+        raise NeedsPinocchio("reading URDF needs Pinocchio, which is not installed: "
                              "pip install 'tripfinger[hands]' (or: pip install pin)") from None
     return pinocchio
 
 
 @functools.lru_cache(maxsize=8)
 def robot(path: str, kind: str):
-    """Pinocchio's model of a URDF (`kind` "urdf") or MJCF ("mjcf") file."""
+    """Pinocchio's model of a URDF file (`kind` "urdf", the word its errors use)."""
     pin = _pin()
     if not Path(path).is_file():
         raise ImportError_(f"{kind} file {path!r}: cannot be read (no such file)")
     try:
-        return pin.buildModelFromUrdf(path) if kind == "urdf" else pin.buildModelFromMJCF(path)
+        return pin.buildModelFromUrdf(path)
     except (RuntimeError, ValueError) as exc:
         raise ImportError_(f"{kind} file {path!r}: {' '.join(str(exc).split())[:200]}") from None
 
@@ -58,10 +60,6 @@ def _axis(pin, jm, kind: str, name: str) -> tuple[float, float, float]:
     if short in REVOLUTE:
         return REVOLUTE[short]
     if short == "JointModelRevoluteUnaligned":
-        return tuple(float(x) for x in jm.extract().axis)  # type: ignore[return-value]
-    if kind == "mjcf" and short in UNBOUNDED:
-        return UNBOUNDED[short]
-    if kind == "mjcf" and short == "JointModelRevoluteUnboundedUnaligned":
         return tuple(float(x) for x in jm.extract().axis)  # type: ignore[return-value]
     what = "continuous" if "RUB" in short or "Unbounded" in short else (
         "prismatic" if "Prismatic" in short or short.startswith("JointModelP") else short)

@@ -1,9 +1,10 @@
-"""`tripfinger hand show FILE` and `tripfinger hand export --urdf FILE`: look at a hand file
-(or the URDF/MJCF it imports) before deriving it, and write its fingers as URDF.
+"""`tripfinger hand show FILE` and `tripfinger hand export --urdf|--mjcf FILE`: look at a hand
+file (or the URDF/MJCF it imports) before deriving it, and write its fingers as URDF or MJCF.
 
 `show` prints each finger's chain (joint names, axes, origins), DOFs, link masses and the
 tip-sphere centre at q0, computed from the hand file alone (no SymPy). `export --urdf` writes
-the URDF of every finger (derive/urdf.py), which Pinocchio or any URDF reader loads.
+the URDF of every finger (derive/urdf.py), which Pinocchio or any URDF reader loads;
+`export --mjcf` the MJCF (derive/mjcf.py), which MuJoCo loads.
 Both read the hand file with derive/'s reader (derive/hand.py), imported only here.
 """
 from __future__ import annotations
@@ -19,10 +20,10 @@ from ..base.errors import ConfigError, EnvironmentFailure
 from .arguments import common_options
 
 
-def _modules() -> tuple[Any, Any, Any, Any]:
+def _modules() -> tuple[Any, Any, Any, Any, Any]:
     pkg = derive_package().__name__
     return tuple(importlib.import_module(f"{pkg}.{m}")  # type: ignore[return-value]
-                 for m in ("hand", "chain", "handfile", "urdf"))
+                 for m in ("hand", "chain", "handfile", "urdf", "mjcf"))
 
 
 def read_hand(path: str) -> Any:
@@ -41,7 +42,7 @@ def _fmt(v) -> str:
 
 def show_lines(hand: Any) -> list[str]:
     """What `tripfinger hand show` prints."""
-    _, chain_mod, handfile, _ = _modules()
+    _, chain_mod, handfile, *_ = _modules()
     lines = [f"{hand.name}: {len(hand.fingers)} fingers, controller {hand.controller}, "
              f"object {hand.object}"]
     faces = handfile.box_face_names(hand)
@@ -66,7 +67,14 @@ def cmd_show(args: argparse.Namespace) -> int:
 
 def cmd_export(args: argparse.Namespace) -> int:
     hand = read_hand(args.file)
-    text = _modules()[3].hand_urdf(hand)
+    if args.mjcf:
+        mjcf = _modules()[4]
+        try:
+            text = mjcf.hand_mjcf(hand)
+        except mjcf.ExportError as exc:
+            raise ConfigError(str(exc)) from None
+    else:
+        text = _modules()[3].hand_urdf(hand)
     if args.out in (None, "-"):
         sys.stdout.write(text)
         return 0
@@ -84,9 +92,9 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 
 def register(subparsers: Any) -> None:
-    """Add `tripfinger hand show FILE` and `tripfinger hand export --urdf FILE`."""
+    """Add `tripfinger hand show FILE` and `tripfinger hand export --urdf|--mjcf FILE`."""
     p = subparsers.add_parser("hand", parents=[common_options()],
-                              help="show a hand file, or export it as URDF",
+                              help="show a hand file, or export it as URDF or MJCF",
                               description=__doc__.split("\n\n")[0])
     sub = p.add_subparsers(dest="hand_command", required=True, metavar="COMMAND")
     s = sub.add_parser("show", parents=[common_options()],
@@ -94,9 +102,11 @@ def register(subparsers: Any) -> None:
     s.add_argument("file", metavar="FILE", help="a hand file (TOML)")
     s.set_defaults(func=cmd_show)
     e = sub.add_parser("export", parents=[common_options()],
-                       help="write the hand's fingers as URDF")
+                       help="write the hand's fingers as URDF or MJCF")
     e.add_argument("file", metavar="FILE", help="a hand file (TOML)")
-    e.add_argument("--urdf", action="store_true", required=True, help="URDF (the only format)")
+    fmt = e.add_mutually_exclusive_group(required=True)
+    fmt.add_argument("--urdf", action="store_true", help="URDF (Pinocchio, ROS)")
+    fmt.add_argument("--mjcf", action="store_true", help="MJCF (MuJoCo)")
     e.add_argument("--out", metavar="PATH", help="the file to write (default: stdout)")
     e.add_argument("--overwrite", action="store_true", help="replace an existing file")
     e.set_defaults(func=cmd_export)
