@@ -73,8 +73,9 @@ def face_frame(finger: Finger, P: Parameters) -> FaceFrame:
         n = P[f"{name}.face_normal"].matrix()
         return FaceFrame(n, [P[f"{name}.face_u"].matrix(), P[f"{name}.face_v"].matrix()],
                          P[f"{name}.face_offset"].scalar, n)
+    D = P[f"object.{face.distance}"].scalar
     return FaceFrame(face.sign * unit(face.normal), [unit(a) for a in face.tangents],
-                     P[f"object.{face.distance}"].scalar, unit(face.normal))
+                     D / 2 if face.half else D, unit(face.normal))
 
 
 def finger_contact(kin: FingerKinematics, s: State, P: Parameters) -> Contact:

@@ -48,23 +48,29 @@ class HandEnvironmentError(RuntimeError):
 class Face:
     """The object face a fingertip touches.
 
-    `normal` is the object axis ("X" or "Y") of the face's outward normal, `sign` its
+    `normal` is the object axis ("X", "Y" or "Z") of the face's outward normal, `sign` its
     direction (+1: +r_normal), `distance` the object parameter naming the face's distance from
-    the object's centre, and `tangents` the two object axes of the contact coordinates (11).
+    the object's centre (`half`: half that parameter, the top and bottom faces at ±h/2 of the
+    box whose centre is at mid-height), and `tangents` the two object axes of the contact
+    coordinates (11).
     """
 
     normal: str
     sign: int
     distance: str
     tangents: tuple[str, str]
+    half: bool = False
 
 
-# The box's four side faces (docs/model.md §1), by the name a hand file uses.
+# The box's six faces (docs/model.md §1), by the name a hand file uses: four sides at their
+# own distances and the top and bottom at ±h/2.
 BOX_FACES = {
     "+X": Face(normal="X", sign=+1, distance="D_i", tangents=("Y", "Z")),
     "-X": Face(normal="X", sign=-1, distance="d", tangents=("Y", "Z")),
     "+Y": Face(normal="Y", sign=+1, distance="W_m", tangents=("X", "Z")),
     "-Y": Face(normal="Y", sign=-1, distance="W_t", tangents=("X", "Z")),
+    "+Z": Face(normal="Z", sign=+1, distance="h", tangents=("X", "Y"), half=True),
+    "-Z": Face(normal="Z", sign=-1, distance="h", tangents=("X", "Y"), half=True),
 }
 
 

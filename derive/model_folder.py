@@ -96,7 +96,8 @@ def face_record(face: hd.Face | hd.PolyFace) -> dict:
     if isinstance(face, hd.PolyFace):
         return {"kind": "polyhedron", "default": face.name, "max_edges": face.max_edges,
                 "tangents": list(face.tangents)}
-    return {"normal": face.normal, "sign": face.sign, "distance": face.distance,
+    half = {"half": True} if face.half else {}    # the top and bottom faces at ±h/2
+    return {"normal": face.normal, "sign": face.sign, "distance": face.distance, **half,
             "tangents": list(face.tangents)}
 
 

@@ -53,14 +53,15 @@ class FingerSymbols:
     xi: sp.Symbol                # ξ_j
     eta: sp.Symbol               # η_j
     T: sp.Symbol                 # T_j
-    face_distance: sp.Symbol     # D_i, W_m or W_t
+    face_distance: sp.Expr       # D_i, d, W_m, W_t or h/2
     coords: dict[str, sp.Symbol]  # contact coordinates (11) by object axis
 
 
 def finger_symbols(f: hd.Finger) -> FingerSymbols:
     j = SUB[f.name]
     n = f.dof
-    dist = {"D_i": "D_{i}", "W_m": "W_{m}", "W_t": "W_{t}"}[f.face.distance]
+    dist = {"D_i": "D_{i}", "d": "d", "W_m": "W_{m}", "W_t": "W_{t}", "h": "h"}[f.face.distance]
+    D = sp.Symbol(dist, positive=True)
     return FingerSymbols(
         j=j, n=n,
         qd=sp.MatrixSymbol(rf"\dot{{{bold('q')}}}_{{{j}}}", n, 1),
@@ -79,7 +80,7 @@ def finger_symbols(f: hd.Finger) -> FingerSymbols:
         xi=sp.Symbol(rf"\xi_{{{j}}}", positive=True),
         eta=sp.Symbol(rf"\eta_{{{j}}}", positive=True),
         T=sp.Symbol(f"T_{{{j}}}", nonnegative=True),
-        face_distance=sp.Symbol(dist, positive=True),
+        face_distance=D / 2 if f.face.half else D,
         coords={a: sp.Symbol(f"{a}_{{{j}}}", real=True) for a in f.face.tangents},
     )
 

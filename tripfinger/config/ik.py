@@ -51,7 +51,8 @@ MAX_STEP = 0.25  # [rad] largest joint change per iteration (keeps far starts on
 @dataclass(frozen=True)
 class Face:
     """Where finger j touches the box: the face's outward normal (object axis and sign), the
-    ObjectParams attribute holding its distance from the centre, and its tangential axes."""
+    ObjectParams attribute holding its distance from the centre (`scale` times it: ½ for the
+    top and bottom faces at ±h/2), and its tangential axes."""
 
     finger: str
     normal: int
@@ -60,6 +61,7 @@ class Face:
     tangents: tuple[int, int]
     polyhedral: tuple[str, str] | None = None   # a polyhedral face: its tangents' names
     surface: bool = False                        # a smooth object: coordinates σ = (u, v)
+    scale: float = 1.0
 
     @property
     def coord_names(self) -> tuple[str, str]:
@@ -76,7 +78,7 @@ class Face:
                     float(f.face_offset))
         eye = np.eye(3)
         return (self.sign * eye[self.normal], eye[self.tangents[0]], eye[self.tangents[1]],
-                float(params.object.block(self.distance)))
+                self.scale * float(params.object.block(self.distance)))
 
 
 def faces(model: Model) -> dict[str, Face]:
@@ -89,7 +91,8 @@ def faces(model: Model) -> dict[str, Face]:
                                   surface=face["kind"] == "surface")
             continue
         out[f["name"]] = Face(f["name"], "XYZ".index(face["normal"]), float(face["sign"]),
-                              face["distance"], tuple("XYZ".index(a) for a in face["tangents"]))
+                              face["distance"], tuple("XYZ".index(a) for a in face["tangents"]),
+                              scale=0.5 if face.get("half") else 1.0)
     return out
 
 

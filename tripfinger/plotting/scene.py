@@ -98,7 +98,7 @@ class Pose:
 
     def contact(self, f: str) -> np.ndarray:
         """The contact centre x_0j − (r − Δr_j) n_j on the face (world)."""
-        return self.links[f][3] - (self.radius[f] - self.delta_r[f]) * self.normals[f]
+        return self.links[f][-1] - (self.radius[f] - self.delta_r[f]) * self.normals[f]
 
     def patch_radius(self, f: str) -> float:
         """Radius √(2rΔr − Δr²) of the contact patch (docs/model.md §3)."""
@@ -108,7 +108,7 @@ class Pose:
     def rim_angle(self, f: str) -> float:
         """Degrees between the dome axis (link 3's direction) and the direction from the tip
         centre to the contact; past 90° the contact is beyond the hemisphere's rim."""
-        axis = self.links[f][3] - self.links[f][2]
+        axis = self.links[f][-1] - self.links[f][-2]
         c = float(axis @ -self.normals[f]) / float(np.linalg.norm(axis))
         return math.degrees(math.acos(max(-1.0, min(1.0, c))))
 
@@ -199,10 +199,12 @@ class Scene:
             pts = pose.links[f]
             sxy, sd = cam.project(pts)
             front = float(pose.normals[f] @ towards) > 0
-            z = (20 if front else 0) + 4 / (1 + math.exp(-100 * float(sd[3] - centre @ towards)))
+            # the last point is the tip centre (a finger has any number of links)
+            z = (20 if front else 0) + 4 / (1 + math.exp(-100 * float(sd[-1] - centre @ towards)))
             self.links[f].set_data(sxy[:, 0], sxy[:, 1])
             self.links[f].set_zorder(z)
-            self.tips[f].set_xy(hemisphere_outline(pts[3], pts[3] - pts[2], pose.radius[f], cam))
+            self.tips[f].set_xy(hemisphere_outline(pts[-1], pts[-1] - pts[-2], pose.radius[f],
+                                                   cam))
             self.tips[f].set_zorder(z + 0.5)
             self.patches[f].set_xy(disc_outline(pose.contact(f), pose.normals[f],
                                                 pose.patch_radius(f), cam))
