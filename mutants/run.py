@@ -38,6 +38,10 @@ IGNORE = shutil.ignore_patterns(".venv", "results", ".git", "__pycache__", ".pyt
 REGEN_TEST = "tests/test_generated_current.py::test_generated_is_current"
 FIELDS = {"id": str, "breaks": str, "file": str, "old": str, "new": str, "derive": bool,
           "tests": list}
+# Optional: `unshipped = true` marks a derive/ mutant in code no shipped hand runs (an importer,
+# a face only example hands use): generated/ is not re-derived (its C could not change) and
+# `derive` is false; its tests derive their own hands from the scratch copy's derive/.
+OPTIONAL = {"unshipped": bool}
 
 
 @dataclass
@@ -49,6 +53,7 @@ class Mutant:
     new: str
     derive: bool
     tests: list[str]
+    unshipped: bool = False
 
 
 @dataclass
@@ -76,12 +81,13 @@ def load(path: Path = LIST) -> list[Mutant]:
     out = []
     for i, entry in enumerate(data.get("mutant", [])):
         missing = [k for k in FIELDS if k not in entry]
-        wrong = [k for k, t in FIELDS.items() if k in entry and not isinstance(entry[k], t)]
-        extra = sorted(set(entry) - set(FIELDS))
+        wrong = [k for k, t in {**FIELDS, **OPTIONAL}.items()
+                 if k in entry and not isinstance(entry[k], t)]
+        extra = sorted(set(entry) - set(FIELDS) - set(OPTIONAL))
         if missing or wrong or extra:
             raise SystemExit(f"{path.name}: mutant #{i + 1} ({entry.get('id', '?')}): missing "
                              f"{missing}, wrong type {wrong}, unknown {extra}")
-        out.append(Mutant(**{k: entry[k] for k in FIELDS}))
+        out.append(Mutant(**{k: entry[k] for k in (*FIELDS, *OPTIONAL) if k in entry}))
     ids = [m.id for m in out]
     dup = sorted({i for i in ids if ids.count(i) > 1})
     if dup:

@@ -19,7 +19,8 @@ MUTANTS = mutants.load()
 @pytest.mark.parametrize("m", MUTANTS, ids=[m.id for m in MUTANTS])
 def test_mutant_applies(m):
     assert mutants.stale(m) is None, mutants.stale(m)
-    assert m.derive == m.file.startswith("derive/"), "derive must be true exactly for derive/"
+    assert m.derive == (m.file.startswith("derive/") and not m.unshipped), \
+        "derive must be true exactly for derive/ (but code no shipped hand runs: unshipped)"
 
 
 def test_stale_snippet_is_reported(tmp_path):
