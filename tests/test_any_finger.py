@@ -360,3 +360,60 @@ def test_top_and_bottom_faces_from_the_cli(one_two_z, tmp_path):
     assert summary["status"] == "success"
     assert cli.main(["animate", str(run), "--every", "100", "-q"]) == 0
     assert (run / "fig5_poses.png").stat().st_size > 0
+
+
+# ---------------------------------------------------------------- sweeps on any hand
+
+def _sweep(model, tmp_path, axes: str, name="sweep"):
+    """`tripfinger sweep` of `model` over `axes` (TOML lines of [axes]), 0.2 s runs; its runs
+    table."""
+    import pandas as pd
+    spec = tmp_path / f"{name}.toml"
+    spec.write_text(f"t_end = 0.2\n[axes]\n{axes}\n")
+    out = tmp_path / name
+    assert cli.main(["sweep", "--config", str(spec), "--model", str(model.dir), "--out",
+                     str(out), "--workers", "1", "-q"]) == 0
+    return pd.read_parquet(out / "runs.parquet")
+
+
+def test_sweep_over_a_derived_hands_own_keys(one_two, tmp_path):
+    """A sweep of a derived hand may vary its own fingers' parameters (`two.k`: a key no
+    shipped model has): two runs, each with its value, both succeed. A box-size axis keeps
+    the grasp by inverse kinematics for the hand's own fingers: one_two's one-joint finger
+    cannot follow a wider box, which is a row classified unreachable naming it."""
+    runs = _sweep(one_two, tmp_path, '"two.k" = [2.0e5, 3.0e5]')
+    assert list(runs["status"]) == ["success"] * 2
+    assert list(runs["two.k"]) == [2.0e5, 3.0e5]
+    # a stiffer fingertip two presses less deep: a run of its own each
+    assert runs["delta_r_two_final"][0] > runs["delta_r_two_final"][1]
+    wider = _sweep(one_two, tmp_path, '"box.width" = [0.021]', "wider")
+    assert list(wider["class"]) == ["unreachable"] and "one:" in wider["message"][0]
+
+
+@pytest.mark.slow
+def test_two_and_five_joint_fingers_from_the_cli(tmp_path_factory, tmp_path):
+    """examples/hands/two_five.toml (a 2- and a 5-joint finger) derives, and `simulate`,
+    `stability`, `tune` and a two-run `sweep` (a finger's own key, a geometry axis) run on it
+    from the command line."""
+    model = _derive(tmp_path_factory, "two_five")
+    assert model.dof == {"five": 5, "two": 2}
+    run = tmp_path / "run"
+    assert cli.main(["simulate", "--model", str(model.dir), "--t-end", "3", "--out", str(run),
+                     "-q"]) == 0
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["status"] == "success" and summary["certificate"]["passed"]
+    # Still settling at 3 s (its slowest mode decays at about 0.2 /s): stability finds the
+    # equilibrium by Newton from there.
+    assert cli.main(["stability", str(run), "-q"]) == 0
+    st = json.loads((run / "stability.json").read_text())
+    assert st["model"] == "two_five" and st["equilibrium"]["converged"]
+    assert st["equilibrium"]["residual_max_vdot"] < 1e-6
+    out = tmp_path / "tune"
+    assert cli.main(["tune", "--set", f"model.name={model.dir}", "--param", "scale.C=0.5:2",
+                     "--t-settle", "4", "--out", str(out), "-q"]) == 0
+    tn = json.loads((out / "tune.json").read_text())
+    assert tn["tuned"]["status"] == "success" and 0.5 <= tn["tuned"]["theta"]["scale.C"] <= 2
+    runs = _sweep(model, tmp_path, '"five.k" = [2.0e5, 3.0e5]\n"box.width" = [0.021]')
+    assert list(runs["status"]) == ["success"] * 2       # five and two both follow the box
+    assert runs["delta_r_five_initial"].tolist() == pytest.approx([5e-4] * 2, rel=1e-6)
+    assert {"f_five_final", "f_two_final", "delta_r_five_final"} <= set(runs.columns)

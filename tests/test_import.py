@@ -58,7 +58,8 @@ def _roundtrip(hand, tmp_path):
     return hd.load_hand(tmp_path / "back.toml")
 
 
-@pytest.mark.parametrize("name", ["hands/three_finger", "examples/hands/five_six"])
+@pytest.mark.parametrize("name", ["hands/three_finger", "examples/hands/five_six",
+                                  "examples/hands/two_five", "examples/hands/one_two_z"])
 def test_export_then_import_gives_the_same_chains(name, tmp_path):
     hand = hd.load_hand(ROOT / f"{name}.toml")
     back = _roundtrip(hand, tmp_path)

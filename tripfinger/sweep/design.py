@@ -111,13 +111,16 @@ def _float(where: str, v: Any, positive: bool = False) -> float:
     return float(v)
 
 
-def _known_axis_keys() -> list[str]:
-    return list(all_keys()) + list(DERIVED)
+def _known_axis_keys(model: str | None = None) -> list[str]:
+    """The keys an axis may set: every shipped model's, the sweep's own model's (a derived
+    hand's fingers, by name) and the derived axes."""
+    own = [] if model is None else [k for k in all_keys(model) if k not in all_keys()]
+    return list(all_keys()) + own + list(DERIVED)
 
 
-def _target(axis: str, text: str) -> Target:
+def _target(axis: str, text: str, model: str | None = None) -> Target:
     m = _KEY.match(text.strip())
-    known = _known_axis_keys()
+    known = _known_axis_keys(model)
     if not m:
         raise ConfigError(f"sweep axis {axis!r}: {text!r} is not a key (write e.g. "
                           "\"grasp.x[0]\" or \"control.f_d\")")
@@ -143,10 +146,12 @@ def _flatten_axes(axes: dict, prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def _axis(name: str, spec: Any, design: str, seed: int, max_runs: int = MAX_RUNS) -> Axis:
+def _axis(name: str, spec: Any, design: str, seed: int, max_runs: int = MAX_RUNS,
+          model: str | None = None) -> Axis:
     """One [axes] entry: a list, a range {start, stop, num | step}, seeded uniform samples
-    {low, high, samples, seed}, or (Latin hypercube) bounds {start, stop} or {low, high}."""
-    targets = tuple(_target(name, t) for t in name.split(","))
+    {low, high, samples, seed}, or (Latin hypercube) bounds {start, stop} or {low, high}.
+    `model` is the base's model (its keys are known too)."""
+    targets = tuple(_target(name, t, model) for t in name.split(","))
     where = f"sweep axis {name!r}"
     relative = False
     if isinstance(spec, dict):

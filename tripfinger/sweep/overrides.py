@@ -27,6 +27,7 @@ class _Bases:
         self._params = {params.fingers: params}
         self._values: dict[int, dict] = {}
         self._grasp: dict[int, dict] = {}
+        self._order: dict[int, list[str]] = {}
 
     def fingers_of(self, ov: dict) -> int:
         return int(ov.get("fingers", self.default_fingers))
@@ -41,26 +42,37 @@ class _Bases:
             self._values[fingers] = flatten(self.params(fingers).to_dict())
         return self._values[fingers]
 
+    def grasp_order(self, fingers: int) -> list[str]:
+        """The fingers of the base's grasp.delta_r list (grasp())."""
+        self.grasp(fingers)
+        return self._order[fingers]
+
     def grasp(self, fingers: int) -> dict[str, Any]:
-        """The base's grasp as grasp.* values; delta_r in (index, middle, thumb) order (the
-        index entry from the three-finger base when the run has two fingers)."""
+        """The base's grasp as grasp.* values; delta_r in the order of the model's fingers, or
+        for the paper's two-finger model in (index, middle, thumb) order (the index entry
+        from the three-finger base)."""
         from scipy.spatial.transform import Rotation
         if fingers not in self._grasp:
             P = self.params(fingers)
+            names = [f.name for f in P.hand]
             if P.grasp is not None:
                 g = P.grasp.to_dict()
                 dr = {f.name: f.delta_r for f in P.grasp.fingers}
             else:
                 cg = current_grasp(P)
                 g = {"x": cg["x"].tolist(), "R": cg["R"].tolist(),
-                     **{f: cg[f].tolist() for f in FINGERS if f in cg}}
+                     **{f: cg[f].tolist() for f in names}}
                 dr = cg["delta_r"]
+            order = names
             missing = [f for f in FINGERS if f not in dr]
-            if missing:  # a two-finger run: the paper's other fingers from the three-finger base
+            if missing and set(names) < set(FINGERS):
+                # the paper's two-finger run: its other fingers from the three-finger base
                 g3 = self.grasp(3)
                 dr = {**{f: g3["grasp.delta_r"][FINGERS.index(f)] for f in missing}, **dr}
                 g.update({f: g3[f"grasp.{f}"] for f in missing})
-            g["delta_r"] = [float(dr[f]) for f in FINGERS]
+                order = list(FINGERS)
+            self._order[fingers] = order
+            g["delta_r"] = [float(dr[f]) for f in order]
             g["rotvec"] = Rotation.from_matrix(np.array(g["R"])).as_rotvec().tolist()
             self._grasp[fingers] = {f"grasp.{k}": v for k, v in g.items()}
         return self._grasp[fingers]
@@ -137,7 +149,8 @@ def run_overrides(point: dict[str, Any], axes: list[Axis], bases: _Bases, t_end:
         for f in names:
             ov.setdefault(f"grasp.{f}", g[f"grasp.{f}"])
         if "grasp.delta_r" not in ov:
-            ov["grasp.delta_r"] = [g["grasp.delta_r"][FINGERS.index(f)] for f in names]
+            order = bases.grasp_order(fingers)
+            ov["grasp.delta_r"] = [g["grasp.delta_r"][order.index(f)] for f in names]
     ov["t_end"] = t_end
     if "integrator.max_steps" not in ov and "max_steps" not in bases.data.get("integrator", {}):
         ov["integrator.max_steps"] = int(math.ceil(steps_per_second * t_end))

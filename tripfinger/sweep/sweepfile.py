@@ -125,7 +125,8 @@ def parse_sweep(data: dict, name: str = "sweep", base_dir: Path | None = None) -
     raw_axes = data.get("axes")
     if not isinstance(raw_axes, dict) or not raw_axes:
         raise ConfigError("sweep file: no [axes] table (name at least one quantity to vary)")
-    axes = [_axis(k, v, design, seed, max_runs) for k, v in _flatten_axes(raw_axes).items()]
+    axes = [_axis(k, v, design, seed, max_runs, base_params.model)
+            for k, v in _flatten_axes(raw_axes).items()]
     if design == "lhs" and not any(a.bounds is not None for a in axes):
         raise ConfigError("sweep file: design = \"lhs\" needs at least one axis given as "
                           "bounds {low, high} or {start, stop}")
