@@ -150,8 +150,9 @@ def test_export_then_import_gives_the_same_chains(which, tmp_path):
 def _against(hand, nq, dofs, reference, rng, n_states):
     """The SymPy derivation of each finger of `hand` (H, bias, gravity torque, x_0, J_0,
     J_Ω; test_pinocchio's lambdified functions) against `reference(finger, q, v, dofs)` at
-    random states; `dofs[finger]` indexes the reference's q (nq entries). Tolerance: test_pinocchio's,
-    1e-12 of the largest entry (or of the size a vanishing term has elsewhere)."""
+    random states; `dofs[finger]` indexes the reference's q (nq entries). Tolerance:
+    test_pinocchio's, 1e-12 of the largest entry (or of the size a vanishing term has
+    elsewhere)."""
     P = hand_parameters(hand)
     values = _defaults(P)
     derived = {f.name: _derived(f, P, values) for f in hand.fingers}

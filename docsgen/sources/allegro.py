@@ -1,0 +1,34 @@
+"""The Allegro hand grasping a box (docs/hands.md, "A real hand"): examples/hands/allegro/
+study.py's measurements of the derived hand's 20 s grasp."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..output import Output, load_script
+
+ROOT = Path(__file__).resolve().parents[2]
+SCRIPT = ROOT / "examples" / "hands" / "allegro" / "study.py"
+COMMAND = ".venv/bin/python examples/hands/allegro/study.py"
+
+
+def produce(out: Output) -> None:
+    st = load_script(SCRIPT)
+    m = st.measure(st.derive(out.work / "allegro"))
+    assert m["settle"] is not None and m["certificate"], m
+    out.set("status", m["status"])
+    out.set("certificate", "passed")
+    out.set("t_end", st.T_END)
+    out.set("settle", m["settle"])
+    out.set("speed_end", m["speed_end"])
+    out.set("tilt_deg", m["tilt_deg"])
+    for f, v in m["forces"].items():
+        out.set(f"f_{f}", v)
+        out.set(f"delta_r_{f}_mm", m["delta_r_mm"][f])
+        out.set(f"rim_{f}_deg", m["rim_deg"][f])
+        out.set(f"mu_max_{f}", m["mu_needed"][f][0])
+        out.set(f"mu_end_{f}", m["mu_needed"][f][1])
+    fingers = sum(v for f, v in m["forces"].items() if f != "thumb")
+    out.set("f_fingers_sum", fingers)
+    out.set("balance_rel", abs(fingers - m["forces"]["thumb"]) / m["forces"]["thumb"])
+    out.set("rim_max_deg", max(m["rim_deg"].values()))
+    out.set("mu_max", max(v[0] for v in m["mu_needed"].values()))
