@@ -1,5 +1,6 @@
 """The Allegro hand grasping a box (docs/hands.md, "A real hand"): examples/hands/allegro/
-study.py's measurements of the derived hand's 20 s grasp."""
+study.py's measurements of the derived hand's 20 s grasp, and its initial and final poses
+(docs/img/allegro-poses.png, `tripfinger animate`'s still)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -13,7 +14,10 @@ COMMAND = ".venv/bin/python examples/hands/allegro/study.py"
 
 def produce(out: Output) -> None:
     st = load_script(SCRIPT)
-    m = st.measure(st.derive(out.work / "allegro"))
+    from tripfinger.plotting.animate import still
+    res = st.run(st.derive(out.work / "allegro"))
+    m = st.numbers(res)
+    still(res, out.figure("allegro-poses.png"))
     assert m["settle"] is not None and m["certificate"], m
     out.set("status", m["status"])
     out.set("certificate", "passed")

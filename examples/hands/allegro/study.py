@@ -58,10 +58,19 @@ def friction_needs(res) -> dict[str, tuple[float, float]]:
     return out
 
 
+def run(model: Path):
+    """The grasp: a T_END run of the derived `model` with its defaults."""
+    return simulate(tp.from_dict({"model": {"name": str(model)}}), t_end=T_END)
+
+
 def measure(model: Path) -> dict:
     """The grasp's numbers (module docstring) from a T_END run of the derived `model`."""
+    return numbers(run(model))
+
+
+def numbers(res) -> dict:
+    """measure()'s numbers from a finished run."""
     from tripfinger.config.state import R_from_quat
-    res = simulate(tp.from_dict({"model": {"name": str(model)}}), t_end=T_END)
     last = {f: {k: float(np.ravel(res[f"{k}_{f}"])[-1]) for k in ("f", "delta_r")}
             for f in res.model.fingers}
     R = R_from_quat(res.state("object.quat")[-1])
