@@ -163,9 +163,11 @@ def _against(hand, nq, dofs, reference, rng, n_states):
             mine = derived[f.name](q[k], v[k])
             theirs = reference(f.name, q, v, k)
             floors = _floors(theirs[0], v[k])
-            for what, a, b in zip(("H", "bias", "gravity", "x_0", "J_0", "J_Omega"),
-                                  mine, theirs):
-                _close(a.reshape(np.shape(b)), b, f"{f.name} {what}", floors.get(what, 1e-300))
+            # the bias twice: from the Lagrangian and by Newton-Euler (the generated code's)
+            for what, a, b in zip(("H", "bias", "gravity", "x_0", "J_0", "J_Omega",
+                                   "Newton-Euler bias"), mine, tuple(theirs) + (theirs[1],)):
+                _close(a.reshape(np.shape(b)), b, f"{f.name} {what}",
+                       floors.get(what.split()[-1], 1e-300))
 
 
 def test_imported_mjcf_derives_pinocchios_dynamics(tmp_path):
