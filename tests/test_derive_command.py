@@ -44,8 +44,8 @@ def test_derive_then_simulate_by_folder(tmp_path, capsys):
      'root = [0, 0, 0]\njoints = [["w"]]\nlink_axis = "x"\nface = "+X"\nq0 = [0.0]\n',
      ["joints", "axes"]),
     ('format = 1\nname = "h"\ncontroller = "pair"\n[[finger]]\nname = "a"\n'
-     'root = [0, 0, 0]\njoints = [["x"]]\nlink_axis = "x"\nface = "+Z"\nq0 = [0.0]\n',
-     ["face", "+Z", "-Y"]),
+     'root = [0, 0, 0]\njoints = [["x"]]\nlink_axis = "x"\nface = "+W"\nq0 = [0.0]\n',
+     ["face", "+W", "-Y", "+Z", "-Z"]),
     ("format = 1\nname = [\n", ["TOML syntax"]),
 ])
 def test_bad_hand_file_is_one_line(tmp_path, capsys, text, words):
