@@ -85,11 +85,13 @@ def test_one_two_stability_and_tune(one_two, tmp_path):
 @pytest.mark.slow
 def test_five_and_six_joint_fingers(tmp_path_factory, tmp_path):
     """A 5- and a 6-joint finger (joints about x, y and z, a quarter-turn origin rotation, a
-    full inertia tensor) derive, simulate to rest, and `stability` analyses the end state."""
+    full inertia tensor) derive, simulate to rest, and `stability` analyses the end state.
+    This grasp settles slowly: |v| = 2.0e-3 at 3 s, falling about e-fold per 1.9 s (0.52 1/s),
+    so |v| < 1e-6 (the rest the balance checks need) comes after about 18 s: 20 s are run."""
     model = _derive(tmp_path_factory, "five_six")
     assert model.dof == {"five": 5, "six": 6}
     run = tmp_path / "run"
-    assert cli.main(["simulate", "--model", str(model.dir), "--t-end", "3", "--out", str(run),
+    assert cli.main(["simulate", "--model", str(model.dir), "--t-end", "20", "--out", str(run),
                      "-q"]) == 0
     from tripfinger.storage import results
     _at_rest_checks(model, results.load(run))
