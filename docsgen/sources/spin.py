@@ -48,11 +48,15 @@ TOLERANCE = tol.Tolerances(
         "*t_peak_ms_max": tol.close(_REL, "a sample time in ms: one sample", abs=1.0),
         "*t_peak *t_stop *t_stop_max *efold_s": tol.close(
             _REL, "a sample time: one 1 ms sample", abs=1e-3),
-        "*final_rate *min_rate *speed *settled_speed_f2": tol.close(
-            _REL, "a rate or speed near 0: 100·atol (the pair's settled |v| 1.5e-11 is "
-            "below atol, rounding alone)", abs=DRIFT_FACTOR * 1e-10),
+        "*final_rate *min_rate *speed *settled_speed_*": tol.close(
+            _REL, "a rate or speed: each velocity carries the integrator's atol, grown 100×: "
+            "100·atol (the pair's settled |v| 1.5e-11 is below atol, rounding alone; the "
+            "portable build moved the three fingers' 2.9e-5 by 1.4e-10)",
+            abs=DRIFT_FACTOR * 1e-10),
         "*angle_5s *max_turn_back": tol.close(_REL, "θ over T = 5 s: T·100·atol + 1e-6 of "
                                               "the peak", abs=_THETA),
+        "*back_pct*": tol.close(_REL, "θ(5 s) over the peak, in %: θ's error over the "
+                                "smallest peak (3.5e-3 rad)", abs=100 * _THETA / 3.5e-3),
         "*larger_pct *gap_pct": tol.close(_REL, "100 (a/b − 1) of two peaks, each within "
                                           "REL + θ/peak", abs=_PCT),
         "*off_axis_deg": tol.close(_REL, "the angle between two unit vectors near 0",
