@@ -97,16 +97,32 @@ class _Entry:
         return self._fn(opt, *args)
 
 
+class _Library:
+    """A model library with some of its entries replaced (Model.integrate is a property that
+    reads the library's tf_integrate, so the library is what the bench swaps)."""
+
+    def __init__(self, lib, **entries):
+        self._lib = lib
+        self.__dict__.update(entries)
+
+    def __getattr__(self, name):
+        return getattr(self._lib, name)
+
+
+def _swap_library(model, lib) -> None:
+    model.__dict__["_c"] = lib      # Model._c is a cached_property: its value lives here
+
+
 @contextmanager
 def entry(model, name: str | None):
     """simulate() with the integrator entry `name` (None: as shipped, recording its choice)."""
-    saved = model.integrate
-    proxy = _Entry(saved, name)
-    model.integrate = proxy
+    saved = model._c
+    proxy = _Entry(saved.tf_integrate, name)
+    _swap_library(model, _Library(saved, tf_integrate=proxy))
     try:
         yield proxy
     finally:
-        model.integrate = saved
+        _swap_library(model, saved)
 
 
 def available_entries(model) -> dict[str, str]:
@@ -227,12 +243,12 @@ def flagged_library(tmp: Path, model, flags: tuple[str, ...]) -> ctypes.CDLL:
 @contextmanager
 def library(model, lib):
     """simulate() with the integrator of another build of the same sources."""
-    saved = model._c, model.integrate
-    model._c, model.integrate = lib, lib.tf_integrate
+    saved = model._c
+    _swap_library(model, lib)
     try:
         yield
     finally:
-        model._c, model.integrate = saved
+        _swap_library(model, saved)
 
 
 def flags_rows(tab: Table, model, P, x, p, entries: dict[str, str], reps: int,
@@ -246,12 +262,12 @@ def flags_rows(tab: Table, model, P, x, p, entries: dict[str, str], reps: int,
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         lib = flagged_library(Path(tmp), model, SUGGESTED_FLAGS)
-        build = time.perf_counter() - t0
+        build_s = time.perf_counter() - t0
         n, rreps = (5000, 3) if quick else (50000, 7)
         us = c_loop_us(cl, lib, "rhs", x, p, model.nx, n, rreps)
         tab.add(Row("RHS, C loop, portable build (" + " ".join(SUGGESTED_FLAGS[:1])
                     + ", no -march; TRIPFINGER_PORTABLE=1)", f"{us:.2f} µs",
-                    details=f"gcc build {build:.0f} s",
+                    details=f"gcc build {build_s:.0f} s",
                     target="≤ 4 µs", verdict=verdict(us, 4.0)))
         for label, name in entries.items():
             walls = []
@@ -429,7 +445,7 @@ def _worker_init(entry_name: str) -> None:
     global _WORKER_ENTRY
     _WORKER_ENTRY = entry_name
     m = tmodel.load("three_finger")
-    m.integrate = _Entry(m.integrate, entry_name)
+    _swap_library(m, _Library(m._c, tf_integrate=_Entry(m._c.tf_integrate, entry_name)))
 
 
 def _batch_run(args: tuple[dict, float]) -> tuple[str, float, float]:
@@ -527,8 +543,9 @@ def simulate_batch_rows(tab: Table, n: int, t_end: float) -> None:
 
 
 def first_use_row(tab: Table) -> None:
+    # .library: loading a model compiles nothing; its library is built on first use
     code = ("import time; t = time.perf_counter(); import tripfinger.compiled.model as m; "
-            "m.load('three_finger'); print(time.perf_counter() - t)")
+            "m.load('three_finger').library; print(time.perf_counter() - t)")
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, TRIPFINGER_CACHE=cache)
         t0 = time.perf_counter()
@@ -584,35 +601,30 @@ def coulomb_row(tab: Table, reps: int, t_end: float) -> None:
 
 
 def peak_rss_row(tab: Table) -> None:
-    exe = Path(sys.executable).parent / "tripfinger"
-    how = "`tripfinger simulate`"
-    cmd = [str(exe), "simulate"]
-    ok_cli = False
-    if exe.exists():
-        h = subprocess.run([str(exe), "simulate", "--help"], capture_output=True, text=True)
-        ok_cli = h.returncode == 0
-        if ok_cli and "--overwrite" in h.stdout:
-            cmd.append("--overwrite")
-    if not ok_cli:
-        cmd = [sys.executable, "-c", "from tripfinger.run.simulate import simulate; simulate()"]
-        how = ("`python -c \"from tripfinger.run.simulate import simulate; simulate()\"` "
-               "(the `tripfinger simulate` CLI was not available)")
+    """The peak resident memory of `tripfinger simulate` (Table I, figures, result folder),
+    as the process itself reports it after the run: VmHWM of /proc/self/status, the peak of
+    its own address space. (ru_maxrss would not do: Linux carries the pre-exec peak of a
+    forked child, a copy of this bench process with SymPy loaded, across the exec.)"""
+    code = ("import sys\nfrom tripfinger.commands.cli import main\n"
+            "rc = main(['simulate', '--overwrite', '-q'])\n"
+            "hwm = [l.split()[1] for l in open('/proc/self/status') if l.startswith('VmHWM')]\n"
+            "print('maxrss', hwm[0] if hwm else 'nan', file=sys.stderr)\n"
+            "sys.exit(rc)")
+    cmd = [sys.executable, "-c", code]
     with tempfile.TemporaryDirectory() as cwd:
+        # once first, so that the measured run compiles nothing
+        subprocess.run(cmd, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         t0 = time.perf_counter()
-        proc = subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.DEVNULL,
-                                stderr=subprocess.PIPE)
-        _, status, ru = os.wait4(proc.pid, 0)
+        proc = subprocess.run(cmd, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                              text=True)
         wall = time.perf_counter() - t0
-        proc.returncode = os.waitstatus_to_exitcode(status)
-        err = ""
-        if proc.stderr is not None:
-            err = proc.stderr.read().decode(errors="replace").strip()
-            proc.stderr.close()
-    rss_mb = ru.ru_maxrss / 1024.0  # Linux reports KiB
+    lines = [ln for ln in proc.stderr.splitlines() if ln.startswith("maxrss ")]
+    rss_mb = float(lines[-1].split()[1]) / 1024.0 if lines else float("nan")  # kB
     tab.add(Row("Peak memory (max RSS) of one Table I run", f"{rss_mb:.0f} MB",
-                details=f"{how}, run as a subprocess, ru_maxrss; exit {proc.returncode}, "
-                        f"{wall:.1f} s wall incl. start-up"
-                        + (f"; stderr: {err[-200:]}" if proc.returncode else "")))
+                details=f"`tripfinger simulate` (its main() in a new process, which reports "
+                        f"its own VmHWM); exit {proc.returncode}, {wall:.1f} s wall incl. "
+                        "start-up" + (f"; stderr: {proc.stderr[-200:]}" if proc.returncode
+                                      else "")))
 
 
 # --- main -----------------------------------------------------------------------------------
