@@ -74,6 +74,7 @@ for _ in range(5):
 print(json.dumps({"module": tm.__file__, "simulate_s": t_sim, "rhs_us": t_rhs * 1e6,
                   "loop_us": sorted(loops)[2] * 1e6, "steps": int(r.stats["steps"]),
                   "status": str(getattr(r.status, "value", r.status)),
+                  "certificate": bool(getattr(getattr(r, "certificate", None), "passed", False)),
                   "x_final": r.x[-1].tolist()}))
 """
 
@@ -105,15 +106,38 @@ def probe(src: Path, cache: Path, model: str, cloop: Path) -> dict:
     return got
 
 
-def compare(model: str, rev: str, runs: dict[str, list[dict]]) -> bool:
-    """Print the model's rows; False when the two checkouts' answers differ."""
+def cloop_library(tmp: Path) -> Path:
+    """bench/cloop.c built into `tmp` (the C loop that times a library's rhs)."""
+    so = tmp / "cloop.so"
+    subprocess.run([os.environ.get("CC", "gcc"), "-O2", "-fPIC", "-shared",
+                    str(ROOT / "bench" / "cloop.c"), "-o", str(so)], check=True)
+    return so
+
+
+def alternate(sides: dict[str, tuple[Path, Path, str]], cloop: Path,
+              repeats: int) -> dict[str, list[dict]]:
+    """Each side's probe (checkout, cache, model) `repeats` times, the sides alternating so
+    that both see the same load, after one untimed probe each (the compile)."""
+    for side in sides.values():
+        probe(*side, cloop)
+    runs: dict[str, list[dict]] = {name: [] for name in sides}
+    for _ in range(repeats):
+        for name, side in sides.items():
+            runs[name].append(probe(*side, cloop))
+    return runs
+
+
+def compare(model: str, runs: dict[str, list[dict]]) -> bool:
+    """Print the model's rows (runs "old" and "new"); False when their answers differ or the
+    new run's certificate failed."""
     a, b = runs["old"][0], runs["new"][0]
     scale = max(max(abs(v) for v in a["x_final"]), 1e-300)
     diff = max(abs(u - v) for u, v in zip(a["x_final"], b["x_final"])) / scale
     same_c = a["steps"] == b["steps"] and diff <= SAME_C
-    if a["status"] != b["status"] or diff > SAME_EQUATIONS:
+    if a["status"] != b["status"] or diff > SAME_EQUATIONS or not b["certificate"]:
         print(f"{model}: different answers: steps {a['steps']} vs {b['steps']}, status "
-              f"{a['status']} vs {b['status']}, final state differs by {diff:.3g} (relative)")
+              f"{a['status']} vs {b['status']}, certificate {b['certificate']}, final state "
+              f"differs by {diff:.3g} (relative)")
         return False
     print(f"{model}: same answer: steps {a['steps']} and {b['steps']}, final states equal to "
           f"{diff:.2g} relative ({'the same steps' if same_c else 'rounding only'})")
@@ -137,9 +161,7 @@ def main(argv: list[str] | None = None) -> int:
         tmp = Path(tmp)
         old_src = checkout(args.rev, tmp / "old")
         sides = {"old": (old_src, tmp / "cache-old"), "new": (ROOT, tmp / "cache-new")}
-        cloop = tmp / "cloop.so"
-        subprocess.run([os.environ.get("CC", "gcc"), "-O2", "-fPIC", "-shared",
-                        str(ROOT / "bench" / "cloop.c"), "-o", str(cloop)], check=True)
+        cloop = cloop_library(tmp)
         both = sorted(d.name for d in (ROOT / "generated").iterdir()
                       if (d / "manifest.json").is_file() and (old_src / "generated" / d.name /
                                                               "manifest.json").is_file())
@@ -150,13 +172,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"| model | measure | {args.rev} | this checkout | new / old |")
         print("|---|---|---|---|---|")
         for model in models:
-            for src, cache in sides.values():
-                probe(src, cache, model, cloop)   # compile into the cache before timing
-            runs: dict[str, list[dict]] = {"old": [], "new": []}
-            for _ in range(args.repeats):
-                for side in ("old", "new"):       # alternate: both see the same load
-                    runs[side].append(probe(*sides[side], model, cloop))
-            ok = compare(model, args.rev, runs) and ok
+            runs = alternate({k: (src, cache, model) for k, (src, cache) in sides.items()},
+                             cloop, args.repeats)
+            ok = compare(model, runs) and ok
         print(f"load average at end {os.getloadavg()[0]:.2f}")
     return 0 if ok else 1
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 import functools
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import sympy as sp
 
@@ -170,15 +170,21 @@ class FingerKinematics:
     finger: Finger
     frames: list[sp.Matrix]          # world_R_link k
     joints: list[sp.Matrix]          # proximal joint origin of each link, then the tip centre
-    mass_centres: list[sp.Matrix]
-    masses: list[sp.Expr]            # of the links of mass_centres
     x_0: sp.Matrix                   # fingertip centre x_0j
     J_0: sp.Matrix                   # ∂x_0j/∂q_j
     J_Omega: sp.Matrix               # world angular velocity of the last link per q̇_j
     H: sp.Matrix                     # inertia matrix H_j
     dome: sp.Matrix                  # dome axis in the last link's frame
-    origins: list[sp.Matrix] = field(default_factory=list)   # world origin of each joint
-    bodies: list[Body] = field(default_factory=list)         # the links that have mass
+    origins: list[sp.Matrix]         # world origin of each joint
+    bodies: list[Body]               # the links that have mass
+
+    @property
+    def mass_centres(self) -> list[sp.Matrix]:
+        return [b.com for b in self.bodies]
+
+    @property
+    def masses(self) -> list[sp.Expr]:
+        return [b.mass for b in self.bodies]
 
 
 def _moved(p: sp.Matrix, R: sp.Matrix, t: sp.Matrix) -> sp.Matrix:
@@ -202,7 +208,7 @@ def finger_kinematics(finger: Finger, q: sp.Matrix, P: Parameters) -> FingerKine
         before.append(prefix[-1] if j.R is None else prefix[-1] * j.R)
         prefix.append(before[-1] * r)
 
-    frames, joints, mass_centres, masses, origins, bodies = [], [], [], [], [], []
+    frames, joints, origins, bodies = [], [], [], []
     origin = ch.root
     H = sp.zeros(n, n)
     first = 0
@@ -220,8 +226,6 @@ def finger_kinematics(finger: Finger, q: sp.Matrix, P: Parameters) -> FingerKine
         if link.mass == 0 and link.inertia == sp.zeros(3, 3):
             continue
         c = _moved(origin, R_link, link.com)
-        mass_centres.append(c)
-        masses.append(link.mass)
         bodies.append(Body(last, link.mass, c, R_link, link.inertia))
         J_v = c.jacobian(q)
         # Link-frame angular velocity: column j = (rotations after j up to this link)ᵀ axis_j.
@@ -237,8 +241,8 @@ def finger_kinematics(finger: Finger, q: sp.Matrix, P: Parameters) -> FingerKine
     J_Omega = sp.zeros(3, n)
     for j in range(n):
         J_Omega[:, j] = before[j] * flat[j][0].axis
-    return FingerKinematics(finger, frames, joints, mass_centres, masses, x_0, J_0, J_Omega, H,
-                            ch.dome, origins, bodies)
+    return FingerKinematics(finger, frames, joints, x_0, J_0, J_Omega, H, ch.dome, origins,
+                            bodies)
 
 
 def joint_derivatives(H: sp.Matrix, q: sp.Matrix) -> tuple[sp.Matrix, ...]:

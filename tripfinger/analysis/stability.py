@@ -28,7 +28,6 @@ from ..plotting.figures import FigureOutput, legend_outside
 from ..plotting.plots import _figure
 from ..storage.resultdir import add_files, write_bytes_fully
 from ..run import stick
-from ..run.modes import modes_at
 from ..run.settling import THRESHOLD as SETTLED
 from ..config.state import R_from_quat
 
@@ -323,11 +322,9 @@ def creep_trend(res: Any, k: int, window: float = TREND_WINDOW) -> dict[str, Any
     return out
 
 
-def coulomb_contact(res: Any, k: int) -> dict[str, Any]:
-    """stability.json's "contact" entry of a Coulomb run at sample k: the modes and which
-    equations are linearised (a slipping sample is refused by stick.refuse_slip)."""
-    modes = modes_at(res.model, res.y[k])
-    stick.refuse_slip(modes, float(res.t[k]), "tripfinger stability")
+def coulomb_contact(modes: dict[str, str]) -> dict[str, Any]:
+    """stability.json's "contact" entry of a Coulomb sample in these modes (a slipping sample
+    is refused by stick.linear_view): the modes and which equations are linearised."""
     off = [f for f, m in modes.items() if m == "separated"]
     how = ("every contact sticks: the rolling model's equations" if not off else
            f"the Coulomb model in these modes: {', '.join(off)} separated (its rows released, "
@@ -355,13 +352,9 @@ def stability(folder: str | Path, time: float | None = None, write: bool = True,
             "at_rest": bool(res.speed[k] < SETTLED), "settled_threshold": SETTLED,
             "same_model_build": res.manifest_hash == model.hash}
     if res.params.contact.coulomb:
-        data["contact"] = coulomb_contact(res, k)
-        if data["contact"]["all_stick"]:   # the rolling model's equations
-            model, x, p, _ = stick.rolling_view(res.params, model, x, res.y[k], res.t[k],
-                                                "tripfinger stability")
-        else:
-            model, x, p, _ = stick.mode_view(res.params, model, x, res.y[k], res.t[k],
-                                             "tripfinger stability")
+        model, x, p, modes = stick.linear_view(res.params, model, x, res.y[k], float(res.t[k]),
+                                               "tripfinger stability")
+        data["contact"] = coulomb_contact(modes)
     data.update(analyse(model, x, p))
     data["creep"]["trend"] = creep_trend(res, k)
     if write:

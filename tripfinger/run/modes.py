@@ -42,11 +42,16 @@ def modes_at(model: Model, y: np.ndarray) -> dict[str, str]:
     return {f: MODE_NAMES[int(round(float(y[model.outputs[f"mode_{f}"].slice][0])))]
             for f in model.fingers}
 
-def mode_offsets(model: Model) -> dict[str, int]:
-    """Each finger's mode entry in a Coulomb model's parameter vector (manifest
-    "mode_inputs")."""
+def mode_input_offsets(model: Model, key: str) -> dict[str, int]:
+    """Each finger's entry `key` ("mode", "mu_static", "slip_direction", ...) in a Coulomb
+    model's parameter vector (manifest "mode_inputs")."""
     by = {e["name"]: e["offset"] for e in model.manifest["mode_inputs"]["layout"]}
-    return {f: by[f"{f}.mode"] for f in model.fingers}
+    return {f: by[f"{f}.{key}"] for f in model.fingers}
+
+
+def mode_offsets(model: Model) -> dict[str, int]:
+    """Each finger's mode entry in a Coulomb model's parameter vector."""
+    return mode_input_offsets(model, "mode")
 
 
 def with_modes(model: Model, p: np.ndarray, modes: dict[str, str]) -> np.ndarray:
@@ -62,6 +67,19 @@ def with_modes(model: Model, p: np.ndarray, modes: dict[str, str]) -> np.ndarray
 def rows_of(model: Model, finger: str) -> list[int]:
     """The rows of A (manifest "constraints") that belong to `finger`'s contact."""
     return [k for k, lab in enumerate(model.manifest["constraints"]) if lab.endswith(f"_{finger}")]
+
+
+def lambda_offsets(model: Model, finger: str) -> list[int]:
+    """The output offsets of `finger`'s tangential contact forces λ (its rows of A)."""
+    labels = model.manifest["constraints"]
+    return [model.outputs[f"lambda_{labels[k]}"].offset for k in rows_of(model, finger)]
+
+
+def cone(model: Model, y: np.ndarray, p: np.ndarray, finger: str) -> tuple[np.ndarray, float]:
+    """(λ_j, μ_s f_j) of `finger` in the outputs y at parameters p: its tangential force and
+    the static cone's limit on it (f_j the normal force law, positive while pressing)."""
+    mu_s = p[mode_input_offsets(model, "mu_static")[finger]]
+    return y[lambda_offsets(model, finger)], mu_s * float(y[model.outputs[f"f_law_{finger}"].offset])
 
 
 def holding_rows(model: Model, p: np.ndarray) -> np.ndarray:
@@ -104,17 +122,15 @@ class Switcher:
     turns: deque = field(default_factory=lambda: deque(maxlen=TURN_COUNT))
 
     def __post_init__(self) -> None:
-        by = {e["name"]: e["offset"] for e in self.model.manifest["mode_inputs"]["layout"]}
-        self.i_mode = {f: by[f"{f}.mode"] for f in self.model.fingers}
-        self.i_mu_s = {f: by[f"{f}.mu_static"] for f in self.model.fingers}
-        self.i_d = {f: by[f"{f}.slip_direction"] for f in self.model.fingers}
-        self.i_mu_k = {f: by[f"{f}.mu_kinetic"] for f in self.model.fingers}
-        self.i_align = {f: by[f"{f}.align"] for f in self.model.fingers}
-        sd = self.model.manifest["slip_direction"]
+        m = self.model
+        self.i_mode = mode_offsets(m)
+        self.i_mu_s = mode_input_offsets(m, "mu_static")
+        self.i_d = mode_input_offsets(m, "slip_direction")
+        self.i_mu_k = mode_input_offsets(m, "mu_kinetic")
+        self.i_align = mode_input_offsets(m, "align")
+        sd = m.manifest["slip_direction"]
         self.hold_speed = sd["hold_speed"]
-        labels = self.model.manifest["constraints"]
-        self.rows = {f: [self.model.outputs[f"lambda_{lab}"].offset for lab in labels
-                         if lab.endswith(f"_{f}")] for f in self.model.fingers}
+        self.rows = {f: lambda_offsets(m, f) for f in m.fingers}
 
     # --- reading ---------------------------------------------------------------------------
     def modes(self) -> dict[str, int]:
@@ -128,8 +144,7 @@ class Switcher:
 
     def _cone(self, y: np.ndarray, f: str) -> tuple[np.ndarray, float]:
         """(λ_j, μ_s f_j) of finger f in the outputs y."""
-        lam = y[self.rows[f]]
-        return lam, self.p[self.i_mu_s[f]] * float(self._get(y, f"f_law_{f}")[0])
+        return cone(self.model, y, self.p, f)
 
     # --- writing ---------------------------------------------------------------------------
     def _set(self, t: float, f: str, mode: int, d: np.ndarray | None, kind: str) -> None:

@@ -6,7 +6,7 @@ the two right-hand sides agree). The analyses that linearise or project a state 
 tune, spin's start) therefore take an all-stick Coulomb sample to the rolling model: its
 state is the Coulomb state without the friction-work entries, its parameter vector the same
 parameters without the mode inputs. A sample where a contact is separated is taken as it
-is, to the Coulomb model with its mode inputs set to the sample's modes (`mode_view`): there
+is, to the Coulomb model with its mode inputs set to the sample's modes (`linear_view`): there
 the separated contacts' rows are released and they exert nothing. A sample where a contact
 slips is refused with one line naming the finger: its friction force −μ_k f u/|u| has no
 derivative at u = 0, the rest every equilibrium of the analyses needs.
@@ -18,7 +18,8 @@ import numpy as np
 from ..base.errors import ConfigError
 from ..compiled.model import Model, load
 from ..config.params import Params, pack
-from .modes import SEPARATED, SLIP, STICK, modes_at, mode_offsets, rows_of, with_modes
+from .modes import (SEPARATED, SLIP, STICK, cone, mode_input_offsets, mode_offsets,
+                    modes_at, with_modes)
 
 
 def rolling_state(coulomb: Model, rolling: Model, x: np.ndarray) -> np.ndarray:
@@ -62,44 +63,35 @@ def refuse_slip(modes: dict[str, str], t: float, what: str) -> None:
                           "contacts stick or are separated)")
 
 
-def mode_view(params: Params, coulomb: Model, x: np.ndarray, y: np.ndarray, t: float,
-              what: str) -> tuple[Model, np.ndarray, np.ndarray, dict[str, str]]:
-    """(the Coulomb model, its state, its parameter vector with the sample's mode inputs,
-    the modes) of a Coulomb sample where no contact slips; ConfigError naming the finger
-    otherwise."""
-    modes = modes_at(coulomb, y)
-    refuse_slip(modes, t, what)
-    return coulomb, np.array(x, dtype=float), with_modes(coulomb, pack(params, coulomb.manifest),
-                                                          modes), modes
-
-
 def modes_hold(model: Model, x: np.ndarray, p: np.ndarray) -> dict[str, dict]:
     """Whether each contact's mode input at p is consistent at state x (an equilibrium found
     with the modes held): a sticking contact presses (f_j > 0) inside its static cone
     (|λ_j| ≤ μ_s f_j), a separated one does not penetrate (Δr_j ≤ 0). Per finger: the mode,
     `holds`, and the numbers it was judged by."""
     y = model.outputs_of(x, p)
-
-    def get(name: str) -> float:
-        return float(y[model.outputs[name].slice][0])
-
-    by = {e["name"]: e["offset"] for e in model.manifest["mode_inputs"]["layout"]}
+    mu_static = mode_input_offsets(model, "mu_static")
     out: dict[str, dict] = {}
     for f, i in mode_offsets(model).items():
         mode = int(round(float(p[i])))
         if mode == STICK:
-            lam = float(np.linalg.norm([get(f"lambda_{model.manifest['constraints'][k]}")
-                                        for k in rows_of(model, f)]))
-            f_n, mu = get(f"f_law_{f}"), float(p[by[f"{f}.mu_static"]])
-            out[f] = {"mode": "stick", "holds": bool(f_n > 0 and lam <= mu * f_n),
+            lam_j, limit = cone(model, y, p, f)
+            lam = float(np.linalg.norm(lam_j))
+            f_n, mu = float(y[model.outputs[f"f_law_{f}"].offset]), float(p[mu_static[f]])
+            out[f] = {"mode": "stick", "holds": bool(f_n > 0 and lam <= limit),
                       "normal_force_N": f_n, "tangential_force_N": lam, "mu_static": mu}
         elif mode == SEPARATED:
-            dr = get(f"delta_r_{f}")
+            dr = float(y[model.outputs[f"delta_r_{f}"].offset])
             out[f] = {"mode": "separated", "holds": bool(dr <= 0), "delta_r_m": dr}
         else:
             assert mode == SLIP
             out[f] = {"mode": "slip", "holds": False}
     return out
+
+
+def _rolling(params: Params, coulomb: Model, x: np.ndarray) -> tuple[Model, np.ndarray,
+                                                                      np.ndarray]:
+    rolling = load(params.model, "rolling")
+    return rolling, rolling_state(coulomb, rolling, x), pack(params, rolling.manifest)
 
 
 def rolling_view(params: Params, coulomb: Model, x: np.ndarray, y: np.ndarray, t: float,
@@ -108,5 +100,18 @@ def rolling_view(params: Params, coulomb: Model, x: np.ndarray, y: np.ndarray, t
     sample (x, y) at time t; ConfigError naming the finger otherwise."""
     modes = modes_at(coulomb, y)
     require_all_stick(modes, t, what)
-    rolling = load(params.model, "rolling")
-    return rolling, rolling_state(coulomb, rolling, x), pack(params, rolling.manifest), modes
+    return (*_rolling(params, coulomb, x), modes)
+
+
+def linear_view(params: Params, coulomb: Model, x: np.ndarray, y: np.ndarray, t: float,
+                what: str) -> tuple[Model, np.ndarray, np.ndarray, dict[str, str]]:
+    """(model, state, parameter vector, modes) to linearise a Coulomb sample in its modes:
+    the rolling view where every contact sticks; where one is separated, the Coulomb model
+    itself with its mode inputs set to the sample's (those contacts' rows released);
+    ConfigError naming the finger where one slips."""
+    modes = modes_at(coulomb, y)
+    refuse_slip(modes, t, what)
+    if all(m == "stick" for m in modes.values()):
+        return (*_rolling(params, coulomb, x), modes)
+    p = with_modes(coulomb, pack(params, coulomb.manifest), modes)
+    return coulomb, np.array(x, dtype=float), p, modes
